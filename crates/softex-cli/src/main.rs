@@ -1,0 +1,105 @@
+//! `softex`: model, texture and render soft objects from scene files.
+//!
+//! A thin layer over the `softex` library: argument parsing, files, standard streams and exit
+//! codes live here; all the maths lives in the library.
+
+mod eval;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use softex::scene::{Format, Scene, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
+
+/// Largest scene file read (scene files are text; anything bigger is a mistake).
+const MAX_SCENE_BYTES: u64 = 64 << 20;
+
+#[derive(Parser)]
+#[command(name = "softex", version, about = "Soft objects with solid textures that follow their keys")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a scene file: a one-line summary, or the errors and a non-zero exit.
+    Check {
+        /// Scene file (.toml, or .json); the built-in default scene when omitted.
+        scene: Option<PathBuf>,
+    },
+    /// Evaluate the field: reads `x y z` lines from standard input, writes one JSON object per
+    /// line: {"field": F, "gradient": [gx, gy, gz], "fhc": [f, h, c] or null}.
+    Eval {
+        /// Scene file (.toml, or .json); the built-in default scene when omitted.
+        scene: Option<PathBuf>,
+        /// Scene time in seconds (scenes without animation are the same at every time).
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        time: f64,
+    },
+    /// Print the JSON Schema of scene files (for editors and validators).
+    Schema,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode, String> {
+    match cli.command {
+        Command::Check { scene } => {
+            let (name, scene) = load_scene(scene.as_deref())?;
+            println!("{name}: ok: {}", scene.summary());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Eval { scene, time } => {
+            if !time.is_finite() {
+                return Err(format!("error: --time must be a finite number of seconds, got {time}"));
+            }
+            let (_, scene) = load_scene(scene.as_deref())?;
+            eval::run(&scene)
+        }
+        Command::Schema => {
+            let schema = softex::scene::json_schema();
+            println!("{}", serde_json::to_string_pretty(&schema).expect("schema serialises"));
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Read and validate a scene file, or the built-in default scene.
+fn load_scene(path: Option<&Path>) -> Result<(String, Scene), String> {
+    let Some(path) = path else {
+        let scene =
+            Scene::from_toml_str(DEFAULT_SCENE_TOML, DEFAULT_SCENE_NAME).map_err(|e| e.to_string())?;
+        return Ok((DEFAULT_SCENE_NAME.to_string(), scene));
+    };
+    let name = path.display().to_string();
+    let meta =
+        std::fs::metadata(path).map_err(|e| format!("{name}: error: cannot read the scene file: {e}"))?;
+    if meta.is_dir() {
+        return Err(format!("{name}: error: is a directory, expected a scene file (.toml or .json)"));
+    }
+    if meta.len() > MAX_SCENE_BYTES {
+        return Err(format!(
+            "{name}: error: the file is {} bytes; scene files are limited to {MAX_SCENE_BYTES} bytes",
+            meta.len()
+        ));
+    }
+    let bytes = std::fs::read(path).map_err(|e| format!("{name}: error: cannot read the scene file: {e}"))?;
+    let src = String::from_utf8(bytes).map_err(|e| {
+        format!(
+            "{name}: error: the file is not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        )
+    })?;
+    let scene = Scene::parse(&src, &name, Format::from_name(&name)).map_err(|e| e.to_string())?;
+    Ok((name, scene))
+}

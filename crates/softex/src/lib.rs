@@ -1,0 +1,10 @@
+//! softex core: soft objects (blobby implicit surfaces) whose solid textures follow their keys.
+//!
+//! Pipeline, one module per stage: [`model`] (keys, kernels, the field) → [`texspace`]
+//! (per-key abstract texture space `<f,h,c>`) → [`scene`] (the scene file format).
+//! The crate does maths only: no terminal, no files, no processes.
+#![warn(missing_docs)]
+
+pub mod model;
+pub mod scene;
+pub mod texspace;

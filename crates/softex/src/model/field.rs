@@ -1,0 +1,409 @@
+//! The compiled field: `F(P) = Σ Q_i(P)`, its analytic gradient, and the `<f,h,c>` blend.
+
+use glam::{DMat3, DVec3};
+use rayon::prelude::*;
+
+use super::{Aabb, Kernel, KeyIndex, KeyShape, Model};
+use crate::texspace::{FhcMap, TextureSpaceMode};
+
+/// Everything known about the field at one point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// `F(P)`.
+    pub value: f64,
+    /// `∇F(P)`, analytic.
+    pub gradient: DVec3,
+    /// `<f,h,c>`; `None` where it is undefined (in `"keys"` mode: no key contributes positively).
+    pub fhc: Option<DVec3>,
+}
+
+/// A regular lattice of sample points: point `(i, j, k)` is `origin + (i, j, k) ⊙ spacing`,
+/// stored at `i + nx·(j + ny·k)` (x fastest).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridSpec {
+    /// World position of point (0, 0, 0).
+    pub origin: DVec3,
+    /// Distance between neighbouring points along x, y, z.
+    pub spacing: DVec3,
+    /// Number of points along x, y, z.
+    pub dims: [usize; 3],
+}
+
+impl GridSpec {
+    /// `n³` points spanning `bounds` corner to corner (`n >= 2`).
+    #[must_use]
+    pub fn spanning(bounds: Aabb, n: usize) -> GridSpec {
+        let n = n.max(2);
+        GridSpec { origin: bounds.min, spacing: bounds.size() / (n - 1) as f64, dims: [n; 3] }
+    }
+
+    /// Total number of points.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    /// True when the lattice has no point.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// World position of lattice point `(i, j, k)`.
+    #[must_use]
+    pub fn point(&self, i: usize, j: usize, k: usize) -> DVec3 {
+        self.origin + DVec3::new(i as f64, j as f64, k as f64) * self.spacing
+    }
+}
+
+/// How a key's `<f,h,c>` is computed from a world point.
+#[derive(Debug, Clone)]
+enum KeyFhc {
+    /// Affine map folded with the key's rotation: `fhc = m·(P − center) + b`.
+    World(DMat3, DVec3),
+    /// General map of the local coordinates.
+    Local(Box<FhcMap>),
+}
+
+/// A key prepared for evaluation: its support is the unit ball of `q = m·(P − center)`
+/// (less the clamped segment part along x).
+#[derive(Debug, Clone)]
+struct CompiledKey {
+    center: DVec3,
+    /// `diag(1/(R·axes)) · key_from_world`.
+    m: DMat3,
+    /// `R·axes`: recovers local coordinates as `scale ⊙ q`.
+    scale: DVec3,
+    /// Half segment length in `q` units (0 for a point key).
+    half: f64,
+    strength: f64,
+    kernel: Kernel,
+    fhc: KeyFhc,
+    bounds: Aabb,
+}
+
+impl CompiledKey {
+    /// `(u, q_clamped, q)` at `p`: `u = |q_clamped|²` is `(d/R)²`.
+    #[inline(always)]
+    fn locate(&self, p: DVec3) -> (f64, DVec3, DVec3) {
+        let q = self.m * (p - self.center);
+        let qc = DVec3::new(q.x - q.x.clamp(-self.half, self.half), q.y, q.z);
+        (qc.length_squared(), qc, q)
+    }
+
+    #[inline(always)]
+    fn fhc(&self, p: DVec3, q: DVec3) -> DVec3 {
+        match &self.fhc {
+            KeyFhc::World(m, b) => *m * (p - self.center) + *b,
+            KeyFhc::Local(map) => map.eval(self.scale * q),
+        }
+    }
+}
+
+/// The compiled, indexed field of a [`Model`]. Cheap to share between threads.
+///
+/// Guarantees: every query touches only the keys whose support box contains the point (through
+/// [`KeyIndex`]); contributions are summed in key order, so results do not depend on threads.
+#[derive(Debug, Clone)]
+pub struct Field {
+    keys: Vec<CompiledKey>,
+    index: KeyIndex,
+    magic: f64,
+    mode: TextureSpaceMode,
+    centroid: DVec3,
+    bounds: Aabb,
+}
+
+impl Field {
+    /// Compile `model`. Assumes it is valid (see [`Model::validate`]).
+    #[must_use]
+    pub fn new(model: &Model) -> Field {
+        let keys: Vec<CompiledKey> = model
+            .keys
+            .iter()
+            .map(|k| {
+                let world_from_key = k.world_from_key();
+                let key_from_world = world_from_key.transpose();
+                let scale = k.axes * k.radius;
+                let m = DMat3::from_diagonal(scale.recip()) * key_from_world;
+                let fhc = match k.fhc.affine() {
+                    // fhc = (A·Rᵀ)·(P − c) + b; an identity A keeps Rᵀ exactly.
+                    Some((a, b)) => KeyFhc::World(a * key_from_world, b),
+                    None => KeyFhc::Local(Box::new(k.fhc.clone())),
+                };
+                let half = match k.shape {
+                    KeyShape::Point => 0.0,
+                    KeyShape::Segment { length } => 0.5 * length / scale.x,
+                };
+                CompiledKey {
+                    center: k.position,
+                    m,
+                    scale,
+                    half,
+                    strength: k.strength,
+                    kernel: k.kernel,
+                    fhc,
+                    bounds: k.support_bounds(),
+                }
+            })
+            .collect();
+        let boxes: Vec<Aabb> = keys.iter().map(|k| k.bounds).collect();
+        Field {
+            index: KeyIndex::new(&boxes),
+            bounds: boxes.iter().fold(Aabb::EMPTY, |b, k| b.union(k)),
+            keys,
+            magic: model.magic,
+            mode: model.texture_space,
+            centroid: model.centroid(),
+        }
+    }
+
+    /// The iso-value.
+    #[must_use]
+    pub fn magic(&self) -> f64 {
+        self.magic
+    }
+
+    /// The texture-space mode.
+    #[must_use]
+    pub fn texture_space(&self) -> TextureSpaceMode {
+        self.mode
+    }
+
+    /// Number of keys.
+    #[must_use]
+    pub fn key_count(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Union of the keys' support boxes: `F = 0` outside.
+    #[must_use]
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    /// The spatial index.
+    #[must_use]
+    pub fn index(&self) -> &KeyIndex {
+        &self.index
+    }
+
+    /// `F(p)`.
+    #[inline]
+    #[must_use]
+    pub fn value(&self, p: DVec3) -> f64 {
+        let mut sum = 0.0;
+        for &i in self.index.candidates(p) {
+            let k = &self.keys[i as usize];
+            let (u, _, _) = k.locate(p);
+            if u < 1.0 {
+                sum += k.strength * k.kernel.value_sq(u);
+            }
+        }
+        sum
+    }
+
+    /// `(F(p), ∇F(p))`.
+    #[inline]
+    #[must_use]
+    pub fn value_gradient(&self, p: DVec3) -> (f64, DVec3) {
+        let mut sum = 0.0;
+        let mut grad = DVec3::ZERO;
+        for &i in self.index.candidates(p) {
+            let k = &self.keys[i as usize];
+            let (u, qc, _) = k.locate(p);
+            if u < 1.0 {
+                let (kv, ku) = k.kernel.value_deriv_sq(u);
+                sum += k.strength * kv;
+                // ∂u/∂P = 2·mᵀ·q_clamped
+                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
+            }
+        }
+        (sum, grad)
+    }
+
+    /// `<f,h,c>` at `p`, or `None` where it is undefined: in `"keys"` mode, where no key has a
+    /// positive contribution (outside every positive key's support). `"world"` and
+    /// `"centroid"` modes are defined everywhere.
+    #[must_use]
+    pub fn fhc(&self, p: DVec3) -> Option<DVec3> {
+        self.sample(p).fhc
+    }
+
+    /// Value, gradient and `<f,h,c>` in one pass over the keys.
+    #[must_use]
+    pub fn sample(&self, p: DVec3) -> Sample {
+        let mut sum = 0.0;
+        let mut grad = DVec3::ZERO;
+        let mut weight = 0.0;
+        let mut fhc = DVec3::ZERO;
+        let mut contributors = 0u32;
+        let mut single = DVec3::ZERO;
+        let keys_mode = self.mode == TextureSpaceMode::Keys;
+        for &i in self.index.candidates(p) {
+            let k = &self.keys[i as usize];
+            let (u, qc, q) = k.locate(p);
+            if u < 1.0 {
+                let (kv, ku) = k.kernel.value_deriv_sq(u);
+                let contribution = k.strength * kv;
+                sum += contribution;
+                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
+                if keys_mode && contribution > 0.0 {
+                    let v = k.fhc(p, q);
+                    // A lone contributor's coordinates are returned exactly, not as (Q·v)/Q.
+                    if contributors == 0 {
+                        single = v;
+                    }
+                    fhc += contribution * v;
+                    weight += contribution;
+                    contributors += 1;
+                }
+            }
+        }
+        let fhc = match self.mode {
+            TextureSpaceMode::Keys if contributors == 1 => Some(single),
+            TextureSpaceMode::Keys => (weight > 0.0).then(|| fhc / weight),
+            TextureSpaceMode::World => Some(p),
+            TextureSpaceMode::Centroid => Some(p - self.centroid),
+        };
+        Sample { value: sum, gradient: grad, fhc }
+    }
+
+    /// `F(p)` summing over every key, without the index (a reference for tests and benchmarks).
+    #[must_use]
+    pub fn value_brute_force(&self, p: DVec3) -> f64 {
+        let mut sum = 0.0;
+        for k in &self.keys {
+            let (u, _, _) = k.locate(p);
+            if u < 1.0 {
+                sum += k.strength * k.kernel.value_sq(u);
+            }
+        }
+        sum
+    }
+
+    /// `F` at many points, in parallel: `out[i] = F(points[i])`.
+    ///
+    /// # Panics
+    /// If `out.len() != points.len()`.
+    pub fn values(&self, points: &[DVec3], out: &mut [f64]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        out.par_chunks_mut(4096).zip(points.par_chunks(4096)).for_each(|(o, p)| {
+            for (o, p) in o.iter_mut().zip(p) {
+                *o = self.value(*p);
+            }
+        });
+    }
+
+    /// `F` on every point of `grid`, in parallel, into the caller's buffer (`x` fastest).
+    ///
+    /// Each key is splatted over the exact span of each lattice row that its support crosses,
+    /// so the cost is the number of (point, key) pairs inside supports plus one write per point.
+    /// Values agree with [`Field::value`] to rounding (about 1e-15 relative), summed in key order.
+    ///
+    /// # Panics
+    /// If `out.len() != grid.len()`.
+    pub fn sample_grid(&self, grid: &GridSpec, out: &mut [f64]) {
+        assert_eq!(out.len(), grid.len(), "one output per lattice point");
+        let [nx, ny, nz] = grid.dims;
+        if out.is_empty() {
+            return;
+        }
+        // Lattice index range of each key's support box along each axis.
+        let ranges: Vec<Option<[(usize, usize); 3]>> =
+            self.keys.iter().map(|k| lattice_range(grid, &k.bounds)).collect();
+        // Keys overlapping each z slice, in key order.
+        let mut per_slice: Vec<Vec<u32>> = vec![Vec::new(); nz];
+        for (i, r) in ranges.iter().enumerate() {
+            if let Some(r) = r {
+                for slice in &mut per_slice[r[2].0..=r[2].1] {
+                    slice.push(i as u32);
+                }
+            }
+        }
+        out.par_chunks_mut(nx * ny).enumerate().for_each(|(kz, slab)| {
+            slab.fill(0.0);
+            for &ki in &per_slice[kz] {
+                let key = &self.keys[ki as usize];
+                let r = ranges[ki as usize].expect("listed keys have a range");
+                for j in r[1].0..=r[1].1 {
+                    let row = &mut slab[j * nx..(j + 1) * nx];
+                    splat_row(key, grid, j, kz, (r[0].0, r[0].1), row);
+                }
+            }
+        });
+    }
+}
+
+/// Inclusive lattice index ranges covered by `b`, or `None` if it misses the lattice.
+fn lattice_range(grid: &GridSpec, b: &Aabb) -> Option<[(usize, usize); 3]> {
+    let mut out = [(0, 0); 3];
+    for (a, o) in out.iter_mut().enumerate() {
+        let n = grid.dims[a];
+        let lo = ((b.min[a] - grid.origin[a]) / grid.spacing[a]).ceil();
+        let hi = ((b.max[a] - grid.origin[a]) / grid.spacing[a]).floor();
+        // NaN bounds fail `lo <= hi` and miss the lattice too.
+        if n == 0 || lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) || hi < 0.0 || lo > (n - 1) as f64 {
+            return None;
+        }
+        *o = (lo.max(0.0) as usize, (hi as usize).min(n - 1));
+    }
+    Some(out)
+}
+
+/// Add one key's contribution to the points `i0..=i1` of lattice row `(j, k)`.
+#[inline]
+fn splat_row(key: &CompiledKey, grid: &GridSpec, j: usize, k: usize, span: (usize, usize), row: &mut [f64]) {
+    // Along the row q(i) = a + i·b.
+    let a = key.m * (grid.point(0, j, k) - key.center);
+    let b = key.m.col(0) * grid.spacing.x;
+    let s = key.strength;
+    if key.half == 0.0 {
+        // u(i) = |a|² + 2i(a·b) + i²|b|² is a quadratic: solve u < 1 for the exact span.
+        let (aa, ab, bb) = (a.length_squared(), a.dot(b), b.length_squared());
+        let disc = ab * ab - bb * (aa - 1.0);
+        if disc <= 0.0 || bb <= 0.0 {
+            return;
+        }
+        let root = disc.sqrt();
+        let lo = ((-ab - root) / bb).ceil().max(span.0 as f64);
+        let hi = ((-ab + root) / bb).floor().min(span.1 as f64);
+        if lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) {
+            return;
+        }
+        let (lo, hi) = (lo as usize, hi as usize);
+        let (c0, c1) = (aa, 2.0 * ab);
+        let row = &mut row[lo..=hi];
+        macro_rules! splat {
+            ($k:expr) => {
+                for (n, o) in row.iter_mut().enumerate() {
+                    let t = (lo + n) as f64;
+                    let u = c0 + t * (c1 + t * bb);
+                    let v = $k(u);
+                    *o += if u < 1.0 { s * v } else { 0.0 };
+                }
+            };
+        }
+        match key.kernel {
+            Kernel::Wyvill => splat!(|u: f64| 1.0 + u * (-22.0 / 9.0 + u * (17.0 / 9.0 - u * (4.0 / 9.0)))),
+            Kernel::Soft => splat!(|u: f64| {
+                let w = 1.0 - u;
+                w * w * w
+            }),
+            Kernel::Povray => splat!(|u: f64| {
+                let w = 1.0 - u;
+                w * w
+            }),
+            other => splat!(|u: f64| other.value_sq(u)),
+        }
+    } else {
+        for (i, o) in row.iter_mut().enumerate().take(span.1 + 1).skip(span.0) {
+            let q = a + b * i as f64;
+            let qx = q.x - q.x.clamp(-key.half, key.half);
+            let u = qx * qx + q.y * q.y + q.z * q.z;
+            if u < 1.0 {
+                *o += s * key.kernel.value_sq(u);
+            }
+        }
+    }
+}

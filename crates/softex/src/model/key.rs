@@ -1,0 +1,199 @@
+//! Keys: the sources whose summed fields make a soft object.
+
+use glam::{DMat3, DVec3};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use super::{Aabb, Kernel, ModelError};
+use crate::texspace::FhcMap;
+
+/// The geometric primitive of a key, in the key's local frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum KeyShape {
+    /// A point (sphere, or ellipsoid with `axes`): distance is measured from the centre.
+    #[default]
+    Point,
+    /// A segment along the local x axis from `−length/2` to `+length/2` (a capsule, or an
+    /// elliptical capsule with `axes`): distance is measured from the nearest point of the segment.
+    Segment {
+        /// Full length of the segment, > 0.
+        length: f64,
+    },
+}
+
+/// Which [`KeyShape`] a scene file names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum KeyShapeName {
+    /// [`KeyShape::Point`].
+    #[default]
+    Point,
+    /// [`KeyShape::Segment`]; needs `length`.
+    Segment,
+}
+
+/// One key of a soft object.
+///
+/// Its local coordinates are `local = key_from_world(P) = Rᵀ·(P − position)` with
+/// `R = world_from_key = Rz·Ry·Rx` (rotation in degrees about X, then Y, then Z). Its contribution
+/// is `Q = strength · K(d/radius)`, `d² = (qx/ax)² + (qy/ay)² + (qz/az)²`, where `q` is `local`
+/// less the nearest point of the shape (the origin for a point key).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Key {
+    /// Optional name (used to match keys when in-betweening).
+    pub name: Option<String>,
+    /// Centre of the key in world space.
+    pub position: DVec3,
+    /// Radius of influence `R` (> 0): the contribution vanishes at and beyond it.
+    pub radius: f64,
+    /// Peak contribution; negative keys subtract from the field.
+    pub strength: f64,
+    /// Rotation in degrees about X, then Y, then Z.
+    pub rotation: DVec3,
+    /// Scale of `R` along the local x, y, z axes (each > 0); `[1, 1, 1]` is round.
+    pub axes: DVec3,
+    /// Point or segment.
+    pub shape: KeyShape,
+    /// Fall-off function.
+    pub kernel: Kernel,
+    /// Map from local coordinates to `<f,h,c>`.
+    pub fhc: FhcMap,
+}
+
+impl Key {
+    /// A round point key with strength 1, no rotation, the default kernel and identity map.
+    #[must_use]
+    pub fn new(position: DVec3, radius: f64) -> Key {
+        Key {
+            name: None,
+            position,
+            radius,
+            strength: 1.0,
+            rotation: DVec3::ZERO,
+            axes: DVec3::ONE,
+            shape: KeyShape::Point,
+            kernel: Kernel::Wyvill,
+            fhc: FhcMap::identity(),
+        }
+    }
+
+    /// Builder: set the strength.
+    #[must_use]
+    pub fn with_strength(mut self, strength: f64) -> Key {
+        self.strength = strength;
+        self
+    }
+
+    /// Builder: set the rotation (degrees about X, then Y, then Z).
+    #[must_use]
+    pub fn with_rotation(mut self, degrees: DVec3) -> Key {
+        self.rotation = degrees;
+        self
+    }
+
+    /// Builder: set the ellipsoid axes.
+    #[must_use]
+    pub fn with_axes(mut self, axes: DVec3) -> Key {
+        self.axes = axes;
+        self
+    }
+
+    /// Builder: set the kernel.
+    #[must_use]
+    pub fn with_kernel(mut self, kernel: Kernel) -> Key {
+        self.kernel = kernel;
+        self
+    }
+
+    /// Builder: set the shape.
+    #[must_use]
+    pub fn with_shape(mut self, shape: KeyShape) -> Key {
+        self.shape = shape;
+        self
+    }
+
+    /// Builder: set the `<f,h,c>` map.
+    #[must_use]
+    pub fn with_fhc(mut self, fhc: FhcMap) -> Key {
+        self.fhc = fhc;
+        self
+    }
+
+    /// Check that every number is finite and in range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let finite = |v: DVec3| v.is_finite();
+        if !finite(self.position) {
+            return Err(ModelError::new("position", "must be finite"));
+        }
+        if !(self.radius.is_finite() && self.radius > 0.0) {
+            return Err(ModelError::new("radius", "must be a finite number > 0"));
+        }
+        if !self.strength.is_finite() {
+            return Err(ModelError::new("strength", "must be finite"));
+        }
+        if !finite(self.rotation) {
+            return Err(ModelError::new("rotation", "must be finite"));
+        }
+        if !(finite(self.axes) && self.axes.min_element() > 0.0) {
+            return Err(ModelError::new("axes", "each axis must be a finite number > 0"));
+        }
+        if let KeyShape::Segment { length } = self.shape {
+            if !(length.is_finite() && length > 0.0) {
+                return Err(ModelError::new("length", "must be a finite number > 0"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Rotation taking local directions to world directions: `Rz·Ry·Rx`.
+    #[must_use]
+    pub fn world_from_key(&self) -> DMat3 {
+        let r = self.rotation * (std::f64::consts::PI / 180.0);
+        DMat3::from_rotation_z(r.z) * DMat3::from_rotation_y(r.y) * DMat3::from_rotation_x(r.x)
+    }
+
+    /// Local coordinates of world point `p`: `Rᵀ·(p − position)`.
+    #[must_use]
+    pub fn key_from_world(&self, p: DVec3) -> DVec3 {
+        self.world_from_key().transpose() * (p - self.position)
+    }
+
+    /// Half the segment length (0 for a point key).
+    #[must_use]
+    pub fn half_length(&self) -> f64 {
+        match self.shape {
+            KeyShape::Point => 0.0,
+            KeyShape::Segment { length } => 0.5 * length,
+        }
+    }
+
+    /// `u = (d/R)²` at local point `local`.
+    #[must_use]
+    pub fn normalised_distance_sq(&self, local: DVec3) -> f64 {
+        let hl = self.half_length();
+        let q = DVec3::new(local.x - local.x.clamp(-hl, hl), local.y, local.z);
+        let s = q / (self.axes * self.radius);
+        s.length_squared()
+    }
+
+    /// The contribution `Q` at world point `p` (reference implementation, not the fast path).
+    #[must_use]
+    pub fn contribution(&self, p: DVec3) -> f64 {
+        self.strength * self.kernel.value_sq(self.normalised_distance_sq(self.key_from_world(p)))
+    }
+
+    /// The world-space box outside which the contribution is exactly zero.
+    #[must_use]
+    pub fn support_bounds(&self) -> Aabb {
+        let r = self.world_from_key();
+        let s = self.axes * self.radius;
+        let hl = self.half_length();
+        let mut half = DVec3::ZERO;
+        for w in 0..3 {
+            let row = r.row(w);
+            // Extent of the rotated ellipsoid along world axis w, plus the segment's reach.
+            half[w] = (row * s).length() + row.x.abs() * hl;
+        }
+        Aabb::new(self.position - half, self.position + half)
+    }
+}

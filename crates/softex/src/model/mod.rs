@@ -1,0 +1,110 @@
+//! The soft-object model: keys, kernels and the summed field.
+//!
+//! A [`Model`] is the plain description (what a scene file says); a [`Field`] is its compiled,
+//! indexed form that evaluates `F(P) = Σ Q_i(P)`, its gradient and `<f,h,c>`.
+
+mod aabb;
+mod field;
+mod index;
+mod kernel;
+mod key;
+
+pub use aabb::Aabb;
+pub use field::{Field, GridSpec, Sample};
+pub use index::KeyIndex;
+pub use kernel::{Kernel, BLINN_EXPONENT};
+pub use key::{Key, KeyShape, KeyShapeName};
+
+use glam::DVec3;
+
+use crate::texspace::TextureSpaceMode;
+
+/// The default iso-value: the surface is `F = 0.5`.
+pub const DEFAULT_MAGIC: f64 = 0.5;
+
+/// A soft object: keys, the iso-value `magic` and how `<f,h,c>` is assigned.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// The keys; their order is the order of summation.
+    pub keys: Vec<Key>,
+    /// The iso-value: the surface is `F = magic`, inside is `F > magic`. Must be > 0.
+    pub magic: f64,
+    /// Where texture coordinates come from.
+    pub texture_space: TextureSpaceMode,
+}
+
+/// A model value out of range: which key (if any), which field, and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{field}: {message}", .key.map(|k| format!("key[{k}].")).unwrap_or_default())]
+pub struct ModelError {
+    /// Index of the offending key, if the error is about a key.
+    pub key: Option<usize>,
+    /// Field name, as in the scene format.
+    pub field: &'static str,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl ModelError {
+    pub(crate) fn new(field: &'static str, message: impl Into<String>) -> ModelError {
+        ModelError { key: None, field, message: message.into() }
+    }
+}
+
+impl Model {
+    /// A model with the default `magic` (0.5) and `"keys"` texture space.
+    #[must_use]
+    pub fn new(keys: Vec<Key>) -> Model {
+        Model { keys, magic: DEFAULT_MAGIC, texture_space: TextureSpaceMode::Keys }
+    }
+
+    /// Check every key and `magic`.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if !(self.magic.is_finite() && self.magic > 0.0) {
+            return Err(ModelError::new(
+                "magic",
+                "must be a finite number > 0 (the field is 0 far from every key)",
+            ));
+        }
+        for (i, k) in self.keys.iter().enumerate() {
+            k.validate().map_err(|e| ModelError { key: Some(i), ..e })?;
+        }
+        Ok(())
+    }
+
+    /// The union of every key's support: the field is 0 outside it.
+    #[must_use]
+    pub fn bounds(&self) -> Aabb {
+        self.keys.iter().fold(Aabb::EMPTY, |b, k| b.union(&k.support_bounds()))
+    }
+
+    /// Strength-weighted centre of the keys with positive strength (the mean position if none).
+    #[must_use]
+    pub fn centroid(&self) -> DVec3 {
+        let (sum, weight) = self
+            .keys
+            .iter()
+            .filter(|k| k.strength > 0.0)
+            .fold((DVec3::ZERO, 0.0), |(s, w), k| (s + k.position * k.strength, w + k.strength));
+        if weight > 0.0 {
+            sum / weight
+        } else if self.keys.is_empty() {
+            DVec3::ZERO
+        } else {
+            self.keys.iter().map(|k| k.position).sum::<DVec3>() / self.keys.len() as f64
+        }
+    }
+
+    /// Compile into an evaluator. The model should be [validated](Model::validate) first;
+    /// use [`Model::try_field`] to do both.
+    #[must_use]
+    pub fn field(&self) -> Field {
+        Field::new(self)
+    }
+
+    /// Validate, then compile.
+    pub fn try_field(&self) -> Result<Field, ModelError> {
+        self.validate()?;
+        Ok(Field::new(self))
+    }
+}

@@ -1,0 +1,378 @@
+//! The scene file's serde types: what a TOML or JSON scene may say, validated while it is read
+//! so that every error carries the position of the offending value.
+
+use std::fmt;
+
+use glam::DVec3;
+use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::Deserialize;
+
+use crate::model::{Kernel, Key, KeyShape, KeyShapeName, DEFAULT_MAGIC};
+use crate::texspace::{Expr, FhcMap, TextureSpaceMode};
+
+/// Constants an `fhc` expression may use besides the built-ins: the key's own radius.
+pub(crate) const KEY_CONSTANTS: [&str; 1] = ["R"];
+
+/// The top level of a scene file.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+#[schemars(title = "softex scene")]
+pub struct SceneFile {
+    /// Iso-value of the surface `F = magic`; inside is `F > magic`. Default 0.5.
+    #[serde(default = "default_magic")]
+    #[schemars(extend("default" = 0.5))]
+    pub magic: Positive,
+    /// Kernel of every key that does not name its own. Default `"wyvill"`.
+    #[serde(default)]
+    pub kernel: Kernel,
+    /// Where `<f,h,c>` comes from: `"keys"` (default), `"world"` or `"centroid"`.
+    #[serde(default)]
+    pub texture_space: TextureSpaceMode,
+    /// The keys (`[[key]]` tables in TOML, an array `"key"` in JSON). At least one.
+    #[serde(rename = "key")]
+    pub keys: Keys,
+}
+
+fn default_magic() -> Positive {
+    Positive(DEFAULT_MAGIC)
+}
+
+/// One `[[key]]` table.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct KeySpec {
+    /// Optional unique name (used to match keys when in-betweening).
+    #[serde(default)]
+    name: Option<String>,
+    /// `"point"` (default: a sphere or, with `axes`, an ellipsoid) or `"segment"` (a capsule
+    /// along the local x axis, `length` long, centred on `position`).
+    #[serde(default)]
+    shape: KeyShapeName,
+    /// Length of a segment key (> 0); only for `shape = "segment"`.
+    #[serde(default)]
+    length: Option<Positive>,
+    /// Centre of the key, `[x, y, z]`.
+    position: Vec3,
+    /// Radius of influence R (> 0): the key's field vanishes at and beyond it.
+    radius: Positive,
+    /// Peak contribution; negative keys subtract. Default 1.
+    #[serde(default = "one")]
+    #[schemars(extend("default" = 1.0))]
+    strength: Finite,
+    /// Degrees about X, then Y, then Z (`world_from_key = Rz·Ry·Rx`). Default `[0, 0, 0]`.
+    #[serde(default)]
+    rotation: Vec3,
+    /// Scale of R along the local x, y, z axes, each > 0. Default `[1, 1, 1]`.
+    #[serde(default = "unit_axes")]
+    axes: Axes,
+    /// This key's kernel; default: the scene's `kernel`.
+    #[serde(default)]
+    kernel: Option<Kernel>,
+    /// `[F, H, C]`: expressions of the local `x, y, z` (and the key's radius `R`) giving the
+    /// key's abstract texture coordinates. Default `["x", "y", "z"]`.
+    #[serde(default)]
+    fhc: FhcSrc,
+}
+
+fn one() -> Finite {
+    Finite(1.0)
+}
+
+fn unit_axes() -> Axes {
+    Axes(DVec3::ONE)
+}
+
+/// A key as read, before the scene-level kernel default is applied.
+#[derive(Debug)]
+pub struct KeyDef {
+    /// The key, with kernel still to resolve.
+    pub key: Key,
+    /// The key's own kernel, if it named one.
+    pub kernel: Option<Kernel>,
+}
+
+impl<'de> Deserialize<'de> for KeyDef {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = KeySpec::deserialize(d)?;
+        let shape = match (s.shape, s.length) {
+            (KeyShapeName::Point, None) => KeyShape::Point,
+            (KeyShapeName::Segment, Some(l)) => KeyShape::Segment { length: l.0 },
+            (KeyShapeName::Point, Some(_)) => {
+                return Err(de::Error::custom("`length` is only allowed with `shape = \"segment\"`"))
+            }
+            (KeyShapeName::Segment, None) => {
+                return Err(de::Error::custom("`shape = \"segment\"` needs `length` (a number > 0)"))
+            }
+        };
+        let constants = [(KEY_CONSTANTS[0], s.radius.0)];
+        let [f, h, c] = &s.fhc.0;
+        let fhc =
+            FhcMap::parse([f.as_str(), h.as_str(), c.as_str()], &constants).map_err(de::Error::custom)?;
+        Ok(KeyDef {
+            key: Key {
+                name: s.name,
+                position: s.position.0,
+                radius: s.radius.0,
+                strength: s.strength.0,
+                rotation: s.rotation.0,
+                axes: s.axes.0,
+                shape,
+                kernel: Kernel::default(),
+                fhc,
+            },
+            kernel: s.kernel,
+        })
+    }
+}
+
+/// The list of keys: at least one, names unique.
+#[derive(Debug)]
+pub struct Keys(pub Vec<KeyDef>);
+
+impl<'de> Deserialize<'de> for Keys {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Keys;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an array of key tables")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Keys, A::Error> {
+                let mut keys: Vec<KeyDef> = Vec::new();
+                while let Some(k) = seq.next_element::<KeyDef>()? {
+                    if let Some(name) = &k.key.name {
+                        if let Some(j) = keys.iter().position(|o| o.key.name.as_ref() == Some(name)) {
+                            return Err(de::Error::custom(format!(
+                                "key[{}] is named `{name}`, but key[{j}] already has that name; key names must be unique",
+                                keys.len()
+                            )));
+                        }
+                    }
+                    keys.push(k);
+                }
+                if keys.is_empty() {
+                    return Err(de::Error::custom(
+                        "a scene needs at least one key (`[[key]]` with `position` and `radius`)",
+                    ));
+                }
+                Ok(Keys(keys))
+            }
+        }
+        d.deserialize_seq(V)
+    }
+}
+
+impl JsonSchema for Keys {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Keys".into()
+    }
+    fn json_schema(g: &mut SchemaGenerator) -> Schema {
+        let item = g.subschema_for::<KeySpec>();
+        json_schema!({ "type": "array", "minItems": 1, "items": item })
+    }
+}
+
+/// A finite number.
+#[derive(Debug, Clone, Copy)]
+pub struct Finite(pub f64);
+
+/// A finite number > 0.
+#[derive(Debug, Clone, Copy)]
+pub struct Positive(pub f64);
+
+/// `[x, y, z]`, each finite.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Vec3(pub DVec3);
+
+/// `[ax, ay, az]`, each finite and > 0.
+#[derive(Debug, Clone, Copy)]
+pub struct Axes(pub DVec3);
+
+/// `[F, H, C]` expression sources, each checked to compile.
+#[derive(Debug, Clone)]
+pub struct FhcSrc(pub [String; 3]);
+
+impl Default for FhcSrc {
+    fn default() -> Self {
+        FhcSrc(["x".into(), "y".into(), "z".into()])
+    }
+}
+
+/// Reads a number (TOML integers too) and checks it inside the visitor, so that JSON errors
+/// carry the number's own position.
+struct Number {
+    positive: bool,
+}
+
+impl Visitor<'_> for Number {
+    type Value = f64;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(if self.positive { "a number > 0" } else { "a finite number" })
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<f64, E> {
+        if !v.is_finite() {
+            Err(E::custom(format!("expected a finite number, found {v}")))
+        } else if self.positive && v <= 0.0 {
+            Err(E::custom(format!("expected a number > 0, found {v}")))
+        } else {
+            Ok(v)
+        }
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<f64, E> {
+        self.visit_f64(v as f64)
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<f64, E> {
+        self.visit_f64(v as f64)
+    }
+}
+
+impl<'de> Deserialize<'de> for Finite {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_f64(Number { positive: false }).map(Finite)
+    }
+}
+
+impl<'de> Deserialize<'de> for Positive {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_f64(Number { positive: true }).map(Positive)
+    }
+}
+
+impl<'de> Deserialize<'de> for Vec3 {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = <[f64; 3]>::deserialize(d)?;
+        for (i, c) in v.into_iter().enumerate() {
+            if !c.is_finite() {
+                return Err(de::Error::custom(format!(
+                    "{} is {c}; expected a finite number{ELEMENT_MARK}{i}@",
+                    ["x", "y", "z"][i]
+                )));
+            }
+        }
+        Ok(Vec3(DVec3::from_array(v)))
+    }
+}
+
+impl<'de> Deserialize<'de> for Axes {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = <[f64; 3]>::deserialize(d)?;
+        for (i, c) in v.into_iter().enumerate() {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(de::Error::custom(format!(
+                    "axis {} is {c}; each axis scale must be a finite number > 0{ELEMENT_MARK}{i}@",
+                    ["x", "y", "z"][i]
+                )));
+            }
+        }
+        Ok(Axes(DVec3::from_array(v)))
+    }
+}
+
+impl<'de> Deserialize<'de> for FhcSrc {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = FhcSrc;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(
+                    "an array of three expression strings [F, H, C], e.g. [\"x\", \"y - 1.5\", \"z\"]",
+                )
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<FhcSrc, A::Error> {
+                let mut out: Vec<String> = Vec::with_capacity(3);
+                while let Some(ExprSrc(s)) = seq.next_element::<ExprSrc>()? {
+                    if out.len() == 3 {
+                        return Err(de::Error::invalid_length(4, &self));
+                    }
+                    out.push(s);
+                }
+                let n = out.len();
+                out.try_into().map(FhcSrc).map_err(|_| de::Error::invalid_length(n, &self))
+            }
+        }
+        d.deserialize_seq(V)
+    }
+}
+
+/// One expression string, checked to compile (the value of `R` does not affect validity).
+struct ExprSrc(String);
+
+/// Marker inside an error message carrying the expression's column, so that the error
+/// reporter can point inside the string (`@expr-col=N,len=M@`).
+pub(crate) const EXPR_COL_MARK: &str = "@expr-col=";
+
+/// Marker inside an error message naming the offending element of an array (`@element=N@`).
+pub(crate) const ELEMENT_MARK: &str = "@element=";
+
+impl<'de> Deserialize<'de> for ExprSrc {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        let constants = KEY_CONSTANTS.map(|c| (c, 1.0));
+        match Expr::parse(&s, &constants) {
+            Ok(_) => Ok(ExprSrc(s)),
+            Err(e) => Err(de::Error::custom(format!(
+                "in the expression `{s}`, column {}: {}{EXPR_COL_MARK}{},len={}@",
+                e.column, e.message, e.column, e.len
+            ))),
+        }
+    }
+}
+
+impl JsonSchema for FhcSrc {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "FhcMap".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({
+            "type": "array",
+            "items": { "type": "string" },
+            "minItems": 3,
+            "maxItems": 3,
+            "default": ["x", "y", "z"],
+            "description": "[F, H, C] expressions of the local x, y, z and the key radius R: numbers, + - * / % ^, parentheses, functions (sin, cos, sqrt, abs, floor, min, max, clamp, mix, ...), constants pi, tau, e."
+        })
+    }
+}
+
+impl JsonSchema for Vec3 {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Vec3".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({ "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 })
+    }
+}
+
+impl JsonSchema for Axes {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Axes".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({
+            "type": "array",
+            "items": { "type": "number", "exclusiveMinimum": 0.0 },
+            "minItems": 3,
+            "maxItems": 3,
+            "default": [1.0, 1.0, 1.0]
+        })
+    }
+}
+
+impl JsonSchema for Finite {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Finite".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({ "type": "number" })
+    }
+}
+
+impl JsonSchema for Positive {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Positive".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({ "type": "number", "exclusiveMinimum": 0.0 })
+    }
+}
