@@ -1,10 +1,13 @@
 //! softex core: soft objects (blobby implicit surfaces) whose solid textures follow their keys.
 //!
 //! Pipeline, one module per stage: [`model`] (keys, kernels, the field) → [`texspace`]
-//! (per-key abstract texture space `<f,h,c>`) → [`scene`] (the scene file format).
+//! (per-key abstract texture space `<f,h,c>`) → [`mesh`] (the polygonizer) → [`export`]
+//! (PLY, OBJ, glTF). [`scene`] reads the scene file format.
 //! The crate does maths only: no terminal, no files, no processes.
 #![warn(missing_docs)]
 
+pub mod export;
+pub mod mesh;
 pub mod model;
 pub mod scene;
 pub mod texspace;

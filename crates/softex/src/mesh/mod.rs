@@ -1,0 +1,49 @@
+//! Polygon meshes of soft objects: the polygonizer and the indexed mesh it produces.
+//!
+//! (The polygonizer itself lives in `polygonize.rs`; this file holds the shared [`Mesh`] type.)
+
+/// An indexed triangle mesh whose vertices carry what the paper's renderer needs: position,
+/// unit normal (from the analytic field gradient, pointing outward), `<f,h,c>`, and optionally a
+/// colour.
+///
+/// Invariants (stated by whoever builds it; the polygonizer guarantees them): every attribute
+/// vector has one entry per vertex; every index is `< positions.len()`; triangles are
+/// counter-clockwise seen from outside (the right-hand normal points outward).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    /// Vertex positions, world space.
+    pub positions: Vec<[f32; 3]>,
+    /// Unit outward normals, `−∇F/|∇F|`.
+    pub normals: Vec<[f32; 3]>,
+    /// Texture coordinates `<f,h,c>` per vertex.
+    pub fhc: Vec<[f32; 3]>,
+    /// Optional per-vertex colour (linear RGB in 0..=255 is *not* implied: sRGB-encoded bytes).
+    pub colors: Option<Vec<[u8; 3]>>,
+    /// Triangles as vertex indices, counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl Mesh {
+    /// Number of vertices.
+    #[must_use]
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Number of triangles.
+    #[must_use]
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Empty the mesh, keeping its allocations for reuse.
+    pub fn clear(&mut self) {
+        self.positions.clear();
+        self.normals.clear();
+        self.fhc.clear();
+        if let Some(c) = &mut self.colors {
+            c.clear();
+        }
+        self.triangles.clear();
+    }
+}
