@@ -79,7 +79,10 @@ impl SceneError {
                     spot.len_chars = len;
                 }
             }
-            let start = spot.start.min(src.len());
+            let mut start = spot.start.min(src.len());
+            while !src.is_char_boundary(start) {
+                start -= 1;
+            }
             let line_start = src[..start].rfind('\n').map_or(0, |i| i + 1);
             let line_end = src[start..].find('\n').map_or(src.len(), |i| start + i);
             line = src[..start].matches('\n').count() + 1;
@@ -93,7 +96,9 @@ impl SceneError {
 }
 
 fn clean_path(p: &str) -> String {
-    if p == "." || p == "?" {
+    // serde_path_to_error writes `?` for a segment it could not name (e.g. inside a syntax error).
+    let p = p.trim_end_matches(".?").trim_end_matches('?').trim_end_matches('.');
+    if p == "." {
         String::new()
     } else {
         p.to_string()
@@ -262,7 +267,8 @@ pub(crate) fn nearest<'a>(bad: &str, allowed: &[&'a str]) -> Option<&'a str> {
 pub(crate) fn json_value_start(src: &str, end: usize) -> Spot {
     let b = src.as_bytes();
     let mut i = end.min(b.len());
-    while i > 0 && (b[i - 1] as char).is_ascii_whitespace() {
+    // serde_json may have read past the separator that follows the value.
+    while i > 0 && ((b[i - 1] as char).is_ascii_whitespace() || b[i - 1] == b',') {
         i -= 1;
     }
     let stop = i;

@@ -239,33 +239,59 @@ impl<'de> Deserialize<'de> for Positive {
     }
 }
 
-impl<'de> Deserialize<'de> for Vec3 {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = <[f64; 3]>::deserialize(d)?;
+/// Reads `[x, y, z]` and checks each component inside the visitor (so JSON errors carry the
+/// array's position); `positive` also requires each to be > 0.
+struct Triple {
+    positive: bool,
+}
+
+impl<'de> Visitor<'de> for Triple {
+    type Value = DVec3;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(if self.positive {
+            "an array of three numbers > 0, [x, y, z]"
+        } else {
+            "an array of three numbers [x, y, z]"
+        })
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<DVec3, A::Error> {
+        let mut v = [0.0; 3];
+        for (i, slot) in v.iter_mut().enumerate() {
+            *slot = seq.next_element::<f64>()?.ok_or_else(|| de::Error::invalid_length(i, &self))?;
+        }
+        if seq.next_element::<de::IgnoredAny>()?.is_some() {
+            let mut n = 4;
+            while seq.next_element::<de::IgnoredAny>()?.is_some() {
+                n += 1;
+            }
+            return Err(de::Error::invalid_length(n, &self));
+        }
         for (i, c) in v.into_iter().enumerate() {
+            let axis = ["x", "y", "z"][i];
+            if self.positive && !(c.is_finite() && c > 0.0) {
+                return Err(de::Error::custom(format!(
+                    "axis {axis} is {c}; each axis scale must be a finite number > 0{ELEMENT_MARK}{i}@"
+                )));
+            }
             if !c.is_finite() {
                 return Err(de::Error::custom(format!(
-                    "{} is {c}; expected a finite number{ELEMENT_MARK}{i}@",
-                    ["x", "y", "z"][i]
+                    "{axis} is {c}; expected a finite number{ELEMENT_MARK}{i}@"
                 )));
             }
         }
-        Ok(Vec3(DVec3::from_array(v)))
+        Ok(DVec3::from_array(v))
+    }
+}
+
+impl<'de> Deserialize<'de> for Vec3 {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_seq(Triple { positive: false }).map(Vec3)
     }
 }
 
 impl<'de> Deserialize<'de> for Axes {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = <[f64; 3]>::deserialize(d)?;
-        for (i, c) in v.into_iter().enumerate() {
-            if !(c.is_finite() && c > 0.0) {
-                return Err(de::Error::custom(format!(
-                    "axis {} is {c}; each axis scale must be a finite number > 0{ELEMENT_MARK}{i}@",
-                    ["x", "y", "z"][i]
-                )));
-            }
-        }
-        Ok(Axes(DVec3::from_array(v)))
+        d.deserialize_seq(Triple { positive: true }).map(Axes)
     }
 }
 

@@ -1,0 +1,134 @@
+//! The `softex` binary: check, eval and schema, including exit codes and error output.
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+fn softex(args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_softex"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("softex runs");
+    child.stdin.take().unwrap().write_all(stdin.as_bytes()).unwrap();
+    child.wait_with_output().unwrap()
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn example(name: &str) -> String {
+    format!("{}/../../examples/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scene_file(dir: &tempfile::TempDir, name: &str, body: &str) -> String {
+    let p = dir.path().join(name);
+    std::fs::write(&p, body).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn check_prints_a_one_line_summary() {
+    let out = softex(&["check", &example("minimal.toml")], "");
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert_eq!(s.lines().count(), 1, "{s}");
+    assert!(s.contains("ok: 2 keys"), "{s}");
+    let out = softex(&["check"], "");
+    assert!(out.status.success());
+    assert!(text(&out.stdout).starts_with("<default scene>: ok"));
+}
+
+#[test]
+fn check_reports_errors_with_location_and_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = scene_file(&dir, "bad.toml", "[[key]]\nposition = [0.0, 0.8, 0.0]\nradius = -1.5\n");
+    let out = softex(&["check", &f], "");
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.starts_with(&format!("{f}:3:10: error: in `key[0].radius`: expected a number > 0")), "{e}");
+    let out = softex(&["check", "/nonexistent/scene.toml"], "");
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("cannot read the scene file"), "{}", text(&out.stderr));
+    let out = softex(&["check", dir.path().to_str().unwrap()], "");
+    assert!(text(&out.stderr).contains("is a directory"));
+    let bin = scene_file(&dir, "bin.toml", "");
+    std::fs::write(&bin, [0xff, 0xfe, 0x00]).unwrap();
+    let out = softex(&["check", &bin], "");
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("not UTF-8"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn json_scenes_are_recognised_by_extension() {
+    let out = softex(&["check", &example("kernels.json")], "");
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let dir = tempfile::tempdir().unwrap();
+    let f = scene_file(&dir, "s.JSON", "{\"key\": [{\"position\": [0, 0, 0], \"radius\": 0}]}");
+    let out = softex(&["check", &f], "");
+    assert!(text(&out.stderr).contains(":1:44: error: in `key[0].radius`"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn eval_writes_one_json_object_per_point() {
+    let out = softex(&["eval", &example("minimal.toml")], "0 0 0\n\n# comment\n0 0.8 0.75\n9 9 9\n");
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let lines: Vec<serde_json::Value> =
+        text(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 3);
+    // Both keys at distance 0.8 from the origin, H maps y and y − 1.5: h = −0.75.
+    assert!((lines[0]["fhc"][1].as_f64().unwrap() + 0.75).abs() < 1e-12);
+    assert_eq!(lines[0]["gradient"].as_array().unwrap().len(), 3);
+    // On the upper key's sphere of radius R/2 = 0.75, away from the lower key: F = magic.
+    assert!((lines[1]["field"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    assert_eq!(lines[1]["fhc"][2].as_f64().unwrap(), 0.75);
+    assert_eq!(lines[2]["field"].as_f64().unwrap(), 0.0);
+    assert!(lines[2]["fhc"].is_null());
+}
+
+#[test]
+fn eval_names_the_malformed_line() {
+    let out = softex(&["eval", &example("minimal.toml")], "0 0 0\n1 2\n3 4 5\n");
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("<stdin>:2: error: expected three numbers"), "{}", text(&out.stderr));
+    let out = softex(&["eval", &example("minimal.toml")], "0 0 zero\n");
+    assert!(text(&out.stderr).contains("<stdin>:1: error: `zero` is not a number (coordinate z)"));
+    let out = softex(&["eval", "--time", "inf"], "0 0 0\n");
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("--time must be a finite number"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn eval_matches_the_library() {
+    let points = "0.1 0.2 0.3\n-0.4 0.5 0.1\n0.0 -1.2 0.3\n";
+    let out = softex(&["eval", &example("ellipsoid-and-capsule.toml")], points);
+    assert!(out.status.success());
+    let src = std::fs::read_to_string(example("ellipsoid-and-capsule.toml")).unwrap();
+    let field = softex::scene::Scene::from_toml_str(&src, "x").unwrap().model.field();
+    for (line, p) in text(&out.stdout).lines().zip(points.lines()) {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let c: Vec<f64> = p.split(' ').map(|s| s.parse().unwrap()).collect();
+        let s = field.sample(glam::DVec3::new(c[0], c[1], c[2]));
+        assert_eq!(v["field"].as_f64().unwrap(), s.value, "JSON keeps every bit");
+        assert_eq!(v["gradient"][0].as_f64().unwrap(), s.gradient.x);
+    }
+}
+
+#[test]
+fn schema_is_json_and_describes_keys() {
+    let out = softex(&["schema"], "");
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_str(&text(&out.stdout)).unwrap();
+    assert!(v["properties"]["key"].is_object(), "{v}");
+    assert!(v.to_string().contains("radius"));
+}
+
+#[test]
+fn usage_errors_exit_non_zero() {
+    let out = softex(&["frobnicate"], "");
+    assert_eq!(out.status.code(), Some(2));
+    let out = softex(&["eval", "--time", "soon"], "");
+    assert_eq!(out.status.code(), Some(2));
+}
