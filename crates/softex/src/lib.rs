@@ -9,5 +9,7 @@
 pub mod export;
 pub mod mesh;
 pub mod model;
+pub mod render;
 pub mod scene;
 pub mod texspace;
+pub mod texture;

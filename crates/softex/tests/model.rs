@@ -274,3 +274,31 @@ fn model_validation_rejects_out_of_range_values() {
     let m = Model { magic: 0.0, ..Model::new(vec![Key::new(DVec3::ZERO, 1.0)]) };
     assert!(m.validate().unwrap_err().to_string().starts_with("magic"));
 }
+
+#[test]
+fn surface_bounds_hold_the_surface_and_are_tighter_than_the_support() {
+    let keys = vec![
+        Key::new(DVec3::ZERO, 2.0),
+        Key::new(DVec3::new(1.5, 0.0, 0.0), 1.0)
+            .with_shape(KeyShape::Segment { length: 1.0 })
+            .with_rotation(DVec3::new(0.0, 0.0, 30.0)),
+        Key::new(DVec3::new(0.0, 3.0, 0.0), 1.0).with_strength(0.3),
+    ];
+    let m = Model::new(keys);
+    let (s, b) = (m.surface_bounds(), m.bounds());
+    assert!(s.size().x < b.size().x);
+    let f = m.field();
+    // Sample the lattice: every inside point lies in the surface bounds.
+    let grid = GridSpec::spanning(b, 60);
+    let mut v = vec![0.0; grid.len()];
+    f.sample_grid(&grid, &mut v);
+    for k in 0..60 {
+        for j in 0..60 {
+            for i in 0..60 {
+                if v[i + 60 * (j + 60 * k)] > m.magic {
+                    assert!(s.contains(grid.point(i, j, k)), "{} outside {s:?}", grid.point(i, j, k));
+                }
+            }
+        }
+    }
+}

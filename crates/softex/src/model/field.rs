@@ -407,3 +407,235 @@ fn splat_row(key: &CompiledKey, grid: &GridSpec, j: usize, k: usize, span: (usiz
         }
     }
 }
+
+/// Conservative geometry of one key, for bounding the field over a region without evaluating it
+/// (see [`Field::key_reach`]): every point `p` where the key contributes satisfies
+/// `|p − center| < outer`, and its normalised distance `u = (d/R)²` satisfies
+/// `(max(0, |p − center| − half_length) / max_scale)² <= u <= (|p − center| / min_scale)²`.
+/// Since every kernel decreases with `u`, this bounds the contribution over any box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyReach {
+    /// Centre of the key (midpoint of a segment key).
+    pub center: DVec3,
+    /// Peak contribution (negative keys subtract).
+    pub strength: f64,
+    /// Fall-off function.
+    pub kernel: Kernel,
+    /// Half the segment length in world units (0 for a point key).
+    pub half_length: f64,
+    /// `R · max(axes)`.
+    pub max_scale: f64,
+    /// `R · min(axes)`.
+    pub min_scale: f64,
+    /// `half_length + max_scale`: radius of a ball holding the whole support.
+    pub outer: f64,
+    /// The support's bounding box (as in [`super::Key::support_bounds`]).
+    pub support: Aabb,
+}
+
+impl Field {
+    /// Conservative geometry of key `i` (in model order), for bounds and seeding.
+    ///
+    /// # Panics
+    /// If `i >= key_count()`.
+    #[must_use]
+    pub fn key_reach(&self, i: usize) -> KeyReach {
+        let k = &self.keys[i];
+        let half_length = k.half * k.scale.x;
+        let max_scale = k.scale.max_element();
+        KeyReach {
+            center: k.center,
+            strength: k.strength,
+            kernel: k.kernel,
+            half_length,
+            max_scale,
+            min_scale: k.scale.min_element(),
+            outer: half_length + max_scale,
+            support: k.bounds,
+        }
+    }
+
+    /// `F(p)` summed over the listed keys only.
+    ///
+    /// Bitwise equal to [`Field::value`] when `keys` is ascending and holds every key whose
+    /// support contains `p` (others contribute exactly nothing).
+    #[inline]
+    #[must_use]
+    pub fn value_with(&self, keys: &[u32], p: DVec3) -> f64 {
+        let mut sum = 0.0;
+        for &i in keys {
+            let k = &self.keys[i as usize];
+            let (u, _, _) = k.locate(p);
+            if u < 1.0 {
+                sum += k.strength * k.kernel.value_sq(u);
+            }
+        }
+        sum
+    }
+
+    /// `(F(p), ∇F(p))` summed over the listed keys only; bitwise equal to
+    /// [`Field::value_gradient`] under the conditions of [`Field::value_with`].
+    #[inline]
+    #[must_use]
+    pub fn value_gradient_with(&self, keys: &[u32], p: DVec3) -> (f64, DVec3) {
+        let mut sum = 0.0;
+        let mut grad = DVec3::ZERO;
+        for &i in keys {
+            let k = &self.keys[i as usize];
+            let (u, qc, _) = k.locate(p);
+            if u < 1.0 {
+                let (kv, ku) = k.kernel.value_deriv_sq(u);
+                sum += k.strength * kv;
+                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
+            }
+        }
+        (sum, grad)
+    }
+
+    /// [`Field::sample`] summed over the listed keys only; bitwise equal to it under the
+    /// conditions of [`Field::value_with`].
+    #[must_use]
+    pub fn sample_with(&self, keys: &[u32], p: DVec3) -> Sample {
+        let mut sum = 0.0;
+        let mut grad = DVec3::ZERO;
+        let mut weight = 0.0;
+        let mut fhc = DVec3::ZERO;
+        let mut contributors = 0u32;
+        let mut single = DVec3::ZERO;
+        let keys_mode = self.mode == TextureSpaceMode::Keys;
+        for &i in keys {
+            let k = &self.keys[i as usize];
+            let (u, qc, q) = k.locate(p);
+            if u < 1.0 {
+                let (kv, ku) = k.kernel.value_deriv_sq(u);
+                let contribution = k.strength * kv;
+                sum += contribution;
+                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
+                if keys_mode && contribution > 0.0 {
+                    let v = k.fhc(p, q);
+                    if contributors == 0 {
+                        single = v;
+                    }
+                    fhc += contribution * v;
+                    weight += contribution;
+                    contributors += 1;
+                }
+            }
+        }
+        let fhc = match self.mode {
+            TextureSpaceMode::Keys if contributors == 1 => Some(single),
+            TextureSpaceMode::Keys => (weight > 0.0).then(|| fhc / weight),
+            TextureSpaceMode::World => Some(p),
+            TextureSpaceMode::Centroid => Some(p - self.centroid),
+        };
+        Sample { value: sum, gradient: grad, fhc }
+    }
+
+    /// `F` on the block `start .. start + dims` of the lattice `grid`, summed over the listed
+    /// keys, into `out` (x fastest, `out[i + dims[0]·(j + dims[1]·k)]` is lattice point
+    /// `start + (i, j, k)`).
+    ///
+    /// Rows are splatted as in [`Field::sample_grid`], but every quantity is computed from the
+    /// *global* lattice row, never from the block's corner: a lattice point gets bitwise the same
+    /// value from every block that contains it (given ascending `keys` holding every key whose
+    /// support contains the point). That is what lets a polygonizer sample overlapping blocks
+    /// independently and still make the same inside/outside decision everywhere.
+    ///
+    /// # Panics
+    /// If `out.len()` is not the block's point count.
+    pub fn sample_lattice(
+        &self,
+        grid: &GridSpec,
+        start: [usize; 3],
+        dims: [usize; 3],
+        keys: &[u32],
+        out: &mut [f64],
+    ) {
+        let [dx, dy, dz] = dims;
+        assert_eq!(out.len(), dx * dy * dz, "one output per block point");
+        out.fill(0.0);
+        if out.is_empty() {
+            return;
+        }
+        for &ki in keys {
+            let key = &self.keys[ki as usize];
+            let Some(r) = lattice_range(grid, &key.bounds) else { continue };
+            let lo = [0, 1, 2].map(|a| r[a].0.max(start[a]));
+            let hi = [0, 1, 2].map(|a| r[a].1.min(start[a] + dims[a] - 1));
+            if (0..3).any(|a| lo[a] > hi[a]) {
+                continue;
+            }
+            for k in lo[2]..=hi[2] {
+                for j in lo[1]..=hi[1] {
+                    let base = dx * ((j - start[1]) + dy * (k - start[2]));
+                    let row = &mut out[base..base + dx];
+                    splat_row_block(key, grid, j, k, (lo[0], hi[0]), start[0], row);
+                }
+            }
+        }
+    }
+}
+
+/// [`splat_row`] into a slice holding lattice points `i0 ..` of the row: the same arithmetic on
+/// global indices, so each point's value does not depend on `i0`.
+#[inline]
+fn splat_row_block(
+    key: &CompiledKey,
+    grid: &GridSpec,
+    j: usize,
+    k: usize,
+    span: (usize, usize),
+    i0: usize,
+    row: &mut [f64],
+) {
+    let a = key.m * (grid.point(0, j, k) - key.center);
+    let b = key.m.col(0) * grid.spacing.x;
+    let s = key.strength;
+    if key.half == 0.0 {
+        let (aa, ab, bb) = (a.length_squared(), a.dot(b), b.length_squared());
+        let disc = ab * ab - bb * (aa - 1.0);
+        if disc <= 0.0 || bb <= 0.0 {
+            return;
+        }
+        let root = disc.sqrt();
+        let lo = ((-ab - root) / bb).ceil().max(span.0 as f64);
+        let hi = ((-ab + root) / bb).floor().min(span.1 as f64);
+        if lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) {
+            return;
+        }
+        let (lo, hi) = (lo as usize, hi as usize);
+        let (c0, c1) = (aa, 2.0 * ab);
+        let row = &mut row[lo - i0..=hi - i0];
+        macro_rules! splat {
+            ($k:expr) => {
+                for (n, o) in row.iter_mut().enumerate() {
+                    let t = (lo + n) as f64;
+                    let u = c0 + t * (c1 + t * bb);
+                    let v = $k(u);
+                    *o += if u < 1.0 { s * v } else { 0.0 };
+                }
+            };
+        }
+        match key.kernel {
+            Kernel::Wyvill => splat!(|u: f64| 1.0 + u * (-22.0 / 9.0 + u * (17.0 / 9.0 - u * (4.0 / 9.0)))),
+            Kernel::Soft => splat!(|u: f64| {
+                let w = 1.0 - u;
+                w * w * w
+            }),
+            Kernel::Povray => splat!(|u: f64| {
+                let w = 1.0 - u;
+                w * w
+            }),
+            other => splat!(|u: f64| other.value_sq(u)),
+        }
+    } else {
+        for i in span.0..=span.1 {
+            let q = a + b * i as f64;
+            let qx = q.x - q.x.clamp(-key.half, key.half);
+            let u = qx * qx + q.y * q.y + q.z * q.z;
+            if u < 1.0 {
+                row[i - i0] += s * key.kernel.value_sq(u);
+            }
+        }
+    }
+}

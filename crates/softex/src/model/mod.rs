@@ -10,7 +10,7 @@ mod kernel;
 mod key;
 
 pub use aabb::Aabb;
-pub use field::{Field, GridSpec, Sample};
+pub use field::{Field, GridSpec, KeyReach, Sample};
 pub use index::KeyIndex;
 pub use kernel::{Kernel, BLINN_EXPONENT};
 pub use key::{Key, KeyShape, KeyShapeName};
@@ -76,6 +76,48 @@ impl Model {
     #[must_use]
     pub fn bounds(&self) -> Aabb {
         self.keys.iter().fold(Aabb::EMPTY, |b, k| b.union(&k.support_bounds()))
+    }
+
+    /// A box that holds the surface, tighter than [`Model::bounds`]: each key strong enough to
+    /// reach `magic` alone contributes the box of its own iso-surface scaled up by 25% (merging
+    /// keys bulge a little beyond their spheres); weaker keys contribute their whole support.
+    /// Used to frame the default camera.
+    #[must_use]
+    pub fn surface_bounds(&self) -> Aabb {
+        let mut b = Aabb::EMPTY;
+        for k in &self.keys {
+            if k.strength <= 0.0 {
+                continue;
+            }
+            let support = k.support_bounds();
+            let target = self.magic / k.strength;
+            if target >= 1.0 {
+                b = b.union(&support);
+                continue;
+            }
+            // K is decreasing: bisect K(t) = magic / strength.
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if k.kernel.value(mid) > target {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let t = (hi * 1.25).min(1.0);
+            let c = support.center();
+            let half = support.size() * 0.5;
+            // The support box of a key scales with its radius, the segment's reach aside.
+            let reach = DVec3::splat(0.0)
+                .max(half - (half - k.world_from_key().col(0).abs() * k.half_length()) * (1.0 - t));
+            b = b.union(&Aabb::new(c - reach, c + reach));
+        }
+        if b.is_empty() {
+            self.bounds()
+        } else {
+            b
+        }
     }
 
     /// Strength-weighted centre of the keys with positive strength (the mean position if none).

@@ -1,0 +1,147 @@
+//! Images: linear RGB float pixels, and their sRGB encodings.
+
+use glam::Vec3;
+
+/// A linear-RGB image with coverage alpha, row-major from the top-left.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height` linear RGB pixels.
+    pub pixels: Vec<Vec3>,
+    /// Coverage per pixel, 0..1 (1 where the surface covers the pixel).
+    pub alpha: Vec<f32>,
+}
+
+impl Image {
+    /// An image filled with `color`, alpha 0.
+    #[must_use]
+    pub fn new(width: u32, height: u32, color: Vec3) -> Image {
+        let n = width as usize * height as usize;
+        Image { width, height, pixels: vec![color; n], alpha: vec![0.0; n] }
+    }
+
+    /// Pixel `(x, y)`.
+    #[must_use]
+    pub fn get(&self, x: u32, y: u32) -> Vec3 {
+        self.pixels[(x + self.width * y) as usize]
+    }
+
+    /// 8-bit sRGB, 3 bytes a pixel.
+    #[must_use]
+    pub fn to_srgb8(&self) -> Vec<u8> {
+        self.pixels
+            .iter()
+            .flat_map(|p| p.to_array().map(|c| (linear_to_srgb(c) * 255.0 + 0.5) as u8))
+            .collect()
+    }
+
+    /// 16-bit sRGB, 3 samples a pixel.
+    #[must_use]
+    pub fn to_srgb16(&self) -> Vec<u16> {
+        self.pixels
+            .iter()
+            .flat_map(|p| p.to_array().map(|c| (linear_to_srgb(c) * 65535.0 + 0.5) as u16))
+            .collect()
+    }
+}
+
+/// The sRGB transfer function (IEC 61966-2-1), clamped to 0..1.
+#[must_use]
+pub fn linear_to_srgb(c: f32) -> f32 {
+    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Inverse of [`linear_to_srgb`].
+#[must_use]
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.040_45 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trips() {
+        for i in 0..=255u8 {
+            let s = f32::from(i) / 255.0;
+            let back = linear_to_srgb(srgb_to_linear(s));
+            assert!((back - s).abs() < 1e-5, "{i}");
+        }
+        assert_eq!(linear_to_srgb(f32::NAN), 0.0);
+        assert!((linear_to_srgb(2.0) - 1.0).abs() < 1e-6);
+        assert_eq!(Image::new(1, 1, glam::Vec3::splat(7.0)).to_srgb8(), vec![255, 255, 255]);
+    }
+}
+
+/// PNG bit depth per channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PngDepth {
+    /// 8 bits per channel (default).
+    #[default]
+    Eight,
+    /// 16 bits per channel.
+    Sixteen,
+}
+
+/// Encode `img` as an sRGB PNG (RGB, or RGBA with coverage alpha when `with_alpha`).
+pub fn write_png(
+    img: &Image,
+    depth: PngDepth,
+    with_alpha: bool,
+    w: impl std::io::Write,
+) -> Result<(), png::EncodingError> {
+    let mut enc = png::Encoder::new(w, img.width, img.height);
+    enc.set_color(if with_alpha { png::ColorType::Rgba } else { png::ColorType::Rgb });
+    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    let n = img.pixels.len();
+    let mut writer;
+    match depth {
+        PngDepth::Eight => {
+            enc.set_depth(png::BitDepth::Eight);
+            writer = enc.write_header()?;
+            let rgb = img.to_srgb8();
+            if with_alpha {
+                let mut data = Vec::with_capacity(n * 4);
+                for (i, a) in img.alpha.iter().enumerate() {
+                    data.extend_from_slice(&rgb[3 * i..3 * i + 3]);
+                    data.push((a.clamp(0.0, 1.0) * 255.0 + 0.5) as u8);
+                }
+                writer.write_image_data(&data)?;
+            } else {
+                writer.write_image_data(&rgb)?;
+            }
+        }
+        PngDepth::Sixteen => {
+            enc.set_depth(png::BitDepth::Sixteen);
+            writer = enc.write_header()?;
+            let rgb = img.to_srgb16();
+            let channels = if with_alpha { 4 } else { 3 };
+            let mut data = Vec::with_capacity(n * channels * 2);
+            for i in 0..n {
+                for c in &rgb[3 * i..3 * i + 3] {
+                    data.extend_from_slice(&c.to_be_bytes());
+                }
+                if with_alpha {
+                    data.extend_from_slice(
+                        &((img.alpha[i].clamp(0.0, 1.0) * 65535.0 + 0.5) as u16).to_be_bytes(),
+                    );
+                }
+            }
+            writer.write_image_data(&data)?;
+        }
+    }
+    writer.finish()
+}

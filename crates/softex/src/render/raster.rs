@@ -1,0 +1,531 @@
+//! The rasterizer: triangles → an antialiased A-buffer of fragments (the G-buffer).
+//!
+//! Readable in one sitting, in the spirit of tinyrenderer, but exact where it matters:
+//!
+//! 1. **Project.** Vertices go world → view (`view_from_world`) → screen (pixels, y down).
+//!    Triangles crossing the near plane are clipped in view space; back faces are culled (meshes
+//!    are closed and outward-oriented).
+//! 2. **Bin.** Each triangle is listed in the 16×16-pixel tiles its screen box touches.
+//! 3. **Rasterize tiles in parallel.** Each pixel has `n × n` sub-samples on a regular grid
+//!    (`samples = n²`, default 16 = 4×4). Screen positions are snapped to 1/256 pixel and edge
+//!    functions are evaluated in exact integer arithmetic with the top-left fill rule, so triangles
+//!    sharing an edge cover every sample on it exactly once: no cracks, no double coverage.
+//!    Depth (1/z for perspective, which is affine in screen space) is resolved per sub-sample.
+//! 4. **Resolve to fragments.** For each pixel, the sub-samples won by the same triangle form one
+//!    fragment with a coverage mask (Carpenter's A-buffer, Abram's bit masks). Its attributes —
+//!    position, normal, `<f,h,c>`, colour — are interpolated perspective-correctly at the centroid
+//!    of its covered sub-samples (inside the triangle, so no extrapolation at silhouettes).
+//!
+//! The result, a [`GBuffer`], holds per pixel exactly what deferred shading needs; textures and
+//! lighting are applied afterwards, once per fragment (Perlin 1985, as the paper does).
+
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+
+use super::camera::View;
+use crate::mesh::Mesh;
+
+/// Tile edge length in pixels.
+pub const TILE: usize = 16;
+/// Sub-pixel precision of snapped screen coordinates: 1/256 pixel.
+const SUBPIXEL_BITS: u32 = 8;
+const ONE: i64 = 1 << SUBPIXEL_BITS;
+/// Triangles reaching beyond this many pixels outside the image are clipped to it in 2D first,
+/// which keeps the integer edge functions far from overflow.
+const GUARD_BAND: f64 = 8192.0;
+
+/// One visible piece of a pixel: the part of one triangle that wins some of its sub-samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fragment {
+    /// Index of the mesh triangle.
+    pub triangle: u32,
+    /// Fraction of the pixel's sub-samples this fragment covers, in (0, 1].
+    pub coverage: f32,
+    /// View depth (distance along the viewing direction).
+    pub depth: f32,
+    /// World position, interpolated.
+    pub position: Vec3,
+    /// Normal, interpolated and normalised.
+    pub normal: Vec3,
+    /// `<f,h,c>`, interpolated.
+    pub fhc: Vec3,
+    /// Vertex colour (linear RGB 0..1), interpolated, when the mesh has colours.
+    pub color: Option<Vec3>,
+}
+
+/// Per-pixel fragment lists, front to back, in raster order (the A-buffer / G-buffer).
+#[derive(Debug, Clone, Default)]
+pub struct GBuffer {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Sub-samples per pixel.
+    pub samples: u32,
+    /// `start[p]..start[p + 1]` are pixel `p`'s fragments (`p = x + width·y`).
+    start: Vec<u32>,
+    fragments: Vec<Fragment>,
+}
+
+impl GBuffer {
+    /// The fragments of pixel `(x, y)`, nearest first.
+    #[must_use]
+    pub fn pixel(&self, x: u32, y: u32) -> &[Fragment] {
+        let p = (x + self.width * y) as usize;
+        &self.fragments[self.start[p] as usize..self.start[p + 1] as usize]
+    }
+
+    /// Every fragment, in raster order.
+    #[must_use]
+    pub fn fragments(&self) -> &[Fragment] {
+        &self.fragments
+    }
+
+    /// Fraction of pixel `(x, y)` covered by the surface.
+    #[must_use]
+    pub fn coverage(&self, x: u32, y: u32) -> f32 {
+        self.pixel(x, y).iter().map(|f| f.coverage).sum::<f32>().min(1.0)
+    }
+}
+
+/// Rasterizer settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RasterOptions {
+    /// Image width in pixels (≥ 1).
+    pub width: u32,
+    /// Image height in pixels (≥ 1).
+    pub height: u32,
+    /// Sub-samples per pixel: 1, 4, 16 (default, 4×4) or 64 (8×8).
+    pub samples: u32,
+}
+
+impl Default for RasterOptions {
+    fn default() -> Self {
+        RasterOptions { width: 640, height: 480, samples: 16 }
+    }
+}
+
+/// Sub-samples per pixel the rasterizer supports.
+pub const SUPPORTED_SAMPLES: [u32; 4] = [1, 4, 16, 64];
+
+/// A vertex after projection, with its attributes (from the mesh or made by near clipping).
+#[derive(Debug, Clone, Copy)]
+struct ClipVertex {
+    /// Screen position, pixels.
+    sx: f64,
+    sy: f64,
+    /// Depth key: 1/z (perspective) or −z (orthographic); larger is nearer.
+    near: f64,
+    /// View depth.
+    z: f64,
+    position: DVec3,
+    normal: DVec3,
+    fhc: DVec3,
+    color: DVec3,
+}
+
+/// A front-facing triangle ready to rasterize: its vertices (counter-clockwise on screen with
+/// y down, i.e. positive integer area) and the mesh triangle it came from.
+#[derive(Debug, Clone, Copy)]
+struct ScreenTri {
+    v: [ClipVertex; 3],
+    /// Snapped screen positions.
+    fx: [i64; 3],
+    fy: [i64; 3],
+    source: u32,
+}
+
+/// Rasterize `mesh` as seen through `view` into a G-buffer.
+///
+/// # Panics
+/// If `opts.samples` is not one of [`SUPPORTED_SAMPLES`] or the size is zero (the caller
+/// validates user input first).
+#[must_use]
+pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
+    assert!(SUPPORTED_SAMPLES.contains(&opts.samples), "unsupported sample count {}", opts.samples);
+    assert!(opts.width > 0 && opts.height > 0, "empty image");
+    let tris = setup_triangles(mesh, view, opts);
+    let (w, h) = (opts.width as usize, opts.height as usize);
+    let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
+    // Bin triangles into tiles (CSR), in triangle order so tiles see a deterministic sequence.
+    let tile_range = |t: &ScreenTri| {
+        let min_x = t.fx.iter().min().unwrap() >> SUBPIXEL_BITS;
+        let max_x = t.fx.iter().max().unwrap() >> SUBPIXEL_BITS;
+        let min_y = t.fy.iter().min().unwrap() >> SUBPIXEL_BITS;
+        let max_y = t.fy.iter().max().unwrap() >> SUBPIXEL_BITS;
+        let cx = |v: i64| (v.clamp(0, w as i64 - 1) as usize) / TILE;
+        let cy = |v: i64| (v.clamp(0, h as i64 - 1) as usize) / TILE;
+        (cx(min_x), cx(max_x), cy(min_y), cy(max_y))
+    };
+    let mut counts = vec![0u32; tx * ty + 1];
+    for t in &tris {
+        let (x0, x1, y0, y1) = tile_range(t);
+        for j in y0..=y1 {
+            for i in x0..=x1 {
+                counts[i + tx * j] += 1;
+            }
+        }
+    }
+    let mut starts = Vec::with_capacity(tx * ty + 1);
+    let mut acc = 0u32;
+    for c in &counts[..tx * ty] {
+        starts.push(acc);
+        acc += c;
+    }
+    starts.push(acc);
+    let mut fill = starts.clone();
+    let mut bins = vec![0u32; acc as usize];
+    for (n, t) in tris.iter().enumerate() {
+        let (x0, x1, y0, y1) = tile_range(t);
+        for j in y0..=y1 {
+            for i in x0..=x1 {
+                let c = i + tx * j;
+                bins[fill[c] as usize] = n as u32;
+                fill[c] += 1;
+            }
+        }
+    }
+    let has_color = mesh.colors.is_some();
+    let tiles: Vec<Vec<(u32, Fragment)>> = (0..tx * ty)
+        .into_par_iter()
+        .map(|tile| {
+            let list = &bins[starts[tile] as usize..starts[tile + 1] as usize];
+            raster_tile(&tris, list, tile % tx, tile / tx, opts, has_color, view.ortho)
+        })
+        .collect();
+    // Assemble per-pixel lists in raster order.
+    let mut start = vec![0u32; w * h + 1];
+    for frags in &tiles {
+        for (p, _) in frags {
+            start[*p as usize + 1] += 1;
+        }
+    }
+    for p in 0..w * h {
+        start[p + 1] += start[p];
+    }
+    let mut cursor = start.clone();
+    let mut fragments = vec![
+        Fragment {
+            triangle: 0,
+            coverage: 0.0,
+            depth: 0.0,
+            position: Vec3::ZERO,
+            normal: Vec3::ZERO,
+            fhc: Vec3::ZERO,
+            color: None
+        };
+        start[w * h] as usize
+    ];
+    for frags in tiles {
+        for (p, f) in frags {
+            fragments[cursor[p as usize] as usize] = f;
+            cursor[p as usize] += 1;
+        }
+    }
+    GBuffer { width: opts.width, height: opts.height, samples: opts.samples, start, fragments }
+}
+
+/// Project, near-clip, cull and snap every triangle.
+fn setup_triangles(mesh: &Mesh, view: &View, opts: &RasterOptions) -> Vec<ScreenTri> {
+    let colors = mesh.colors.as_deref();
+    // Near plane: a tiny distance in front of the eye, relative to the mesh's extent.
+    let z_near = if view.ortho { f64::NEG_INFINITY } else { 1e-5 * view_scale(mesh, view) };
+    let vertex = |i: u32| -> ClipVertex {
+        let i = i as usize;
+        let position = DVec3::from_array(mesh.positions[i].map(f64::from));
+        let v = view.view_from_world(position);
+        let (sx, sy) = view.screen_from_view(v);
+        ClipVertex {
+            sx,
+            sy,
+            near: if view.ortho { -v.z } else { 1.0 / v.z },
+            z: v.z,
+            position,
+            normal: DVec3::from_array(mesh.normals[i].map(f64::from)),
+            fhc: DVec3::from_array(mesh.fhc[i].map(f64::from)),
+            color: colors.map_or(DVec3::ZERO, |c| DVec3::from_array(c[i].map(srgb_byte_to_linear))),
+        }
+    };
+    mesh.triangles
+        .par_iter()
+        .enumerate()
+        .fold(Vec::new, |mut out, (n, tri)| {
+            let v = tri.map(vertex);
+            let polygon: Vec<ClipVertex> =
+                if v.iter().all(|v| v.z > z_near) { v.to_vec() } else { clip_near(&v, z_near, view) };
+            let polygon = if polygon.iter().any(|v| outside_guard_band(v, opts)) {
+                clip_guard_band(&polygon, opts, view)
+            } else {
+                polygon
+            };
+            for k in 1..polygon.len().saturating_sub(1) {
+                if let Some(t) = screen_tri([polygon[0], polygon[k], polygon[k + 1]], n as u32) {
+                    out.push(t);
+                }
+            }
+            out
+        })
+        .collect::<Vec<Vec<ScreenTri>>>()
+        .concat()
+}
+
+fn view_scale(mesh: &Mesh, view: &View) -> f64 {
+    let mut far = 0.0f64;
+    for p in mesh.positions.iter().step_by((mesh.positions.len() / 64).max(1)) {
+        far = far.max((DVec3::from_array(p.map(f64::from)) - view.eye).length());
+    }
+    far.max(1e-6)
+}
+
+/// Snap, cull back faces and orient front faces to positive [`edge`] area.
+fn screen_tri(mut v: [ClipVertex; 3], source: u32) -> Option<ScreenTri> {
+    let snap = |x: f64| (x * ONE as f64).round() as i64;
+    let mut fx = v.map(|v| snap(v.sx));
+    let mut fy = v.map(|v| snap(v.sy));
+    // Seen from outside a triangle is counter-clockwise; on a y-down screen that gives a
+    // negative area in this formula. Back faces (and degenerate ones) are dropped.
+    let area = edge(fx[0], fy[0], fx[1], fy[1], fx[2], fy[2]);
+    if area >= 0 {
+        return None;
+    }
+    v.swap(1, 2);
+    fx.swap(1, 2);
+    fy.swap(1, 2);
+    Some(ScreenTri { v, fx, fy, source })
+}
+
+fn lerp_vertex(a: &ClipVertex, b: &ClipVertex, t: f64, view: &View) -> ClipVertex {
+    let position = a.position.lerp(b.position, t);
+    let v = view.view_from_world(position);
+    let (sx, sy) = view.screen_from_view(v);
+    ClipVertex {
+        sx,
+        sy,
+        near: if view.ortho { -v.z } else { 1.0 / v.z },
+        z: v.z,
+        position,
+        normal: a.normal.lerp(b.normal, t),
+        fhc: a.fhc.lerp(b.fhc, t),
+        color: a.color.lerp(b.color, t),
+    }
+}
+
+/// Sutherland–Hodgman against the plane `z = z_near` (view space), interpolating in world space.
+fn clip_near(v: &[ClipVertex], z_near: f64, view: &View) -> Vec<ClipVertex> {
+    let mut out = Vec::with_capacity(4);
+    for i in 0..v.len() {
+        let (a, b) = (&v[i], &v[(i + 1) % v.len()]);
+        let (ina, inb) = (a.z > z_near, b.z > z_near);
+        if ina {
+            out.push(*a);
+        }
+        if ina != inb {
+            out.push(lerp_vertex(a, b, (z_near - a.z) / (b.z - a.z), view));
+        }
+    }
+    out
+}
+
+fn outside_guard_band(v: &ClipVertex, opts: &RasterOptions) -> bool {
+    v.sx < -GUARD_BAND
+        || v.sy < -GUARD_BAND
+        || v.sx > f64::from(opts.width) + GUARD_BAND
+        || v.sy > f64::from(opts.height) + GUARD_BAND
+}
+
+/// Reads one screen coordinate of a vertex.
+type Coord = fn(&ClipVertex) -> f64;
+
+/// Clip a screen polygon to the guard band (only for triangles reaching far off screen; the
+/// clipped edges lie outside the image, so they cannot open visible cracks). New vertices get
+/// attributes by perspective-correct interpolation along the screen edge.
+fn clip_guard_band(v: &[ClipVertex], opts: &RasterOptions, view: &View) -> Vec<ClipVertex> {
+    let lo = -GUARD_BAND;
+    let (hx, hy) = (f64::from(opts.width) + GUARD_BAND, f64::from(opts.height) + GUARD_BAND);
+    let planes: [(Coord, f64, bool); 4] =
+        [(|v| v.sx, lo, false), (|v| v.sx, hx, true), (|v| v.sy, lo, false), (|v| v.sy, hy, true)];
+    let mut poly = v.to_vec();
+    for (coord, bound, upper) in planes {
+        let inside = |v: &ClipVertex| if upper { coord(v) <= bound } else { coord(v) >= bound };
+        let mut out = Vec::with_capacity(poly.len() + 1);
+        for i in 0..poly.len() {
+            let (a, b) = (&poly[i], &poly[(i + 1) % poly.len()]);
+            if inside(a) {
+                out.push(*a);
+            }
+            if inside(a) != inside(b) {
+                // Screen-space parameter s; the world-space parameter follows from 1/z.
+                let s = (bound - coord(a)) / (coord(b) - coord(a));
+                // 1/z is linear in screen space: t = s·(1/z_b) / ((1 − s)/z_a + s/z_b).
+                let t = if view.ortho { s } else { s * b.near / ((1.0 - s) * a.near + s * b.near) };
+                out.push(lerp_vertex(a, b, t.clamp(0.0, 1.0), view));
+            }
+        }
+        poly = out;
+        if poly.is_empty() {
+            break;
+        }
+    }
+    poly
+}
+
+#[inline]
+fn srgb_byte_to_linear(c: u8) -> f64 {
+    let c = f64::from(c) / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Edge function of edge a→b at point p (exact in i64).
+#[inline(always)]
+fn edge(ax: i64, ay: i64, bx: i64, by: i64, px: i64, py: i64) -> i64 {
+    (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+}
+
+/// Fill rule for samples exactly on an edge, as a bias subtracted from the edge function: an edge
+/// and its reverse always get opposite biases, so of two triangles sharing an edge exactly one
+/// owns the samples on it (the top-left rule, for positive-area triangles on a y-down screen).
+#[inline]
+fn top_left_bias(ax: i64, ay: i64, bx: i64, by: i64) -> i64 {
+    let (dx, dy) = (bx - ax, by - ay);
+    if dy < 0 || (dy == 0 && dx > 0) {
+        0
+    } else {
+        1
+    }
+}
+
+/// Rasterize one tile and resolve its pixels into fragments `(pixel index, fragment)`.
+fn raster_tile(
+    tris: &[ScreenTri],
+    list: &[u32],
+    tile_x: usize,
+    tile_y: usize,
+    opts: &RasterOptions,
+    has_color: bool,
+    ortho: bool,
+) -> Vec<(u32, Fragment)> {
+    let s = opts.samples as usize;
+    let n = (s as f64).sqrt() as i64;
+    let (w, h) = (opts.width as usize, opts.height as usize);
+    let (x0, y0) = (tile_x * TILE, tile_y * TILE);
+    let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+    let tw = x1 - x0;
+    let npix = tw * (y1 - y0);
+    let mut depth = vec![f32::NEG_INFINITY; npix * s];
+    let mut owner = vec![u32::MAX; npix * s];
+    // Sub-sample offsets inside a pixel, in 1/256 pixel: a regular n×n grid.
+    let offs: Vec<i64> = (0..n).map(|i| (2 * i + 1) * ONE / (2 * n)).collect();
+    for &ti in list {
+        let t = &tris[ti as usize];
+        let [ax, bx, cx] = t.fx;
+        let [ay, by, cy] = t.fy;
+        let area = edge(ax, ay, bx, by, cx, cy) as f64;
+        let bias =
+            [top_left_bias(bx, by, cx, cy), top_left_bias(cx, cy, ax, ay), top_left_bias(ax, ay, bx, by)];
+        let px0 = ((*t.fx.iter().min().unwrap() >> SUBPIXEL_BITS).max(x0 as i64)) as usize;
+        let px1 = ((*t.fx.iter().max().unwrap() >> SUBPIXEL_BITS).min(x1 as i64 - 1)).max(-1);
+        let py0 = ((*t.fy.iter().min().unwrap() >> SUBPIXEL_BITS).max(y0 as i64)) as usize;
+        let py1 = ((*t.fy.iter().max().unwrap() >> SUBPIXEL_BITS).min(y1 as i64 - 1)).max(-1);
+        if px1 < px0 as i64 || py1 < py0 as i64 {
+            continue;
+        }
+        let near = [t.v[0].near, t.v[1].near, t.v[2].near];
+        for py in py0..=py1 as usize {
+            for px in px0..=px1 as usize {
+                let pix = (px - x0) + tw * (py - y0);
+                for (j, oy) in offs.iter().enumerate() {
+                    let sy = ((py as i64) << SUBPIXEL_BITS) + oy;
+                    for (i, ox) in offs.iter().enumerate() {
+                        let sx = ((px as i64) << SUBPIXEL_BITS) + ox;
+                        let w0 = edge(bx, by, cx, cy, sx, sy) - bias[0];
+                        let w1 = edge(cx, cy, ax, ay, sx, sy) - bias[1];
+                        let w2 = edge(ax, ay, bx, by, sx, sy) - bias[2];
+                        if (w0 | w1 | w2) < 0 {
+                            continue;
+                        }
+                        let (b0, b1) = ((w0 + bias[0]) as f64 / area, (w1 + bias[1]) as f64 / area);
+                        let d = (b0 * near[0] + b1 * near[1] + (1.0 - b0 - b1) * near[2]) as f32;
+                        let k = pix * s + j * n as usize + i;
+                        if d > depth[k] {
+                            depth[k] = d;
+                            owner[k] = ti;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Resolve: group each pixel's sub-samples by owning triangle.
+    let mut out = Vec::new();
+    let mut groups: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(8); // (tri, count, sum x, sum y)
+    for py in y0..y1 {
+        for px in x0..x1 {
+            let pix = (px - x0) + tw * (py - y0);
+            groups.clear();
+            for k in 0..s {
+                let o = owner[pix * s + k];
+                if o == u32::MAX {
+                    continue;
+                }
+                let (i, j) = (k % n as usize, k / n as usize);
+                let (sx, sy) =
+                    (px as f64 + offs[i] as f64 / ONE as f64, py as f64 + offs[j] as f64 / ONE as f64);
+                match groups.iter_mut().find(|g| g.0 == o) {
+                    Some(g) => {
+                        g.1 += 1;
+                        g.2 += sx;
+                        g.3 += sy;
+                    }
+                    None => groups.push((o, 1, sx, sy)),
+                }
+            }
+            let first = out.len();
+            for &(o, count, sum_x, sum_y) in &groups {
+                let t = &tris[o as usize];
+                let (cx, cy) = (sum_x / f64::from(count), sum_y / f64::from(count));
+                out.push((
+                    (px + w * py) as u32,
+                    interpolate(t, cx, cy, count as f32 / s as f32, has_color, ortho),
+                ));
+            }
+            // Nearest first; ties broken by triangle index, so the order is deterministic.
+            out[first..]
+                .sort_by(|a, b| a.1.depth.total_cmp(&b.1.depth).then(a.1.triangle.cmp(&b.1.triangle)));
+        }
+    }
+    out
+}
+
+/// Perspective-correct attributes of triangle `t` at screen point `(x, y)`.
+fn interpolate(t: &ScreenTri, x: f64, y: f64, coverage: f32, has_color: bool, ortho: bool) -> Fragment {
+    let [a, b, c] = &t.v;
+    let area = (b.sx - a.sx) * (c.sy - a.sy) - (b.sy - a.sy) * (c.sx - a.sx);
+    let mut l0 = ((b.sx - x) * (c.sy - y) - (b.sy - y) * (c.sx - x)) / area;
+    let mut l1 = ((c.sx - x) * (a.sy - y) - (c.sy - y) * (a.sx - x)) / area;
+    // The centroid of covered samples is inside the triangle up to rounding; clamp the rest.
+    l0 = l0.clamp(0.0, 1.0);
+    l1 = l1.clamp(0.0, 1.0 - l0);
+    let l2 = 1.0 - l0 - l1;
+    // Screen-linear weights divided by depth, renormalised (orthographic: already linear).
+    let (w0, w1, w2) = if !ortho {
+        let (w0, w1, w2) = (l0 * a.near, l1 * b.near, l2 * c.near);
+        let s = w0 + w1 + w2;
+        (w0 / s, w1 / s, w2 / s)
+    } else {
+        (l0, l1, l2)
+    };
+    let mix = |p: DVec3, q: DVec3, r: DVec3| (p * w0 + q * w1 + r * w2).as_vec3();
+    Fragment {
+        triangle: t.source,
+        coverage,
+        depth: (a.z * w0 + b.z * w1 + c.z * w2) as f32,
+        position: mix(a.position, b.position, c.position),
+        normal: mix(a.normal, b.normal, c.normal).normalize_or_zero(),
+        fhc: mix(a.fhc, b.fhc, c.fhc),
+        color: has_color.then(|| mix(a.color, b.color, c.color)),
+    }
+}
