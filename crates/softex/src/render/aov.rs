@@ -112,7 +112,7 @@ mod tests {
             .unwrap();
         let layer = &image.layer_data[0];
         let get = |name: &str| -> Vec<f32> {
-            let c = layer.channel_data.list.iter().find(|c| c.name == name).unwrap();
+            let c = layer.channel_data.list.iter().find(|c| c.name == *name).unwrap();
             c.sample_data.values_as_f32().collect()
         };
         assert_eq!(get("fhc.f")[7], 7.0);
