@@ -49,8 +49,8 @@ BENCHMARKS = ROOT / "BENCHMARKS.md"
 SCENES = [(20, 0.2), (200, 0.1), (2000, 0.05)]
 RES = 256  # grid points per axis over [0, 1]^3
 N_POINTS = 1_000_000
-REPS = int(os.environ.get("FIELD_BENCH_REPS", "5"))  # Rust repetitions (median)
-NP_REPS = int(os.environ.get("FIELD_BENCH_NP_REPS", "3"))  # numpy repetitions (median)
+REPS = int(os.environ.get("FIELD_BENCH_REPS", "7"))  # Rust repetitions (median)
+NP_REPS = int(os.environ.get("FIELD_BENCH_NP_REPS", "5"))  # numpy repetitions (median)
 THREADS = [1, 2]
 TOL = 1e-9
 TARGET_RATE = 200e6  # samples/s, 2 threads, 2000-key scene
@@ -277,7 +277,34 @@ def machine_facts() -> dict:
         "rustc": cmd("rustc", "--version"),
         "python": platform.python_version(),
         "numpy": np.__version__,
+        "loadavg": Path("/proc/loadavg").read_text().split()[0] if Path("/proc/loadavg").exists() else "?",
     }
+
+
+def cpu_seconds() -> tuple[float, float]:
+    """(CPU seconds used so far by the whole machine, from /proc/stat; by this process and
+    its waited-for children, from getrusage)."""
+    import resource
+
+    try:
+        f = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
+        user, nice, system, _idle, _iowait, irq, softirq, steal = (int(x) for x in f[:8])
+        busy = (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError):
+        busy = float("nan")
+    own = sum(
+        getattr(resource.getrusage(w), f)
+        for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+        for f in ("ru_utime", "ru_stime")
+    )
+    return busy, own
+
+
+def other_cpu_seconds(start: tuple[float, float]) -> float:
+    """CPU seconds used since `start` by processes other than this one and its children
+    (a check that nothing else competed for the cores during the run)."""
+    busy, own = cpu_seconds()
+    return (busy - start[0]) - (own - start[1])
 
 
 def main() -> int:
@@ -285,6 +312,7 @@ def main() -> int:
         sys.exit(f"missing {BIN}: build it with `cargo build --release -p softex-bench`")
     OUT.mkdir(exist_ok=True)
     facts = machine_facts()
+    cpu0 = cpu_seconds()
     t_start = time.perf_counter()
     h = 1.0 / (RES - 1)
     rows, results, failures = [], [], []
@@ -367,6 +395,7 @@ def main() -> int:
         del grid
 
     total_s = time.perf_counter() - t_start
+    facts["other_cpu_s"] = other_cpu_seconds(cpu0)
     (OUT / "field-results.json").write_text(
         json.dumps({"machine": facts, "total_s": total_s, "scenes": results}, indent=2)
     )
@@ -382,6 +411,13 @@ def main() -> int:
     if failures:
         print("\nCROSS-CHECK FAILED:\n  " + "\n  ".join(failures), file=sys.stderr)
         return 1
+    busy_frac = facts["other_cpu_s"] / ((os.cpu_count() or 1) * total_s)
+    if busy_frac > 0.05:
+        print(
+            f"\nwarning: other processes used {100 * busy_frac:.0f}% of the CPU time during the run; "
+            "the figures are disturbed (rerun on a quiet machine)",
+            file=sys.stderr,
+        )
     write_benchmarks(table, facts, results, total_s)
     print(f"\nwrote {BENCHMARKS.relative_to(ROOT)} ({total_s:.0f} s)", file=sys.stderr)
     return 0
@@ -399,7 +435,7 @@ How to run each benchmark, from the repository root:
 
 | benchmark | command | takes |
 | --- | --- | --- |
-| Field evaluation | `bench/run-field.sh` | about 2–5 minutes on 2 cores |
+| Field evaluation | `bench/run-field.sh` | about 1 minute on 2 cores, after the first build |
 """
 
 
@@ -409,9 +445,10 @@ def write_benchmarks(table, facts, results, total_s):
     for r in results:
         c = r["check"]
         notes.append(
-            f"{r['keys']} keys: max |numpy − softex| = {c['grid_max_abs_diff']:.1e} (grid), "
+            f"  - {r['keys']} keys: max |numpy − softex| = {c['grid_max_abs_diff']:.1e} (grid), "
             f"{c['points_max_abs_diff']:.1e} (points); mean |F − 0.5| at the points = "
-            f"{c['points_mean_abs_f_minus_magic']:.3f}"
+            f"{c['points_mean_abs_f_minus_magic']:.3f}; keys offered by the index per point = "
+            f"{r['softex']['1']['mean_candidates_per_point']:.1f}"
         )
     r2000 = by_keys.get(TARGET_KEYS)
     bf = r2000["softex"]["2"] if r2000 else None
@@ -425,19 +462,27 @@ def write_benchmarks(table, facts, results, total_s):
 - Workloads: the dense 256³ lattice over the unit cube (origin 0, spacing 1/255;
   `Field::sample_grid`), and 1 M near-surface points (lattice edges crossing F = 0.5 drawn at
   random, the interpolated crossing jittered by ±h/2; `Field::values`).
-- softex runs in a rayon pool of 1 or 2 threads; brute force is `Field::value_brute_force` per
-  point in the 2-thread pool, on a subsample (every 5th lattice point along each axis, 52³; the
-  first 100 k points). numpy (float64, single-threaded, same process tree) splats each key over
-  its bounding box of the lattice, and for points bins them into cells with `argsort` and
-  evaluates each key only against the points in the cells its support box overlaps.
+- softex runs in a rayon pool of 1 or 2 threads (`ThreadPoolBuilder::num_threads`,
+  `install`); brute force is `Field::value_brute_force` per point in the 2-thread pool, on a
+  subsample (every 5th lattice point along each axis, 52³; the first 100 k points).
+- numpy (float64, single-threaded, in the driver's process; the Rust binary is its child):
+  the grid splats each key over its bounding box of lattice points with separable squared
+  distances (keys visited in z-sorted order for locality; output buffer reused, as on the Rust
+  side); the points are binned into x-columns and sorted by (column, x) with `argsort`, and
+  each key is evaluated only against the points in the exact x-interval of its ball over each
+  column it crosses (`searchsorted`, gather, scatter-add). Binning and sorting are timed.
 - Figures: samples/s from the median of {REPS} runs (Rust) / {NP_REPS} runs (numpy), each
   after a warm-up. Target (issue): ≥ 200 M samples/s with 2 threads on the 2000-key scene and
   ≥ 20× numpy; it is stated for that scene only (n/a elsewhere).
 - Cross-checks (the script fails if any is broken): numpy and softex agree to ≤ 1e-9 on every
   grid value and every point; 1 and 2 threads give identical checksums; brute force agrees
-  with the indexed paths on its subsample. {"; ".join(notes)}.
+  with the indexed paths on its subsample.
+{chr(10).join(notes)}
 - Machine: {facts['cpu']}, `nproc` = {facts['nproc']}; {facts['rustc']}; Python
-  {facts['python']}, numpy {facts['numpy']}. Run on {facts['date']}, {total_s:.0f} s in all.
+  {facts['python']}, numpy {facts['numpy']}. Run on {facts['date']}, {total_s:.0f} s in all;
+  1-minute load average {facts['loadavg']} at the start, and other processes used
+  {facts['other_cpu_s']:.1f} CPU-s of the {(os.cpu_count() or 1) * total_s:.0f} available during the run. The machine is
+  a shared 2-vCPU VM: repeated runs vary by about ±20 % (memory bandwidth especially).
 
 {table}
 """

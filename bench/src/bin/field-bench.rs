@@ -9,7 +9,8 @@
 //! Medians are reported.
 //!
 //! Prints one JSON object: timings, samples/s and checksums (sums in index order, so they are
-//! identical for every thread count; brute-force vs indexed maximum differences).
+//! identical for every thread count; brute-force vs indexed maximum differences), and the mean
+//! number of keys the index offers per point.
 
 use std::fs;
 use std::io::{BufWriter, Write};
@@ -178,6 +179,8 @@ fn main() -> Result<()> {
         (grid_t, pts_t, brute_grid_t, brute_pts_t)
     });
 
+    // Index efficiency: keys tested per point (untimed).
+    let candidates: usize = points.iter().map(|p| field.index().candidates(*p).len()).sum();
     let grid_at_brute: Vec<f64> = brute_lattice_index.iter().map(|&i| grid_out[i]).collect();
     let checksums = json!({
         "grid_sum": grid_out.iter().sum::<f64>(),
@@ -200,6 +203,7 @@ fn main() -> Result<()> {
         "reps": args.reps,
         "warmup": args.warmup,
         "field_compile_s": compile_s,
+        "mean_candidates_per_point": candidates as f64 / points.len().max(1) as f64,
         "grid": report(grid.len(), &grid_t),
         "points": report(points.len(), &pts_t),
         "brute_grid": report(brute_lattice.len(), &brute_grid_t),

@@ -3,7 +3,10 @@
 //! A thin layer over the `softex` library: argument parsing, files, standard streams and exit
 //! codes live here; all the maths lives in the library.
 
+mod atomic;
 mod eval;
+mod mesh;
+mod render;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -37,6 +40,18 @@ enum Command {
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         time: f64,
     },
+    /// Polygonize the scene and write the mesh (PLY, OBJ or GLB, by the output's extension).
+    ///
+    /// Prints a one-line summary (format, vertices, triangles, components, seconds) to standard
+    /// error, plus a warning there when the mesh is empty (the file is still written). The output
+    /// appears only when complete: after an error or Ctrl-C no partial file is left.
+    Mesh(mesh::MeshArgs),
+    /// Render a still image: the paper's pipeline (polygonize, A-buffer, deferred texturing and
+    /// shading) to an 8- or 16-bit sRGB PNG, optionally with an OpenEXR of the A-buffer (--aov).
+    ///
+    /// A progress line shows on a terminal; the summary goes to standard error. Outputs appear
+    /// only when complete.
+    Render(render::RenderArgs),
     /// Print the JSON Schema of scene files (for editors and validators).
     Schema,
 }
@@ -66,6 +81,8 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let (_, scene) = load_scene(scene.as_deref())?;
             eval::run(&scene)
         }
+        Command::Mesh(args) => mesh::run(args),
+        Command::Render(args) => render::run(args),
         Command::Schema => {
             let schema = softex::scene::json_schema();
             println!("{}", serde_json::to_string_pretty(&schema).expect("schema serialises"));

@@ -73,7 +73,7 @@ fn the_shipped_example_files_are_valid() {
         }
     }
     assert!(n >= 5, "found only {n} examples");
-    Scene::default_scene();
+    let _ = Scene::default_scene();
     assert!(DEFAULT_SCENE_TOML.contains("[[key]]"));
 }
 
@@ -83,7 +83,10 @@ fn json_and_toml_describe_the_same_scene() {
         {"position": [0, 0.8, 0], "radius": 1.5, "fhc": ["x", "y", "z"]},
         {"position": [0, -0.8, 0], "radius": 1.5, "strength": 1, "rotation": [0, 0, 0],
          "axes": [1, 1, 1], "fhc": ["x", "y - 1.5", "z"]}]}"#;
-    assert_eq!(Scene::from_json_str(json, "j").unwrap(), Scene::from_toml_str(MINIMAL, "t").unwrap());
+    assert_eq!(
+        Scene::from_json_str(json, "j").unwrap().model,
+        Scene::from_toml_str(MINIMAL, "t").unwrap().model
+    );
 }
 
 #[test]

@@ -1,6 +1,17 @@
 //! Polygon meshes of soft objects: the polygonizer and the indexed mesh it produces.
 //!
-//! (The polygonizer itself lives in `polygonize.rs`; this file holds the shared [`Mesh`] type.)
+//! [`polygonize()`] (in `polygonize.rs`, algorithm and guarantees in its docs) turns a
+//! [`Field`](crate::model::Field) into a closed, oriented, 2-manifold [`Mesh`] whose vertices lie
+//! on `F = magic` and carry analytic normals and `<f,h,c>`; [`topology`] checks such meshes.
+
+mod polygonize;
+mod tables;
+pub mod topology;
+
+pub use polygonize::{
+    polygonize, try_polygonize, ColorFn, PolygonizeError, PolygonizeOptions, PolygonizeStats,
+};
+pub use topology::MeshTopology;
 
 /// An indexed triangle mesh whose vertices carry what the paper's renderer needs: position,
 /// unit normal (from the analytic field gradient, pointing outward), `<f,h,c>`, and optionally a

@@ -559,47 +559,139 @@ impl Field {
         }
         for &ki in keys {
             let key = &self.keys[ki as usize];
-            let Some(r) = lattice_range(grid, &key.bounds) else { continue };
+            let Some(r) = lattice_range_fast(grid, &key.bounds) else { continue };
             let lo = [0, 1, 2].map(|a| r[a].0.max(start[a]));
             let hi = [0, 1, 2].map(|a| r[a].1.min(start[a] + dims[a] - 1));
             if (0..3).any(|a| lo[a] > hi[a]) {
                 continue;
             }
+            // Rows (j, k) meeting the ball of radius `outer` around the centre: a conservative
+            // cull (every point with u < 1 is strictly inside that ball), computed from global
+            // indices like everything else.
+            let rows = RowSetup::new(key, grid);
+            let outer = (key.half * key.scale.x + key.scale.max_element()) * (1.0 + 1e-9);
+            let outer2 = outer * outer;
             for k in lo[2]..=hi[2] {
-                for j in lo[1]..=hi[1] {
+                let dz = grid.origin.z + k as f64 * grid.spacing.z - key.center.z;
+                let w2 = outer2 - dz * dz;
+                if w2 <= 0.0 {
+                    continue;
+                }
+                let w = w2.sqrt() + 1e-9 * grid.spacing.y;
+                let jy = (key.center.y - grid.origin.y) / grid.spacing.y;
+                let wj = w / grid.spacing.y;
+                let j0 = ceil_fast(jy - wj).max(lo[1] as f64);
+                let j1 = floor_fast(jy + wj).min(hi[1] as f64);
+                if !(j0 <= j1) {
+                    continue;
+                }
+                for j in j0 as usize..=j1 as usize {
                     let base = dx * ((j - start[1]) + dy * (k - start[2]));
                     let row = &mut out[base..base + dx];
-                    splat_row_block(key, grid, j, k, (lo[0], hi[0]), start[0], row);
+                    splat_row_block(key, &rows, j, k, (lo[0], hi[0]), start[0], row);
                 }
             }
         }
     }
 }
 
-/// [`splat_row`] into a slice holding lattice points `i0 ..` of the row: the same arithmetic on
-/// global indices, so each point's value does not depend on `i0`.
+/// `x.floor()` without a libm call (exact; falls back to `floor` for huge or NaN `x`).
+#[inline(always)]
+fn floor_fast(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        let t = x as i64 as f64;
+        if t > x {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x.floor()
+    }
+}
+
+/// `x.ceil()` without a libm call (exact; falls back to `ceil` for huge or NaN `x`).
+#[inline(always)]
+fn ceil_fast(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        let t = x as i64 as f64;
+        if t < x {
+            t + 1.0
+        } else {
+            t
+        }
+    } else {
+        x.ceil()
+    }
+}
+
+/// [`lattice_range`] with inline rounding.
+#[inline]
+fn lattice_range_fast(grid: &GridSpec, b: &Aabb) -> Option<[(usize, usize); 3]> {
+    let mut out = [(0, 0); 3];
+    for (a, o) in out.iter_mut().enumerate() {
+        let n = grid.dims[a];
+        let lo = ceil_fast((b.min[a] - grid.origin[a]) / grid.spacing[a]);
+        let hi = floor_fast((b.max[a] - grid.origin[a]) / grid.spacing[a]);
+        if n == 0 || lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) || hi < 0.0 || lo > (n - 1) as f64 {
+            return None;
+        }
+        *o = (lo.max(0.0) as usize, (hi as usize).min(n - 1));
+    }
+    Some(out)
+}
+
+/// Per-key constants of the rows of a lattice: row `(j, k)` has `q(i) = a + i·b` with
+/// `a = a0 + j·aj + k·ak`, a function of the global indices only.
+struct RowSetup {
+    a0: DVec3,
+    aj: DVec3,
+    ak: DVec3,
+    b: DVec3,
+    bb: f64,
+    inv_bb: f64,
+}
+
+impl RowSetup {
+    fn new(key: &CompiledKey, grid: &GridSpec) -> RowSetup {
+        let b = key.m.col(0) * grid.spacing.x;
+        let bb = b.length_squared();
+        RowSetup {
+            a0: key.m * (grid.origin - key.center),
+            aj: key.m.col(1) * grid.spacing.y,
+            ak: key.m.col(2) * grid.spacing.z,
+            b,
+            bb,
+            inv_bb: 1.0 / bb,
+        }
+    }
+}
+
+/// Add one key's contribution to the points `span` of lattice row `(j, k)`, into a slice holding
+/// points `i0 ..` of the row. Every quantity comes from the global indices, so each point's value
+/// does not depend on `i0` or on the block.
 #[inline]
 fn splat_row_block(
     key: &CompiledKey,
-    grid: &GridSpec,
+    rs: &RowSetup,
     j: usize,
     k: usize,
     span: (usize, usize),
     i0: usize,
     row: &mut [f64],
 ) {
-    let a = key.m * (grid.point(0, j, k) - key.center);
-    let b = key.m.col(0) * grid.spacing.x;
+    let a = rs.a0 + rs.aj * j as f64 + rs.ak * k as f64;
+    let b = rs.b;
     let s = key.strength;
     if key.half == 0.0 {
-        let (aa, ab, bb) = (a.length_squared(), a.dot(b), b.length_squared());
+        let (aa, ab, bb) = (a.length_squared(), a.dot(b), rs.bb);
         let disc = ab * ab - bb * (aa - 1.0);
         if disc <= 0.0 || bb <= 0.0 {
             return;
         }
         let root = disc.sqrt();
-        let lo = ((-ab - root) / bb).ceil().max(span.0 as f64);
-        let hi = ((-ab + root) / bb).floor().min(span.1 as f64);
+        let lo = ceil_fast((-ab - root) * rs.inv_bb).max(span.0 as f64);
+        let hi = floor_fast((-ab + root) * rs.inv_bb).min(span.1 as f64);
         if lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) {
             return;
         }
@@ -635,6 +727,99 @@ fn splat_row_block(
             let u = qx * qx + q.y * q.y + q.z * q.z;
             if u < 1.0 {
                 row[i - i0] += s * key.kernel.value_sq(u);
+            }
+        }
+    }
+}
+
+/// One key's share of a [`SegmentField`]: `q(t) = q0 + t·dq` in the key's normalised frame.
+#[derive(Debug, Clone, Copy)]
+struct SegmentTerm {
+    q0: DVec3,
+    dq: DVec3,
+    half: f64,
+    strength: f64,
+    kernel: Kernel,
+}
+
+/// The field restricted to a segment `p0 + t·d`, `t ∈ [0, 1]`, built by
+/// [`Field::restrict_to_segment`]: cheap repeated evaluation of `F` and `dF/dt` along it (no
+/// matrix products), for root finding on lattice edges.
+///
+/// Values agree with [`Field::value`] at `p0 + t·d` to rounding (about 1e-15 relative).
+#[derive(Debug, Clone, Default)]
+pub struct SegmentField {
+    terms: Vec<SegmentTerm>,
+    keys: Vec<u32>,
+}
+
+impl SegmentField {
+    /// `(F, dF/dt)` at `p0 + t·d`.
+    #[inline]
+    #[must_use]
+    pub fn value_slope(&self, t: f64) -> (f64, f64) {
+        let (mut v, mut slope) = (0.0, 0.0);
+        for term in &self.terms {
+            let q = term.q0 + t * term.dq;
+            let qx = q.x - q.x.clamp(-term.half, term.half);
+            let u = qx * qx + q.y * q.y + q.z * q.z;
+            if u < 1.0 {
+                let (k, ku) = term.kernel.value_deriv_sq(u);
+                let du = 2.0 * (qx * term.dq.x + q.y * term.dq.y + q.z * term.dq.z);
+                v += term.strength * k;
+                slope += term.strength * ku * du;
+            }
+        }
+        (v, slope)
+    }
+
+    /// The keys kept, ascending: every listed key whose support comes near the segment (closer
+    /// than `f32` rounding of a point on it). [`Field::sample_with`] over them is therefore
+    /// bitwise [`Field::sample`] at any point of the segment, and at such a point rounded to
+    /// `f32`.
+    #[must_use]
+    pub fn keys(&self) -> &[u32] {
+        &self.keys
+    }
+}
+
+impl Field {
+    /// Restrict the field to the segment from `p0` to `p0 + d`, over the listed keys
+    /// (ascending; those whose support misses the segment are dropped), into `out`.
+    pub fn restrict_to_segment(&self, keys: &[u32], p0: DVec3, d: DVec3, out: &mut SegmentField) {
+        out.terms.clear();
+        out.keys.clear();
+        let p1 = p0 + d;
+        // Largest offset of an f32-rounded point of the segment from it, in world units.
+        let far = p0.abs().max(p1.abs()).max_element() as f32;
+        let slack = 2.0 * f64::from(far.next_up() - far) + 1e-300;
+        for &i in keys {
+            let k = &self.keys[i as usize];
+            let q0 = k.m * (p0 - k.center);
+            let dq = k.m * d;
+            let near = if k.half == 0.0 {
+                // min over t in [0, 1] of u(t) = A + 2Bt + Ct², against 1 + margin.
+                let (a, b, c) = (q0.length_squared(), q0.dot(dq), dq.length_squared());
+                let u_min_below = |level: f64| -> bool {
+                    a < level
+                        || a + 2.0 * b + c < level
+                        || (b < 0.0 && -b < c && (a - level) * c < b * b)
+                };
+                u_min_below(1.0) || {
+                    // Within rounding of the support: allow the f32 rounding of a point.
+                    let dqs = slack / k.scale.min_element();
+                    u_min_below(1.0 + 2.0 * dqs + dqs * dqs + 1e-12)
+                }
+            } else {
+                // Segment keys: the bounding ball against the world segment.
+                let c = d.length_squared();
+                let t = if c > 0.0 { ((k.center - p0).dot(d) / c).clamp(0.0, 1.0) } else { 0.0 };
+                let outer = k.half * k.scale.x + k.scale.max_element();
+                (p0 + t * d - k.center).length() < outer * (1.0 + 1e-9) + 2.0 * slack
+            };
+            if near {
+                out.terms.push(SegmentTerm { q0, dq, half: k.half, strength: k.strength, kernel: k.kernel });
+                out.keys.push(i);
             }
         }
     }

@@ -10,7 +10,7 @@ mod kernel;
 mod key;
 
 pub use aabb::Aabb;
-pub use field::{Field, GridSpec, KeyReach, Sample};
+pub use field::{Field, GridSpec, KeyReach, Sample, SegmentField};
 pub use index::KeyIndex;
 pub use kernel::{Kernel, BLINN_EXPONENT};
 pub use key::{Key, KeyShape, KeyShapeName};

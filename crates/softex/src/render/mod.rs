@@ -9,7 +9,9 @@ pub mod aov;
 pub mod camera;
 pub mod image;
 pub mod light;
+pub mod pipeline;
 pub mod raster;
+pub mod surface;
 
 pub use camera::{Camera, Projection, View};
 pub use image::Image;

@@ -8,8 +8,12 @@ use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
 
+use std::collections::BTreeMap;
+
+use super::view::{CameraSpec, LightSpec, RenderSpec, SurfaceSpec};
 use crate::model::{Kernel, Key, KeyShape, KeyShapeName, DEFAULT_MAGIC};
 use crate::texspace::{Expr, FhcMap, TextureSpaceMode};
+use crate::texture::{Color, TextureDef, TextureRef};
 
 /// Constants an `fhc` expression may use besides the built-ins: the key's own radius.
 pub(crate) const KEY_CONSTANTS: [&str; 1] = ["R"];
@@ -32,6 +36,27 @@ pub struct SceneFile {
     /// The keys (`[[key]]` tables in TOML, an array `"key"` in JSON). At least one.
     #[serde(rename = "key")]
     pub keys: Keys,
+    /// The camera; default: one that frames every key's surface.
+    #[serde(default)]
+    pub camera: Option<CameraSpec>,
+    /// Lights (`[[light]]`); default: a warm key light and a cool fill light.
+    #[serde(default, rename = "light")]
+    pub lights: Option<Vec<LightSpec>>,
+    /// Ambient light colour. Default `[0.12, 0.12, 0.12]`.
+    #[serde(default)]
+    pub ambient: Option<Color>,
+    /// Background colour. Default `"#1d2330"`.
+    #[serde(default)]
+    pub background: Option<Color>,
+    /// Named solid textures of `<f,h,c>` (see docs/textures.md).
+    #[serde(default)]
+    pub textures: BTreeMap<String, TextureDef>,
+    /// The surface's colour texture, bumps, finish and blend mode.
+    #[serde(default)]
+    pub surface: SurfaceSpec,
+    /// Render settings (overridden by command-line flags).
+    #[serde(default)]
+    pub render: RenderSpec,
 }
 
 fn default_magic() -> Positive {
@@ -73,6 +98,9 @@ struct KeySpec {
     /// key's abstract texture coordinates. Default `["x", "y", "z"]`.
     #[serde(default)]
     fhc: FhcSrc,
+    /// This key's own colour texture, for `[surface] blend = "colours"`. Default: the surface's.
+    #[serde(default)]
+    texture: Option<TextureRef>,
 }
 
 fn one() -> Finite {
@@ -90,6 +118,8 @@ pub struct KeyDef {
     pub key: Key,
     /// The key's own kernel, if it named one.
     pub kernel: Option<Kernel>,
+    /// The key's own colour texture, if it named one.
+    pub texture: Option<TextureRef>,
 }
 
 impl<'de> Deserialize<'de> for KeyDef {
@@ -122,6 +152,7 @@ impl<'de> Deserialize<'de> for KeyDef {
                 fhc,
             },
             kernel: s.kernel,
+            texture: s.texture,
         })
     }
 }

@@ -7,11 +7,19 @@
 
 mod error;
 mod file;
+mod locate;
+mod view;
 
 pub use error::SceneError;
 pub use file::SceneFile;
+pub use view::{BumpSpec, CameraSpec, LightSpec, RenderSpec, SurfaceSpec};
+
+use glam::Vec3;
 
 use crate::model::Model;
+use crate::render::surface::{Bump, Surface};
+use crate::render::{Camera, Finish, Lighting, SUPPORTED_SAMPLES};
+use crate::texture::{Color, TextureDef, TextureError, TextureLibrary, TextureRef};
 use error::{json_value_start, Spot};
 
 /// Which syntax a scene is written in.
@@ -36,11 +44,49 @@ impl Format {
 }
 
 /// A validated scene.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Scene {
     /// The soft object.
     pub model: Model,
+    /// The scene's camera; `None` means "frame the surface" ([`Scene::camera_for`]).
+    pub camera: Option<Camera>,
+    /// Lights and ambient term.
+    pub lighting: Lighting,
+    /// Background colour, linear RGB.
+    pub background: Vec3,
+    /// Textures, bumps, finish.
+    pub surface: Surface,
+    /// Render settings from the scene file.
+    pub render: RenderSettings,
 }
+
+/// Render settings a scene may give (`[render]`); command-line flags override them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderSettings {
+    /// Image width, pixels. Default 640.
+    pub width: u32,
+    /// Image height, pixels. Default 480.
+    pub height: u32,
+    /// Sub-samples per pixel. Default 16.
+    pub samples: u32,
+    /// Polygonizer cell size; `None`: the polygonizer's default.
+    pub cell: Option<f64>,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings { width: 640, height: 480, samples: 16, cell: None }
+    }
+}
+
+/// Largest image side accepted.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+/// Default background colour (sRGB `#1d2330`, a dark blue-grey).
+pub const DEFAULT_BACKGROUND: &str = "#1d2330";
+
+/// Default surface colour (sRGB `#d9c7ab`, a warm light grey).
+pub const DEFAULT_SURFACE_COLOR: &str = "#d9c7ab";
 
 /// The built-in default scene: two droplets about to merge, sliced texture (the paper's Figure 3).
 pub const DEFAULT_SCENE_TOML: &str = include_str!("default.toml");
@@ -55,7 +101,11 @@ impl Scene {
             Format::Toml => parse_toml(src, origin)?,
             Format::Json => parse_json(src, origin)?,
         };
-        Ok(Scene::from_file(file))
+        // Errors found after reading are located by their field path.
+        let at = |path: &str, message: String| {
+            SceneError::at(origin, src, path.to_string(), &message, locate::locate(src, format, path))
+        };
+        Scene::from_file(file, &at)
     }
 
     /// Parse TOML.
@@ -74,19 +124,77 @@ impl Scene {
         Scene::from_toml_str(DEFAULT_SCENE_TOML, DEFAULT_SCENE_NAME).expect("the default scene is valid")
     }
 
-    fn from_file(file: SceneFile) -> Scene {
+    fn from_file(file: SceneFile, at: &dyn Fn(&str, String) -> SceneError) -> Result<Scene, SceneError> {
         let kernel = file.kernel;
-        let keys = file
-            .keys
-            .0
-            .into_iter()
-            .map(|d| {
-                let mut k = d.key;
-                k.kernel = d.kernel.unwrap_or(kernel);
-                k
-            })
-            .collect();
-        Scene { model: Model { keys, magic: file.magic.0, texture_space: file.texture_space } }
+        let mut keys = Vec::with_capacity(file.keys.0.len());
+        let mut key_textures = Vec::with_capacity(file.keys.0.len());
+        for d in file.keys.0 {
+            let mut k = d.key;
+            k.kernel = d.kernel.unwrap_or(kernel);
+            keys.push(k);
+            key_textures.push(d.texture);
+        }
+        let camera = match &file.camera {
+            Some(c) => Some(c.to_camera().map_err(|m| at("camera", m))?),
+            None => None,
+        };
+        let lights = match &file.lights {
+            Some(ls) => Some(
+                ls.iter()
+                    .enumerate()
+                    .map(|(i, l)| l.to_light().map_err(|m| at(&format!("light[{i}]"), m)))
+                    .collect::<Result<Vec<_>, _>>()?,
+            ),
+            None => None,
+        };
+        let lighting = view::lighting(lights.as_deref(), file.ambient);
+        let background = file
+            .background
+            .unwrap_or_else(|| Color::from_hex(DEFAULT_BACKGROUND).expect("valid"))
+            .to_dvec3()
+            .as_vec3();
+        let surface = compile_surface(&file.textures, &file.surface, &key_textures, at)?;
+        let r = &file.render;
+        let mut render = RenderSettings::default();
+        for (name, v, slot) in
+            [("width", r.width, &mut render.width), ("height", r.height, &mut render.height)]
+        {
+            if let Some(v) = v {
+                if v == 0 || v > MAX_IMAGE_SIDE {
+                    return Err(at(
+                        &format!("render.{name}"),
+                        format!("expected 1 to {MAX_IMAGE_SIDE} pixels, found {v}"),
+                    ));
+                }
+                *slot = v;
+            }
+        }
+        if let Some(n) = r.samples {
+            if !SUPPORTED_SAMPLES.contains(&n) {
+                return Err(at(
+                    "render.samples",
+                    format!("expected one of 1, 4, 16, 64 sub-samples per pixel, found {n}"),
+                ));
+            }
+            render.samples = n;
+        }
+        render.cell = r.cell.map(|c| c.0);
+        Ok(Scene {
+            model: Model { keys, magic: file.magic.0, texture_space: file.texture_space },
+            camera,
+            lighting,
+            background,
+            surface,
+            render,
+        })
+    }
+
+    /// The scene's camera, or one framing the surface for an image of `width / height`.
+    #[must_use]
+    pub fn camera_for(&self, width: u32, height: u32) -> Camera {
+        self.camera.unwrap_or_else(|| {
+            Camera::framing(&self.model.surface_bounds(), f64::from(width) / f64::from(height.max(1)))
+        })
     }
 
     /// One line describing the scene, e.g. `2 keys (2 point), magic 0.5, texture space keys`.
@@ -165,4 +273,75 @@ fn parse_json(src: &str, origin: &str) -> Result<SceneFile, SceneError> {
 pub fn json_schema() -> serde_json::Value {
     let schema = schemars::schema_for!(SceneFile);
     serde_json::to_value(schema).expect("schema serialises")
+}
+
+/// Compile `[textures]` and `[surface]` into a [`Surface`].
+fn compile_surface(
+    defs: &std::collections::BTreeMap<String, TextureDef>,
+    spec: &SurfaceSpec,
+    key_textures: &[Option<TextureRef>],
+    at: &dyn Fn(&str, String) -> SceneError,
+) -> Result<Surface, SceneError> {
+    let texture_error = |prefix: &str, e: TextureError| at(&format!("{prefix}{}", e.path), e.message);
+    let mut lib = TextureLibrary::compile(defs).map_err(|e| texture_error("textures.", e))?;
+    let default_color = TextureRef::inline(
+        toml::from_str::<TextureDef>(&format!("type = \"solid\"\ncolor = \"{DEFAULT_SURFACE_COLOR}\""))
+            .expect("the default surface colour is a valid node"),
+    );
+    let color_ref = spec.color.as_ref().unwrap_or(&default_color);
+    let color = lib.compile_inline(color_ref, "surface.color").map_err(|e| texture_error("", e))?;
+    let mut key_colors = Vec::with_capacity(key_textures.len());
+    for (i, t) in key_textures.iter().enumerate() {
+        key_colors.push(match t {
+            Some(t) => {
+                if spec.blend != crate::render::surface::BlendMode::Colours {
+                    return Err(at(
+                        &format!("key[{i}].texture"),
+                        "per-key textures need `[surface] blend = \"colours\"`: with the default \
+                         `\"coordinates\"` blend, the surface texture is looked up once at the blended <f,h,c>"
+                            .into(),
+                    ));
+                }
+                lib.compile_inline(t, &format!("key[{i}].texture")).map_err(|e| texture_error("", e))?
+            }
+            None => color,
+        });
+    }
+    let bump = match &spec.bump {
+        None => Bump::None,
+        Some(b) => match (&b.texture, &b.alpha, &b.beta) {
+            (Some(t), None, None) => Bump::Height {
+                texture: lib.compile_inline(t, "surface.bump.texture").map_err(|e| texture_error("", e))?,
+                strength: b.strength.0,
+            },
+            (None, Some(a), Some(bb)) => Bump::Angles {
+                alpha: lib.compile_inline(a, "surface.bump.alpha").map_err(|e| texture_error("", e))?,
+                beta: lib.compile_inline(bb, "surface.bump.beta").map_err(|e| texture_error("", e))?,
+                strength: b.strength.0,
+            },
+            _ => {
+                return Err(at(
+                    "surface.bump",
+                    "a bump needs either `texture` (a height texture, Blinn bumps) or both `alpha` and \
+                     `beta` (the paper's angles), not a mix"
+                        .into(),
+                ))
+            }
+        },
+    };
+    let d = Finish::default();
+    let finish = Finish {
+        diffuse: spec.diffuse.map_or(d.diffuse, |v| v.0 as f32),
+        specular: spec.specular.map_or(d.specular, |v| v.0 as f32),
+        shininess: spec.shininess.map_or(d.shininess, |v| v.0 as f32),
+    };
+    Ok(Surface {
+        textures: lib,
+        color,
+        key_colors,
+        bump,
+        finish,
+        blend: spec.blend,
+        texture_at: spec.texture_at,
+    })
 }

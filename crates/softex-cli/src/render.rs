@@ -1,0 +1,170 @@
+//! `softex render`: a still image of a scene (PNG, with an optional OpenEXR of the A-buffer).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use softex::render::aov::{write_exr, AovPlanes};
+use softex::render::image::{write_png, PngDepth};
+use softex::render::pipeline::{render_raster, RenderError, RenderOptions, Stage};
+
+use crate::atomic::{self, AtomicFile};
+
+/// The arguments of `softex render`.
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// Scene file (.toml, or .json); the built-in default scene (two droplets merging, the
+    /// paper's Figure 3) when omitted.
+    pub scene: Option<PathBuf>,
+    /// Output PNG file.
+    #[arg(short, long, value_name = "OUT.png", default_value = "softex.png")]
+    pub output: PathBuf,
+    /// Image size, e.g. 1920x1080 (default: the scene's `[render]`, else 640x480).
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Scene time in seconds (scenes without animation are the same at every time).
+    #[arg(long, value_name = "T", default_value_t = 0.0, value_parser = parse_time, allow_hyphen_values = true)]
+    pub time: f64,
+    /// Sub-samples per pixel: 1, 4, 16 (4×4, the default) or 64 (8×8).
+    #[arg(long, value_name = "N", value_parser = parse_samples)]
+    pub samples: Option<u32>,
+    /// Polygonizer cell size (world units); default: about 1.5 pixels at the object.
+    #[arg(long, value_name = "S", value_parser = parse_cell, allow_hyphen_values = true)]
+    pub cell: Option<f64>,
+    /// Write 16-bit PNG channels instead of 8-bit.
+    #[arg(long)]
+    pub png16: bool,
+    /// Include the coverage as an alpha channel in the PNG.
+    #[arg(long)]
+    pub alpha: bool,
+    /// Also write OUT.exr: beauty (R G B), coverage (A), <f,h,c> (fhc.f fhc.h fhc.c), normal
+    /// (N.X N.Y N.Z) and depth (Z), for retexturing in a compositor.
+    #[arg(long)]
+    pub aov: bool,
+    /// Renderer: `raster` (the paper's pipeline: mesh, A-buffer, deferred shading).
+    #[arg(long, value_name = "NAME", default_value = "raster", value_parser = ["raster"])]
+    pub renderer: String,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X', '×'])
+        .ok_or_else(|| format!("`{s}` is not a size: write WIDTHxHEIGHT, e.g. 1920x1080"))?;
+    let side = |v: &str| -> Result<u32, String> {
+        let n: u32 =
+            v.trim().parse().map_err(|_| format!("`{v}` in `{s}` is not a whole number of pixels"))?;
+        if n == 0 || n > softex::scene::MAX_IMAGE_SIDE {
+            return Err(format!("each side must be 1 to {} pixels, got {n}", softex::scene::MAX_IMAGE_SIDE));
+        }
+        Ok(n)
+    };
+    Ok((side(w)?, side(h)?))
+}
+
+fn parse_samples(s: &str) -> Result<u32, String> {
+    match s.trim().parse::<u32>() {
+        Ok(n) if softex::render::SUPPORTED_SAMPLES.contains(&n) => Ok(n),
+        _ => Err(format!("`{s}`: the rasterizer takes 1, 4, 16 or 64 sub-samples per pixel")),
+    }
+}
+
+fn parse_cell(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("the cell size must be a finite number > 0, got {s}")),
+    }
+}
+
+fn parse_time(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        _ => Err(format!("the time must be a finite number of seconds, got {s}")),
+    }
+}
+
+/// Run `softex render`; the summary goes to standard error.
+pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
+    let started = Instant::now();
+    let out = &args.output;
+    let name = out.display().to_string();
+    let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if ext.as_deref() != Some("png") {
+        return Err(format!("{name}: error: the output must be a .png file"));
+    }
+    atomic::check_destination(out)?;
+    let exr_path = args.aov.then(|| out.with_extension("exr"));
+    let (_, scene) = crate::load_scene(args.scene.as_deref())?;
+    let _ = args.time; // validated; scenes have no animation yet
+    let mut opts = RenderOptions::from_scene(&scene);
+    if let Some((w, h)) = args.size {
+        (opts.width, opts.height) = (w, h);
+    }
+    if let Some(n) = args.samples {
+        opts.samples = n;
+    }
+    if args.cell.is_some() {
+        opts.cell = args.cell;
+    }
+    opts.validate().map_err(|e| format!("{name}: error: {e}"))?;
+
+    atomic::remove_on_interrupt()?;
+    let mut png_file = AtomicFile::create(out)?;
+    let mut exr_file = exr_path.as_deref().map(AtomicFile::create).transpose()?;
+
+    let field = scene.model.try_field().map_err(|e| format!("error: {e}"))?;
+    let bar = ProgressBar::new_spinner();
+    bar.set_style(ProgressStyle::with_template("{spinner} {elapsed_precise} {msg}").expect("valid template"));
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    let progress = |stage: Stage| {
+        bar.set_message(match stage {
+            Stage::Polygonize => "polygonizing",
+            Stage::Rasterize => "rasterizing",
+            Stage::Shade => "shading",
+        })
+    };
+    let result = render_raster(&scene, &field, &opts, &progress);
+    bar.finish_and_clear();
+    let r = result.map_err(|e| match e {
+        RenderError::Mesh(m) => {
+            format!("{name}: error: {m} (raise --max-triangles... or use a larger --cell)")
+        }
+        other => format!("{name}: error: {other}"),
+    })?;
+    let depth = if args.png16 { PngDepth::Sixteen } else { PngDepth::Eight };
+    let mut buf = std::io::BufWriter::new(png_file.file());
+    write_png(&r.image, depth, args.alpha, &mut buf)
+        .map_err(|e| format!("{name}: error: cannot write the PNG: {e}"))?;
+    buf.flush().map_err(|e| format!("{name}: error: cannot write the PNG: {e}"))?;
+    drop(buf);
+    if let (Some(f), Some(p)) = (exr_file.as_mut(), exr_path.as_deref()) {
+        write_aov(&r, f, p)?;
+    }
+    png_file.commit()?;
+    if let Some(f) = exr_file {
+        f.commit()?;
+    }
+    eprintln!(
+        "{name}: {}×{}, {} samples/pixel, {} triangles (cell {:.4}), mesh {:.2} s, raster {:.2} s, shade {:.2} s, total {:.2} s{}",
+        opts.width,
+        opts.height,
+        opts.samples,
+        r.mesh_stats.triangles,
+        r.mesh_stats.cell,
+        r.mesh_time.as_secs_f64(),
+        r.raster_time.as_secs_f64(),
+        r.shade_time.as_secs_f64(),
+        started.elapsed().as_secs_f64(),
+        exr_path.map(|p| format!(", AOVs in {}", p.display())).unwrap_or_default()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_aov(r: &softex::render::pipeline::Rendered, f: &mut AtomicFile, path: &Path) -> Result<(), String> {
+    let planes = AovPlanes::from_gbuffer(&r.gbuffer);
+    let mut buf = std::io::BufWriter::new(f.file());
+    write_exr(&r.image, &planes, &mut buf)
+        .map_err(|e| format!("{}: error: cannot write the EXR: {e}", path.display()))?;
+    buf.flush().map_err(|e| format!("{}: error: cannot write the EXR: {e}", path.display()))
+}

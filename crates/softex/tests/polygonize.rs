@@ -1,0 +1,566 @@
+//! The polygonizer: topology, completeness of seeding, vertex accuracy, attributes,
+//! determinism, clipping and caps.
+
+use glam::DVec3;
+use proptest::prelude::*;
+use softex::mesh::{
+    polygonize, try_polygonize, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions, PolygonizeStats,
+};
+use softex::model::{Aabb, Field, Kernel, Key, KeyShape, Model};
+use softex::texspace::FhcMap;
+
+fn opts(cell: f64) -> PolygonizeOptions<'static> {
+    PolygonizeOptions { cell: Some(cell), ..Default::default() }
+}
+
+fn mesh(field: &Field, cell: f64) -> (Mesh, PolygonizeStats, MeshTopology) {
+    let (m, s) = try_polygonize(field, &opts(cell)).unwrap();
+    let t = MeshTopology::analyze(&m);
+    (m, s, t)
+}
+
+/// Closed, 2-manifold, oriented, no duplicate/unreferenced vertex, no degenerate triangle, and
+/// the stats agree with the mesh.
+fn assert_clean(m: &Mesh, s: &PolygonizeStats, t: &MeshTopology) {
+    assert!(t.is_clean_closed_manifold(), "{t:?}");
+    assert_eq!(s.vertices, m.vertex_count());
+    assert_eq!(s.triangles, m.triangle_count());
+    assert_eq!(s.components, t.components);
+    assert_eq!(m.normals.len(), m.vertex_count());
+    assert_eq!(m.fhc.len(), m.vertex_count());
+    if m.triangle_count() > 0 {
+        assert!(t.signed_volume > 0.0, "{t:?}");
+    }
+}
+
+fn f32_slack(p: DVec3) -> f64 {
+    // A few f32 ulps of the coordinates: rounding plus the vertex's distance from lattice corners.
+    4.0 * p.abs().max_element().max(1e-3) * f64::from(f32::EPSILON)
+}
+
+fn v64(p: [f32; 3]) -> DVec3 {
+    DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))
+}
+
+#[test]
+fn one_key_is_a_sphere() {
+    let f = Model::new(vec![Key::new(DVec3::new(0.1, -0.2, 0.3), 1.0)]).field();
+    let (m, s, t) = mesh(&f, 0.05);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 1);
+    assert_eq!(t.euler_characteristic, 2);
+    // Wyvill kernel: the sphere has radius R/2.
+    let v = 4.0 / 3.0 * std::f64::consts::PI * 0.125;
+    assert!((t.signed_volume - v).abs() < 0.01 * v, "{} vs {v}", t.signed_volume);
+    assert!(s.seeds >= 1 && s.cells_visited >= s.surface_cells && s.corner_evaluations > 0);
+}
+
+#[test]
+fn the_default_cell_resolves_the_smallest_key() {
+    let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0), Key::new(DVec3::new(3.0, 0.0, 0.0), 0.4)]).field();
+    assert_eq!(PolygonizeOptions::default_cell(&f), Some(0.05));
+    let (m, s) = try_polygonize(&f, &PolygonizeOptions::default()).unwrap();
+    assert_eq!(s.cell, 0.05);
+    let t = MeshTopology::analyze(&m);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 2);
+}
+
+#[test]
+fn two_separated_keys_are_two_spheres() {
+    let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0), Key::new(DVec3::new(2.5, 0.0, 0.0), 1.0)]).field();
+    let (m, s, t) = mesh(&f, 0.05);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 2);
+    assert_eq!(t.component_euler, vec![2, 2]);
+    assert_eq!(t.euler_characteristic, 4);
+    assert!(t.component_volume.iter().all(|&v| v > 0.0));
+}
+
+#[test]
+fn two_merging_keys_are_one_sphere() {
+    let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0), Key::new(DVec3::new(0.9, 0.0, 0.0), 1.0)]).field();
+    let (m, s, t) = mesh(&f, 0.05);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 1);
+    assert_eq!(t.euler_characteristic, 2);
+}
+
+#[test]
+fn a_ring_of_keys_is_a_torus() {
+    let keys = (0..12)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / 12.0;
+            Key::new(DVec3::new(a.cos(), a.sin(), 0.0), 0.6)
+        })
+        .collect();
+    let f = Model::new(keys).field();
+    let (m, s, t) = mesh(&f, 0.04);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 1);
+    assert_eq!(t.euler_characteristic, 0);
+}
+
+#[test]
+fn a_rotated_ellipsoid_is_a_sphere() {
+    let k = Key::new(DVec3::new(0.2, 0.1, -0.3), 1.0)
+        .with_axes(DVec3::new(1.5, 0.6, 0.35))
+        .with_rotation(DVec3::new(30.0, 45.0, 60.0));
+    let f = Model::new(vec![k]).field();
+    let (m, s, t) = mesh(&f, 0.03);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.euler_characteristic, 2);
+    // Ellipsoid with semi-axes R/2 · axes.
+    let v = 4.0 / 3.0 * std::f64::consts::PI * 0.75 * 0.3 * 0.175;
+    assert!((t.signed_volume - v).abs() < 0.03 * v, "{} vs {v}", t.signed_volume);
+}
+
+#[test]
+fn a_negative_key_punches_a_hole_through_a_slab() {
+    let disk = Key::new(DVec3::ZERO, 1.0).with_axes(DVec3::new(1.0, 1.0, 0.3));
+    let f = Model::new(vec![disk.clone()]).field();
+    let (m, s, t) = mesh(&f, 0.02);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.euler_characteristic, 2);
+    let hole = Key::new(DVec3::ZERO, 0.3).with_strength(-1.5);
+    let f = Model::new(vec![disk, hole]).field();
+    let (m, s, t) = mesh(&f, 0.02);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 1);
+    assert_eq!(t.euler_characteristic, 0);
+}
+
+#[test]
+fn a_segment_key_is_a_capsule() {
+    let k = Key::new(DVec3::ZERO, 0.5)
+        .with_shape(KeyShape::Segment { length: 1.5 })
+        .with_rotation(DVec3::new(0.0, 20.0, 35.0));
+    let f = Model::new(vec![k]).field();
+    let (m, s, t) = mesh(&f, 0.025);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.euler_characteristic, 2);
+}
+
+/// Six keys, each too weak to make a surface alone (strength 0.3 < magic 0.5), that do together
+/// around their common centre; their own centres are outside (F ≈ 0.36 there).
+fn weak_cluster(centre: DVec3) -> Vec<Key> {
+    (0..6)
+        .map(|i| {
+            let mut d = DVec3::ZERO;
+            d[i / 2] = if i % 2 == 0 { 0.3 } else { -0.3 };
+            Key::new(centre + d, 0.5).with_strength(0.3)
+        })
+        .collect()
+}
+
+#[test]
+fn weak_keys_make_an_object_together() {
+    let f = Model::new(weak_cluster(DVec3::ZERO)).field();
+    for k in 0..6 {
+        let r = f.key_reach(k);
+        assert!(r.strength < f.magic());
+        assert!(f.value(r.center) < f.magic());
+    }
+    assert!(f.value(DVec3::ZERO) > f.magic());
+    let (m, s, t) = mesh(&f, 0.02);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 1);
+    assert_eq!(t.euler_characteristic, 2);
+    // No key centre is inside: only the bound search can find it.
+    assert_eq!(s.seeds, 0);
+    assert!(s.search_seeds >= 1);
+    let centres_only = PolygonizeOptions { complete_search: false, ..opts(0.02) };
+    let (m, _) = try_polygonize(&f, &centres_only).unwrap();
+    assert_eq!(m.triangle_count(), 0);
+}
+
+#[test]
+fn small_droplets_far_away_are_found() {
+    let mut keys = vec![Key::new(DVec3::ZERO, 1.0), Key::new(DVec3::new(4.0, 1.0, -2.0), 0.08)];
+    keys.extend(weak_cluster(DVec3::new(-3.0, 2.0, 1.0)));
+    let f = Model::new(keys).field();
+    let (m, s, t) = mesh(&f, 0.02);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 3, "{t:?}");
+    assert_eq!(t.euler_characteristic, 6);
+    let mut vols = t.component_volume.clone();
+    vols.sort_by(f64::total_cmp);
+    // The big sphere, the weak cluster, the droplet (radius 0.04: 2 cells).
+    assert!(vols[0] > 0.0 && vols[0] < 1e-3, "{vols:?}");
+    assert!(vols[2] > 0.4, "{vols:?}");
+}
+
+/// Random keys: any kernel, rotation, axes; sometimes segments, sometimes negative; some with
+/// non-affine texture maps.
+fn scene(n: std::ops::Range<usize>, negative: bool) -> impl Strategy<Value = Model> {
+    let key = (
+        (-0.8f64..0.8, -0.8f64..0.8, -0.8f64..0.8),
+        0.35f64..0.8,
+        prop_oneof![4 => 0.6f64..2.0, 1 => if negative { -1.0f64..-0.2 } else { 0.6f64..2.0 }],
+        (-90.0f64..90.0, -90.0f64..90.0, -90.0f64..90.0),
+        (0.6f64..1.4, 0.6f64..1.4, 0.6f64..1.4),
+        prop::sample::select(Kernel::ALL.to_vec()),
+        prop_oneof![3 => Just(0.0), 1 => 0.1f64..0.6],
+        any::<bool>(),
+    )
+        .prop_map(|(p, r, s, rot, axes, kernel, len, general)| {
+            let shape = if len > 0.0 { KeyShape::Segment { length: len } } else { KeyShape::Point };
+            let fhc = if general {
+                FhcMap::parse(["x + sin(y)", "y*z", "z - R"], &[("R", r)]).unwrap()
+            } else {
+                FhcMap::parse(["x", "y - R", "2*z + 1"], &[("R", r)]).unwrap()
+            };
+            Key::new(DVec3::new(p.0, p.1, p.2), r)
+                .with_strength(s)
+                .with_rotation(DVec3::new(rot.0, rot.1, rot.2))
+                .with_axes(DVec3::new(axes.0, axes.1, axes.2))
+                .with_kernel(kernel)
+                .with_shape(shape)
+                .with_fhc(fhc)
+        });
+    prop::collection::vec(key, n).prop_map(Model::new)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn random_scenes_are_clean_closed_manifolds(m in scene(1..6, true), cell in 0.04f64..0.09) {
+        let f = m.field();
+        let (mesh, s) = try_polygonize(&f, &opts(cell)).unwrap();
+        let t = MeshTopology::analyze(&mesh);
+        prop_assert!(t.is_clean_closed_manifold(), "{t:?}");
+        prop_assert_eq!(s.components, t.components);
+        if mesh.triangle_count() > 0 {
+            prop_assert!(t.signed_volume > 0.0);
+        }
+    }
+
+    #[test]
+    fn positive_scenes_have_outward_components(m in scene(1..4, false), cell in 0.04f64..0.09) {
+        let f = m.field();
+        let (mesh, _) = try_polygonize(&f, &opts(cell)).unwrap();
+        let t = MeshTopology::analyze(&mesh);
+        prop_assert!(t.is_clean_closed_manifold(), "{t:?}");
+        prop_assert!(t.component_volume.iter().all(|&v| v > 0.0), "{:?}", t.component_volume);
+    }
+}
+
+#[test]
+fn noisy_fields_across_many_bricks_are_clean() {
+    // Many small keys of both signs at about the cell size: every marching-cubes case, ambiguous
+    // faces, thin features and brick boundaries everywhere.
+    for seed in 0..3 {
+        let mut r = rng(100 + seed);
+        let keys = (0..500)
+            .map(|_| {
+                let p = DVec3::new(r(), r(), r());
+                let s = if r() < 0.3 { -0.3 - r() } else { 0.4 + 1.2 * r() };
+                Key::new(p, 0.02 + 0.04 * r()).with_strength(s)
+            })
+            .collect();
+        let f = Model::new(keys).field();
+        let (m, s, t) = mesh(&f, 1.0 / 80.0);
+        assert_clean(&m, &s, &t);
+        assert!(s.bricks > 20 && t.components > 10, "{s:?}");
+    }
+}
+
+/// A scene with blending, rotations, ellipsoids, a segment and non-identity texture maps.
+fn textured_scene() -> Field {
+    let map = |r: f64| FhcMap::parse(["x + sin(y)", "y*z", "z - R"], &[("R", r)]).unwrap();
+    Model::new(vec![
+        Key::new(DVec3::ZERO, 1.0).with_fhc(map(1.0)),
+        Key::new(DVec3::new(0.7, 0.2, 0.0), 0.8).with_axes(DVec3::new(1.3, 0.7, 1.0)).with_rotation(DVec3::new(10.0, 20.0, 30.0)),
+        Key::new(DVec3::new(-0.5, 0.4, 0.3), 0.6).with_shape(KeyShape::Segment { length: 0.8 }).with_fhc(map(0.6)),
+        Key::new(DVec3::new(0.1, -0.3, 0.2), 0.4).with_strength(-0.6),
+    ])
+    .field()
+}
+
+#[test]
+fn vertices_lie_on_the_surface() {
+    for (f, cell) in [(textured_scene(), 0.03), (random_scene(40, 0.15, 7), 1.0 / 128.0)] {
+        let (m, s, t) = mesh(&f, cell);
+        assert_clean(&m, &s, &t);
+        let mut worst: f64 = 0.0;
+        for p in &m.positions {
+            let p = v64(*p);
+            let (v, g) = f.value_gradient(p);
+            // Distance to the surface, in cells, beyond what f32 positions can express.
+            let off = ((v - f.magic()).abs() / g.length() - f32_slack(p)).max(0.0) / cell;
+            worst = worst.max(off);
+        }
+        assert!(worst < 1e-6, "worst distance {worst} cells");
+    }
+}
+
+#[test]
+fn normals_are_the_outward_field_gradient() {
+    let f = textured_scene();
+    let (m, s, t) = mesh(&f, 0.03);
+    assert_clean(&m, &s, &t);
+    // Exactly −∇F/|∇F| at the stored position.
+    for (p, n) in m.positions.iter().zip(&m.normals) {
+        let g = f.value_gradient(v64(*p)).1;
+        let want = -g / g.length();
+        assert!((v64(*n) - want).length() < 1e-6, "{n:?} vs {want}");
+    }
+    // And they agree with the faces: mean of (vertex normal · area-weighted face normal).
+    let mut acc = vec![DVec3::ZERO; m.vertex_count()];
+    for tri in &m.triangles {
+        let [a, b, c] = tri.map(|i| v64(m.positions[i as usize]));
+        let n = (b - a).cross(c - a);
+        for &i in tri {
+            acc[i as usize] += n;
+        }
+    }
+    let mean = acc.iter().zip(&m.normals).map(|(a, n)| a.normalize().dot(v64(*n))).sum::<f64>() / acc.len() as f64;
+    assert!(mean > 0.99, "mean dot {mean}");
+}
+
+#[test]
+fn texture_coordinates_are_the_exact_blend_at_each_vertex() {
+    let f = textured_scene();
+    let (m, _, _) = mesh(&f, 0.03);
+    let mut blended = 0;
+    for (p, fhc) in m.positions.iter().zip(&m.fhc) {
+        let s = f.sample(v64(*p));
+        let want = s.fhc.expect("defined on the surface");
+        assert!((v64(*fhc) - want).length() <= 1e-6 * (1.0 + want.length()), "{fhc:?} vs {want}");
+        let contributors = (0..f.key_count()).filter(|&k| {
+            let r = f.key_reach(k);
+            r.strength > 0.0 && (v64(*p) - r.center).length() < r.outer
+        });
+        blended += usize::from(contributors.count() > 1);
+    }
+    assert!(blended > 100, "the scene should exercise blending");
+}
+
+#[test]
+fn colours_come_from_the_hook() {
+    let f = textured_scene();
+    let paint = |fhc: DVec3, p: DVec3| -> [u8; 3] {
+        let c = |x: f64| ((x.sin() * 0.5 + 0.5) * 255.0) as u8;
+        [c(fhc.x * 5.0), c(fhc.y * 5.0), c(p.z * 5.0)]
+    };
+    let o = PolygonizeOptions { color: Some(&paint), ..opts(0.05) };
+    let (m, _) = try_polygonize(&f, &o).unwrap();
+    let colors = m.colors.as_ref().expect("colours requested");
+    assert_eq!(colors.len(), m.vertex_count());
+    for ((c, fhc), p) in colors.iter().zip(&m.fhc).zip(&m.positions) {
+        let want = paint(f.sample(v64(*p)).fhc.unwrap(), v64(*p));
+        assert_eq!(*c, want, "fhc {fhc:?}");
+    }
+    // Without the hook there are no colours.
+    let (m, _) = try_polygonize(&f, &opts(0.05)).unwrap();
+    assert!(m.colors.is_none());
+}
+
+#[test]
+fn the_output_buffer_is_reused_and_reset() {
+    let f = textured_scene();
+    let (fresh, _) = try_polygonize(&f, &opts(0.05)).unwrap();
+    let mut out = Mesh {
+        positions: vec![[9.0; 3]; 5],
+        normals: vec![[9.0; 3]; 5],
+        fhc: vec![[9.0; 3]; 5],
+        colors: Some(vec![[1; 3]; 5]),
+        triangles: vec![[0, 1, 2]; 7],
+    };
+    polygonize(&f, &opts(0.05), &mut out).unwrap();
+    assert_eq!(out, fresh);
+}
+
+#[test]
+fn the_same_mesh_on_one_and_two_threads() {
+    let f = random_scene(150, 0.12, 3);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| try_polygonize(&f, &opts(1.0 / 96.0)).unwrap())
+    };
+    let (a, sa) = run(1);
+    let (b, sb) = run(2);
+    assert!(a.triangle_count() > 10_000);
+    assert_eq!(sa, sb);
+    assert!(a == b, "meshes differ");
+    let bits = |m: &Mesh| m.positions.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&a), bits(&b));
+}
+
+#[test]
+fn a_clip_box_caps_the_surface() {
+    let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0)]).field();
+    let clip = Aabb::new(DVec3::new(-1.0, -1.0, -0.2), DVec3::new(0.3, 1.0, 1.0));
+    let o = PolygonizeOptions { bounds: Some(clip), ..opts(0.04) };
+    let (m, s) = try_polygonize(&f, &o).unwrap();
+    let t = MeshTopology::analyze(&m);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 1);
+    assert_eq!(t.euler_characteristic, 2);
+    // Everything within the box (up to a few f32 ulps). A vertex inside the field (F > magic)
+    // is a cap vertex: it lies on a box face and has that face's outward normal.
+    let mut on_cap = 0;
+    for (p, n) in m.positions.iter().zip(&m.normals) {
+        let p = v64(*p);
+        assert!(clip.expanded(1e-6).contains(p), "{p}");
+        if f.value(p) > f.magic() + 1e-6 {
+            on_cap += 1;
+            let n = v64(*n);
+            let on_face = |a: usize| {
+                ((p[a] - clip.min[a]).abs() < 1e-6 && n[a] == -1.0) || ((p[a] - clip.max[a]).abs() < 1e-6 && n[a] == 1.0)
+            };
+            assert!((0..3).any(on_face), "{p} {n}");
+        }
+    }
+    assert!(on_cap > 50);
+    // The capped volume is smaller than the sphere's.
+    assert!(t.signed_volume < 0.4 && t.signed_volume > 0.1, "{}", t.signed_volume);
+}
+
+#[test]
+fn lattice_corners_exactly_on_the_surface() {
+    // Povray kernel, R = 1: F(0.5, 0, 0) = (1 − 0.25)² = 0.5625 exactly, and the lattice over
+    // [−1, 1]³ with cell 1/8 has corners exactly there.
+    let mut model = Model::new(vec![Key::new(DVec3::ZERO, 1.0).with_kernel(Kernel::Povray)]);
+    model.magic = 0.5625;
+    let f = model.field();
+    assert_eq!(f.value(DVec3::new(0.5, 0.0, 0.0)), 0.5625);
+    let o = PolygonizeOptions { bounds: Some(Aabb::new(DVec3::splat(-1.0), DVec3::splat(1.0))), ..opts(0.125) };
+    let (m, s) = try_polygonize(&f, &o).unwrap();
+    let t = MeshTopology::analyze(&m);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.euler_characteristic, 2);
+    // Vertices next to such a corner stay apart from it and from each other.
+    let near: Vec<_> = m.positions.iter().filter(|p| (v64(**p) - DVec3::new(0.5, 0.0, 0.0)).length() < 1e-4).collect();
+    assert!(!near.is_empty());
+}
+
+#[test]
+fn caps_on_work_are_errors_naming_the_option() {
+    let f = random_scene(50, 0.15, 2);
+    let o = PolygonizeOptions { max_cells: 100_000, ..opts(1.0 / 256.0) };
+    let e = try_polygonize(&f, &o).unwrap_err();
+    assert!(matches!(e, PolygonizeError::TooManyCells { limit: 100_000, .. }), "{e:?}");
+    let msg = e.to_string();
+    assert!(msg.contains("max_cells"), "{msg}");
+    let o = PolygonizeOptions { max_triangles: 10_000, ..opts(1.0 / 128.0) };
+    let e = try_polygonize(&f, &o).unwrap_err();
+    assert!(e.to_string().contains("max_triangles"), "{e}");
+    if let PolygonizeError::TooManyTriangles { estimate, .. } = e {
+        assert!(estimate > 10_000);
+    } else {
+        panic!("{e:?}");
+    }
+}
+
+#[test]
+fn invalid_options_are_errors() {
+    let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0)]).field();
+    for cell in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(matches!(try_polygonize(&f, &opts(cell)), Err(PolygonizeError::InvalidCell { .. })));
+    }
+    let o = PolygonizeOptions { bounds: Some(Aabb::EMPTY), ..opts(0.1) };
+    assert!(matches!(try_polygonize(&f, &o), Err(PolygonizeError::InvalidBounds { .. })));
+    let far = Model::new(vec![Key::new(DVec3::splat(1e6), 1.0)]).field();
+    assert!(matches!(try_polygonize(&far, &opts(1e-3)), Err(PolygonizeError::BelowPrecision { .. })));
+}
+
+#[test]
+fn empty_models_and_boxes_give_empty_meshes() {
+    let f = Model::new(vec![]).field();
+    let (m, s) = try_polygonize(&f, &PolygonizeOptions::default()).unwrap();
+    assert_eq!(m.triangle_count(), 0);
+    assert_eq!(s.vertices, 0);
+    let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0)]).field();
+    let o = PolygonizeOptions { bounds: Some(Aabb::new(DVec3::splat(5.0), DVec3::splat(6.0))), ..opts(0.1) };
+    let (m, _) = try_polygonize(&f, &o).unwrap();
+    assert_eq!(m.triangle_count(), 0);
+    // A key too weak to reach magic anywhere.
+    let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0).with_strength(0.4)]).field();
+    let (m, s) = try_polygonize(&f, &opts(0.05)).unwrap();
+    assert_eq!(m.triangle_count(), 0);
+    assert_eq!(s.search_seeds, 0);
+}
+
+/// Deterministic uniform numbers in [0, 1) (splitmix64).
+fn rng(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn random_scene(n: usize, radius: f64, seed: u64) -> Field {
+    let mut r = rng(seed);
+    let keys = (0..n)
+        .map(|_| Key::new(DVec3::new(0.2 + 0.6 * r(), 0.2 + 0.6 * r(), 0.2 + 0.6 * r()), radius))
+        .collect();
+    Model::new(keys).field()
+}
+
+/// Timing of the benchmark scenes (release: `cargo test --release -p softex --test polygonize
+/// -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn timing_random_scenes() {
+    let threads: usize = std::env::var("THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    for (n, radius) in [(20, 0.2), (200, 0.1), (2000, 0.05)] {
+        let field = random_scene(n, radius, 1);
+        for cell in [1.0 / 128.0, 1.0 / 256.0] {
+            for complete in [true, false] {
+                let opts = PolygonizeOptions { cell: Some(cell), complete_search: complete, ..Default::default() };
+                let mut m = Mesh::default();
+                pool.install(|| polygonize(&field, &opts, &mut m).unwrap());
+                let reps = 8;
+                let mut best = f64::INFINITY;
+                let mut stats = None;
+                let cpu0 = cpu_seconds();
+                for _ in 0..reps {
+                    let t0 = std::time::Instant::now();
+                    let s = pool.install(|| polygonize(&field, &opts, &mut m).unwrap());
+                    best = best.min(t0.elapsed().as_secs_f64());
+                    stats = Some(s);
+                }
+                let cpu = (cpu_seconds() - cpu0) / reps as f64;
+                let s = stats.unwrap();
+                println!(
+                    "{n:5} keys R={radius:<4} cell=1/{:<3} search={complete:<5} {threads} thr: wall {:7.1} ms cpu {:7.1} ms {:8} tris {:5.2} M tri/s (cpu {:5.2}) {s:?}",
+                    (1.0 / cell).round(),
+                    best * 1e3,
+                    cpu * 1e3,
+                    s.triangles,
+                    s.triangles as f64 / best / 1e6,
+                    s.triangles as f64 / cpu / 1e6,
+                );
+            }
+        }
+    }
+}
+
+/// CPU time of the whole process so far (user + system, from /proc; 0 elsewhere).
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// Profile target: the 2000-key scene at 1/256, repeated.
+#[test]
+#[ignore]
+fn profile_2000() {
+    let field = random_scene(2000, 0.05, 1);
+    let opts = PolygonizeOptions { cell: Some(1.0 / 256.0), ..Default::default() };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let mut m = Mesh::default();
+    for _ in 0..10 {
+        pool.install(|| polygonize(&field, &opts, &mut m).unwrap());
+    }
+}

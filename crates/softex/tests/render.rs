@@ -1,0 +1,109 @@
+//! Renders with known answers: disc area and colour, stripe counts, blend modes, edges.
+
+use glam::Vec3;
+use softex::render::pipeline::{render_raster, RenderOptions};
+use softex::render::Image;
+use softex::scene::Scene;
+
+fn render(src: &str, w: u32, h: u32) -> Image {
+    let scene = Scene::from_toml_str(src, "test.toml").unwrap_or_else(|e| panic!("{e}"));
+    let field = scene.model.try_field().unwrap();
+    let opts = RenderOptions { width: w, height: h, ..RenderOptions::from_scene(&scene) };
+    render_raster(&scene, &field, &opts, &|_| {}).unwrap().image
+}
+
+/// Flat lighting (ambient 1, no lights, no highlights), orthographic, looking down −z, 4 units tall.
+const FLAT: &str = r#"
+ambient = [1.0, 1.0, 1.0]
+light = []
+background = [0.0, 0.0, 0.0]
+[camera]
+position = [0.0, 0.0, 10.0]
+projection = "orthographic"
+height = 4.0
+"#;
+
+#[test]
+fn a_single_key_renders_a_disc_of_known_radius_and_colour() {
+    let src = format!("{FLAT}\n[surface]\ncolor = {{ type = \"solid\", color = [0.25, 0.5, 0.75] }}\n[[key]]\nposition = [0, 0, 0]\nradius = 2.0\n");
+    let img = render(&src, 200, 200);
+    // Wyvill, strength 1, magic 0.5: a sphere of radius R/2 = 1 → a disc of 50 px radius.
+    let area: f32 = img.alpha.iter().sum();
+    let want = std::f32::consts::PI * 50.0 * 50.0;
+    assert!((area - want).abs() / want < 0.005, "area {area} vs {want}");
+    // Fully covered pixels carry exactly the texture colour (flat lighting).
+    let mut n = 0;
+    let mut mean = Vec3::ZERO;
+    for (p, a) in img.pixels.iter().zip(&img.alpha) {
+        if *a == 1.0 {
+            mean += *p;
+            n += 1;
+        }
+    }
+    mean /= n as f32;
+    assert!((mean - Vec3::new(0.25, 0.5, 0.75)).abs().max_element() < 1e-4, "mean {mean}");
+    // Antialiased edge: the coverage across the rim rises smoothly (no staircase of 0/1 values).
+    let partial = img.alpha.iter().filter(|a| **a > 0.0 && **a < 1.0).count();
+    assert!(partial > 250, "only {partial} partially covered pixels along a 314 px rim");
+}
+
+#[test]
+fn stripes_of_known_period_cross_the_sphere_a_known_number_of_times() {
+    // Stripes along h, each 0.25 thick (`period` is one stripe), alternating red and blue.
+    let src = format!(
+        "{FLAT}\n[textures.s]\ntype = \"stripes\"\naxis = \"h\"\nperiod = 0.25\ncolors = [[1, 0, 0], [0, 0, 1]]\n\
+         [surface]\ncolor = \"s\"\n[[key]]\nposition = [0, 0, 0]\nradius = 2.0\n"
+    );
+    let img = render(&src, 100, 400);
+    // Down the central column the sphere spans h ∈ (−1, 1): 8 stripes, whose 7 inner boundaries
+    // sit at h = −0.75, −0.5, …, 0.75.
+    let mut changes = 0;
+    let mut last: Option<bool> = None;
+    for y in 0..400 {
+        let i = (50 + 100 * y) as usize;
+        if img.alpha[i] < 1.0 {
+            continue;
+        }
+        let p = img.pixels[i];
+        if (p.x - p.z).abs() < 0.5 {
+            continue; // an antialiased boundary pixel
+        }
+        let red = p.x > p.z;
+        if last.is_some_and(|l| l != red) {
+            changes += 1;
+        }
+        last = Some(red);
+    }
+    assert_eq!(changes, 7, "colour changes down the sphere");
+}
+
+#[test]
+fn coordinate_and_colour_blending_agree_on_isolated_keys_and_differ_where_they_overlap() {
+    let scene = |blend: &str, gap: f64| {
+        format!(
+            "{FLAT}\n[textures.s]\ntype = \"stripes\"\naxis = \"h\"\nperiod = 0.3\ncolors = [[1, 0.2, 0], [0, 0.3, 1]]\n\
+             [surface]\ncolor = \"s\"\nblend = \"{blend}\"\n\
+             [[key]]\nposition = [0, {gap}, 0]\nradius = 1.5\n[[key]]\nposition = [0, -{gap}, 0]\nradius = 1.5\nfhc = [\"x\", \"y + 0.1\", \"z\"]\n"
+        )
+    };
+    let diff = |a: &Image, b: &Image| -> f32 {
+        a.pixels.iter().zip(&b.pixels).map(|(p, q)| (*p - *q).abs().max_element()).fold(0.0, f32::max)
+    };
+    // Far apart: each pixel sees one key, and both modes look its colour up at the same <f,h,c>.
+    let (a, b) = (render(&scene("coordinates", 1.6), 80, 160), render(&scene("colours", 1.6), 80, 160));
+    assert!(diff(&a, &b) < 1e-4, "isolated keys differ by {}", diff(&a, &b));
+    // Merging: blending colours is not looking up blended coordinates.
+    let (a, b) = (render(&scene("coordinates", 0.6), 80, 160), render(&scene("colours", 0.6), 80, 160));
+    assert!(diff(&a, &b) > 0.3, "overlapping keys differ by only {}", diff(&a, &b));
+}
+
+#[test]
+fn the_default_scene_renders() {
+    let scene = Scene::default_scene();
+    let field = scene.model.field();
+    let opts = RenderOptions { width: 96, height: 72, ..RenderOptions::from_scene(&scene) };
+    let r = render_raster(&scene, &field, &opts, &|_| {}).unwrap();
+    let covered = r.image.alpha.iter().filter(|a| **a > 0.5).count();
+    assert!(covered > 96 * 72 / 8, "the droplets cover {covered} pixels");
+    assert!(r.mesh_stats.components == 1);
+}

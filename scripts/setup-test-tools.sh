@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Install what the independent-reader tests (tests/python) need; safe to run again.
+#
+#   .venv-test/                  Python venv with tests/python/requirements.txt (every package pinned)
+#   tests/python/node_modules/   the Khronos glTF validator (npm package gltf-validator, pinned below)
+#
+# Needs python3 (>= 3.11, with the venv module), node and npm on PATH, and PyPI and the npm
+# registry reachable. A second run only checks that the pinned versions are there.
+# Then: .venv-test/bin/pytest -q tests/python   (see tests/python/README.md)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+REQUIREMENTS=tests/python/requirements.txt
+GLTF_VALIDATOR_VERSION=2.0.0-dev.3.10
+NODE_DIR=tests/python
+VENV=.venv-test
+
+for tool in python3 node npm; do
+    command -v "$tool" >/dev/null || { echo "setup-test-tools: $tool is not on PATH" >&2; exit 1; }
+done
+
+if ! "$VENV/bin/python" -c 'import sys' 2>/dev/null; then
+    rm -rf "$VENV"
+    python3 -m venv "$VENV"
+fi
+# Install only when `pip freeze` differs from the pins.
+wanted="$(grep -Ev '^\s*(#|$)' "$REQUIREMENTS" | tr 'A-Z' 'a-z' | sort)"
+installed="$("$VENV/bin/python" -m pip freeze --disable-pip-version-check 2>/dev/null | tr 'A-Z' 'a-z' | sort)"
+if [ "$wanted" != "$installed" ]; then
+    "$VENV/bin/python" -m pip install --disable-pip-version-check --quiet -r "$REQUIREMENTS"
+fi
+
+have="$(node -e 'try { console.log(require(process.argv[1]).version) } catch (e) {}' \
+    "$PWD/$NODE_DIR/node_modules/gltf-validator/package.json")"
+if [ "$have" != "$GLTF_VALIDATOR_VERSION" ]; then
+    # --no-save with --prefix: npm writes no package.json or lock file into the repository.
+    npm install --silent --no-audit --no-fund --no-save --prefix "$NODE_DIR" \
+        "gltf-validator@$GLTF_VALIDATOR_VERSION"
+fi
+
+echo "setup-test-tools: ok ($("$VENV/bin/python" --version); $(grep -Ec '^[A-Za-z]' "$REQUIREMENTS") Python packages; gltf-validator $GLTF_VALIDATOR_VERSION)"
