@@ -124,14 +124,16 @@ struct ClipVertex {
     color: DVec3,
 }
 
-/// A front-facing triangle ready to rasterize: its vertices (counter-clockwise on screen with
-/// y down, i.e. positive integer area) and the mesh triangle it came from.
+/// A front-facing triangle ready to rasterize: its vertices (indices into the projected vertex
+/// array, ordered for positive integer [`edge`] area) and the mesh triangle it came from.
 #[derive(Debug, Clone, Copy)]
 struct ScreenTri {
-    v: [ClipVertex; 3],
+    v: [u32; 3],
     /// Snapped screen positions.
     fx: [i64; 3],
     fy: [i64; 3],
+    /// Depth keys of the vertices (see [`ClipVertex::near`]).
+    near: [f64; 3],
     source: u32,
 }
 
@@ -144,7 +146,7 @@ struct ScreenTri {
 pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
     assert!(SUPPORTED_SAMPLES.contains(&opts.samples), "unsupported sample count {}", opts.samples);
     assert!(opts.width > 0 && opts.height > 0, "empty image");
-    let tris = setup_triangles(mesh, view, opts);
+    let (verts, tris) = setup_triangles(mesh, view, opts);
     let (w, h) = (opts.width as usize, opts.height as usize);
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
     // Bin triangles into tiles (CSR), in triangle order so tiles see a deterministic sequence.
@@ -190,7 +192,7 @@ pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
         .into_par_iter()
         .map(|tile| {
             let list = &bins[starts[tile] as usize..starts[tile + 1] as usize];
-            raster_tile(&tris, list, tile % tx, tile / tx, opts, has_color, view.ortho)
+            raster_tile(&verts, &tris, list, tile % tx, tile / tx, opts, has_color, view.ortho)
         })
         .collect();
     // Assemble per-pixel lists in raster order.
@@ -225,48 +227,62 @@ pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
     GBuffer { width: opts.width, height: opts.height, samples: opts.samples, start, fragments }
 }
 
-/// Project, near-clip, cull and snap every triangle.
-fn setup_triangles(mesh: &Mesh, view: &View, opts: &RasterOptions) -> Vec<ScreenTri> {
+/// Project every vertex once; near-clip, cull and snap every triangle. Returns the projected
+/// vertices (the mesh's, then any made by clipping) and the triangles to rasterize.
+fn setup_triangles(mesh: &Mesh, view: &View, opts: &RasterOptions) -> (Vec<ClipVertex>, Vec<ScreenTri>) {
     let colors = mesh.colors.as_deref();
     // Near plane: a tiny distance in front of the eye, relative to the mesh's extent.
     let z_near = if view.ortho { f64::NEG_INFINITY } else { 1e-5 * view_scale(mesh, view) };
-    let vertex = |i: u32| -> ClipVertex {
-        let i = i as usize;
-        let position = DVec3::from_array(mesh.positions[i].map(f64::from));
-        let v = view.view_from_world(position);
-        let (sx, sy) = view.screen_from_view(v);
-        ClipVertex {
-            sx,
-            sy,
-            near: if view.ortho { -v.z } else { 1.0 / v.z },
-            z: v.z,
-            position,
-            normal: DVec3::from_array(mesh.normals[i].map(f64::from)),
-            fhc: DVec3::from_array(mesh.fhc[i].map(f64::from)),
-            color: colors.map_or(DVec3::ZERO, |c| DVec3::from_array(c[i].map(srgb_byte_to_linear))),
-        }
+    let mut verts: Vec<ClipVertex> = (0..mesh.positions.len())
+        .into_par_iter()
+        .map(|i| {
+            let position = DVec3::from_array(mesh.positions[i].map(f64::from));
+            let v = view.view_from_world(position);
+            let (sx, sy) = view.screen_from_view(v);
+            ClipVertex {
+                sx,
+                sy,
+                near: if view.ortho { -v.z } else { 1.0 / v.z },
+                z: v.z,
+                position,
+                normal: DVec3::from_array(mesh.normals[i].map(f64::from)),
+                fhc: DVec3::from_array(mesh.fhc[i].map(f64::from)),
+                color: colors.map_or(DVec3::ZERO, |c| DVec3::from_array(c[i].map(srgb_byte_to_linear))),
+            }
+        })
+        .collect();
+    let simple = |verts: &[ClipVertex], tri: &[u32; 3]| {
+        tri.iter().all(|&i| verts[i as usize].z > z_near && !outside_guard_band(&verts[i as usize], opts))
     };
-    mesh.triangles
+    let mut tris: Vec<ScreenTri> = mesh
+        .triangles
         .par_iter()
         .enumerate()
-        .fold(Vec::new, |mut out, (n, tri)| {
-            let v = tri.map(vertex);
-            let polygon: Vec<ClipVertex> =
-                if v.iter().all(|v| v.z > z_near) { v.to_vec() } else { clip_near(&v, z_near, view) };
-            let polygon = if polygon.iter().any(|v| outside_guard_band(v, opts)) {
-                clip_guard_band(&polygon, opts, view)
-            } else {
-                polygon
-            };
-            for k in 1..polygon.len().saturating_sub(1) {
-                if let Some(t) = screen_tri([polygon[0], polygon[k], polygon[k + 1]], n as u32) {
-                    out.push(t);
-                }
+        .filter_map(|(n, tri)| if simple(&verts, tri) { screen_tri(&verts, *tri, n as u32) } else { None })
+        .collect();
+    // The few triangles crossing the near plane or the guard band: clip, in order.
+    let mesh_verts = verts.len();
+    for (n, tri) in mesh.triangles.iter().enumerate() {
+        if simple(&verts[..mesh_verts], tri) {
+            continue;
+        }
+        let v = tri.map(|i| verts[i as usize]);
+        let polygon: Vec<ClipVertex> =
+            if v.iter().all(|v| v.z > z_near) { v.to_vec() } else { clip_near(&v, z_near, view) };
+        let polygon = if polygon.iter().any(|v| outside_guard_band(v, opts)) {
+            clip_guard_band(&polygon, opts, view)
+        } else {
+            polygon
+        };
+        let base = verts.len() as u32;
+        verts.extend_from_slice(&polygon);
+        for k in 1..polygon.len().saturating_sub(1) {
+            if let Some(t) = screen_tri(&verts, [base, base + k as u32, base + k as u32 + 1], n as u32) {
+                tris.push(t);
             }
-            out
-        })
-        .collect::<Vec<Vec<ScreenTri>>>()
-        .concat()
+        }
+    }
+    (verts, tris)
 }
 
 fn view_scale(mesh: &Mesh, view: &View) -> f64 {
@@ -278,10 +294,10 @@ fn view_scale(mesh: &Mesh, view: &View) -> f64 {
 }
 
 /// Snap, cull back faces and orient front faces to positive [`edge`] area.
-fn screen_tri(mut v: [ClipVertex; 3], source: u32) -> Option<ScreenTri> {
+fn screen_tri(verts: &[ClipVertex], mut v: [u32; 3], source: u32) -> Option<ScreenTri> {
     let snap = |x: f64| (x * ONE as f64).round() as i64;
-    let mut fx = v.map(|v| snap(v.sx));
-    let mut fy = v.map(|v| snap(v.sy));
+    let mut fx = v.map(|i| snap(verts[i as usize].sx));
+    let mut fy = v.map(|i| snap(verts[i as usize].sy));
     // Seen from outside a triangle is counter-clockwise; on a y-down screen that gives a
     // negative area in this formula. Back faces (and degenerate ones) are dropped.
     let area = edge(fx[0], fy[0], fx[1], fy[1], fx[2], fy[2]);
@@ -291,7 +307,8 @@ fn screen_tri(mut v: [ClipVertex; 3], source: u32) -> Option<ScreenTri> {
     v.swap(1, 2);
     fx.swap(1, 2);
     fy.swap(1, 2);
-    Some(ScreenTri { v, fx, fy, source })
+    let near = v.map(|i| verts[i as usize].near);
+    Some(ScreenTri { v, fx, fy, near, source })
 }
 
 fn lerp_vertex(a: &ClipVertex, b: &ClipVertex, t: f64, view: &View) -> ClipVertex {
@@ -399,7 +416,9 @@ fn top_left_bias(ax: i64, ay: i64, bx: i64, by: i64) -> i64 {
 }
 
 /// Rasterize one tile and resolve its pixels into fragments `(pixel index, fragment)`.
+#[allow(clippy::too_many_arguments)]
 fn raster_tile(
+    verts: &[ClipVertex],
     tris: &[ScreenTri],
     list: &[u32],
     tile_x: usize,
@@ -433,7 +452,9 @@ fn raster_tile(
         if px1 < px0 as i64 || py1 < py0 as i64 {
             continue;
         }
-        let near = [t.v[0].near, t.v[1].near, t.v[2].near];
+        // Depth key at a sample: near₂ + w₀·d₀ + w₁·d₁ (w from the unbiased edge functions).
+        let inv_area = 1.0 / area;
+        let (d0, d1) = ((t.near[0] - t.near[2]) * inv_area, (t.near[1] - t.near[2]) * inv_area);
         for py in py0..=py1 as usize {
             for px in px0..=px1 as usize {
                 let pix = (px - x0) + tw * (py - y0);
@@ -447,8 +468,7 @@ fn raster_tile(
                         if (w0 | w1 | w2) < 0 {
                             continue;
                         }
-                        let (b0, b1) = ((w0 + bias[0]) as f64 / area, (w1 + bias[1]) as f64 / area);
-                        let d = (b0 * near[0] + b1 * near[1] + (1.0 - b0 - b1) * near[2]) as f32;
+                        let d = (t.near[2] + (w0 + bias[0]) as f64 * d0 + (w1 + bias[1]) as f64 * d1) as f32;
                         let k = pix * s + j * n as usize + i;
                         if d > depth[k] {
                             depth[k] = d;
@@ -489,7 +509,7 @@ fn raster_tile(
                 let (cx, cy) = (sum_x / f64::from(count), sum_y / f64::from(count));
                 out.push((
                     (px + w * py) as u32,
-                    interpolate(t, cx, cy, count as f32 / s as f32, has_color, ortho),
+                    interpolate(verts, t, cx, cy, count as f32 / s as f32, has_color, ortho),
                 ));
             }
             // Nearest first; ties broken by triangle index, so the order is deterministic.
@@ -501,8 +521,16 @@ fn raster_tile(
 }
 
 /// Perspective-correct attributes of triangle `t` at screen point `(x, y)`.
-fn interpolate(t: &ScreenTri, x: f64, y: f64, coverage: f32, has_color: bool, ortho: bool) -> Fragment {
-    let [a, b, c] = &t.v;
+fn interpolate(
+    verts: &[ClipVertex],
+    t: &ScreenTri,
+    x: f64,
+    y: f64,
+    coverage: f32,
+    has_color: bool,
+    ortho: bool,
+) -> Fragment {
+    let [a, b, c] = t.v.map(|i| &verts[i as usize]);
     let area = (b.sx - a.sx) * (c.sy - a.sy) - (b.sy - a.sy) * (c.sx - a.sx);
     let mut l0 = ((b.sx - x) * (c.sy - y) - (b.sy - y) * (c.sx - x)) / area;
     let mut l1 = ((c.sx - x) * (a.sy - y) - (c.sy - y) * (a.sx - x)) / area;
