@@ -236,19 +236,13 @@ fn setup_triangles(mesh: &Mesh, view: &View, opts: &RasterOptions) -> (Vec<ClipV
     let mut verts: Vec<ClipVertex> = (0..mesh.positions.len())
         .into_par_iter()
         .map(|i| {
-            let position = DVec3::from_array(mesh.positions[i].map(f64::from));
-            let v = view.view_from_world(position);
-            let (sx, sy) = view.screen_from_view(v);
-            ClipVertex {
-                sx,
-                sy,
-                near: if view.ortho { -v.z } else { 1.0 / v.z },
-                z: v.z,
-                position,
-                normal: DVec3::from_array(mesh.normals[i].map(f64::from)),
-                fhc: DVec3::from_array(mesh.fhc[i].map(f64::from)),
-                color: colors.map_or(DVec3::ZERO, |c| DVec3::from_array(c[i].map(srgb_byte_to_linear))),
-            }
+            ClipVertex::project(
+                view,
+                DVec3::from_array(mesh.positions[i].map(f64::from)),
+                DVec3::from_array(mesh.normals[i].map(f64::from)),
+                DVec3::from_array(mesh.fhc[i].map(f64::from)),
+                colors.map_or(DVec3::ZERO, |c| DVec3::from_array(c[i].map(srgb_byte_to_linear))),
+            )
         })
         .collect();
     let simple = |verts: &[ClipVertex], tri: &[u32; 3]| {
@@ -311,20 +305,32 @@ fn screen_tri(verts: &[ClipVertex], mut v: [u32; 3], source: u32) -> Option<Scre
     Some(ScreenTri { v, fx, fy, near, source })
 }
 
-fn lerp_vertex(a: &ClipVertex, b: &ClipVertex, t: f64, view: &View) -> ClipVertex {
-    let position = a.position.lerp(b.position, t);
-    let v = view.view_from_world(position);
-    let (sx, sy) = view.screen_from_view(v);
-    ClipVertex {
-        sx,
-        sy,
-        near: if view.ortho { -v.z } else { 1.0 / v.z },
-        z: v.z,
-        position,
-        normal: a.normal.lerp(b.normal, t),
-        fhc: a.fhc.lerp(b.fhc, t),
-        color: a.color.lerp(b.color, t),
+impl ClipVertex {
+    /// A vertex with its attributes, projected through `view`.
+    fn project(view: &View, position: DVec3, normal: DVec3, fhc: DVec3, color: DVec3) -> ClipVertex {
+        let v = view.view_from_world(position);
+        let (sx, sy) = view.screen_from_view(v);
+        ClipVertex {
+            sx,
+            sy,
+            near: if view.ortho { -v.z } else { 1.0 / v.z },
+            z: v.z,
+            position,
+            normal,
+            fhc,
+            color,
+        }
     }
+}
+
+fn lerp_vertex(a: &ClipVertex, b: &ClipVertex, t: f64, view: &View) -> ClipVertex {
+    ClipVertex::project(
+        view,
+        a.position.lerp(b.position, t),
+        a.normal.lerp(b.normal, t),
+        a.fhc.lerp(b.fhc, t),
+        a.color.lerp(b.color, t),
+    )
 }
 
 /// Sutherland–Hodgman against the plane `z = z_near` (view space), interpolating in world space.
