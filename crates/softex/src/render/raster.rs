@@ -486,21 +486,33 @@ fn raster_tile(
         }
     }
     // Resolve: group each pixel's sub-samples by owning triangle.
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(npix);
     let mut groups: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(8); // (tri, count, sum x, sum y)
+                                                                       // Sub-sample offsets in pixels, and the centroid of a fully covered pixel.
+    let offs_px: Vec<f64> = offs.iter().map(|&o| o as f64 / ONE as f64).collect();
+    let mean_off = offs_px.iter().sum::<f64>() / n as f64;
     for py in y0..y1 {
         for px in x0..x1 {
             let pix = (px - x0) + tw * (py - y0);
+            let samples = &owner[pix * s..(pix + 1) * s];
+            let o0 = samples[0];
+            let first = out.len();
+            if samples.iter().all(|&o| o == o0) {
+                // The common cases: an empty pixel, or one triangle covering all of it.
+                if o0 != u32::MAX {
+                    let (cx, cy) = (px as f64 + mean_off, py as f64 + mean_off);
+                    let f = interpolate(verts, &tris[o0 as usize], cx, cy, 1.0, has_color, ortho);
+                    out.push(((px + w * py) as u32, f));
+                }
+                continue;
+            }
             groups.clear();
-            for k in 0..s {
-                let o = owner[pix * s + k];
+            for (k, &o) in samples.iter().enumerate() {
                 if o == u32::MAX {
                     continue;
                 }
-                let (i, j) = (k % n as usize, k / n as usize);
-                let (sx, sy) =
-                    (px as f64 + offs[i] as f64 / ONE as f64, py as f64 + offs[j] as f64 / ONE as f64);
-                match groups.iter_mut().find(|g| g.0 == o) {
+                let (sx, sy) = (px as f64 + offs_px[k % n as usize], py as f64 + offs_px[k / n as usize]);
+                match groups.iter_mut().rev().find(|g| g.0 == o) {
                     Some(g) => {
                         g.1 += 1;
                         g.2 += sx;
@@ -509,7 +521,6 @@ fn raster_tile(
                     None => groups.push((o, 1, sx, sy)),
                 }
             }
-            let first = out.len();
             for &(o, count, sum_x, sum_y) in &groups {
                 let t = &tris[o as usize];
                 let (cx, cy) = (sum_x / f64::from(count), sum_y / f64::from(count));
