@@ -41,7 +41,7 @@ fn golden_dir() -> PathBuf {
 
 fn scene(tex: &str, surface: &str) -> String {
     format!(
-        "[camera]\nposition = [0.0, 0.0, 6.0]\nfov = 25\n[textures.t]\n{tex}\n[surface]\ncolor = \"t\"\n{surface}\n\
+        "[camera]\nposition = [0.0, 0.0, 6.0]\nfov = 25\n[render]\ncell = 0.03\n[textures.t]\n{tex}\n[surface]\ncolor = \"t\"\n{surface}\n\
          [[key]]\nposition = [0, 0, 0]\nradius = 2.0\n"
     )
 }
