@@ -21,7 +21,9 @@ edge's linear-interpolation root of F - 0.5, moved by a uniform jitter of +-h/2 
 Using edges along all three axes makes the density close to uniform over the surface area.
 
 Timings: every workload is run once as a warm-up and then REPS times; the median is
-reported. numpy runs in this process (single-threaded, as its elementwise code is); the
+reported. numpy runs in this process, single-threaded: its elementwise ufuncs, sorting and
+indexing do not use threads (BLAS thread settings such as OPENBLAS_NUM_THREADS play no
+part, as no BLAS routine is called). The
 Rust binary runs as a subprocess, with 1 and then 2 threads, one at a time.
 """
 
@@ -418,6 +420,7 @@ def main() -> int:
             "the figures are disturbed (rerun on a quiet machine)",
             file=sys.stderr,
         )
+    facts["busy_frac"] = busy_frac
     write_benchmarks(table, facts, results, total_s)
     print(f"\nwrote {BENCHMARKS.relative_to(ROOT)} ({total_s:.0f} s)", file=sys.stderr)
     return 0
@@ -452,6 +455,14 @@ def write_benchmarks(table, facts, results, total_s):
         )
     r2000 = by_keys.get(TARGET_KEYS)
     bf = r2000["softex"]["2"] if r2000 else None
+    frac = facts.get("busy_frac", 0.0)
+    disturbed = (
+        f"**Disturbed run:** other processes used {100 * frac:.0f}% of the machine's CPU time "
+        "while it ran, so these figures (the 2-thread ones above all) understate softex and numpy "
+        "alike; rerun `bench/run-field.sh` on a quiet machine.\n\n"
+        if frac > 0.05
+        else ""
+    )
     section = f"""## Field evaluation
 
 `bench/run-field.sh` (driver `bench/field.py`, Rust side `bench/src/bin/field-bench.rs`).
@@ -484,7 +495,7 @@ def write_benchmarks(table, facts, results, total_s):
   {facts['other_cpu_s']:.1f} CPU-s of the {(os.cpu_count() or 1) * total_s:.0f} available during the run. The machine is
   a shared 2-vCPU VM: repeated runs vary by about ±20 % (memory bandwidth especially).
 
-{table}
+{disturbed}{table}
 """
     if bf:
         section += (
