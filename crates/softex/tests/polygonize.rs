@@ -6,7 +6,7 @@ use proptest::prelude::*;
 use softex::mesh::{
     polygonize, try_polygonize, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions, PolygonizeStats,
 };
-use softex::model::{Aabb, Field, Kernel, Key, KeyShape, Model};
+use softex::model::{Aabb, Field, GridSpec, Kernel, Key, KeyShape, Model, SegmentField};
 use softex::texspace::FhcMap;
 
 fn opts(cell: f64) -> PolygonizeOptions<'static> {
@@ -266,13 +266,99 @@ fn noisy_fields_across_many_bricks_are_clean() {
     }
 }
 
+// The Field helpers the polygonizer relies on.
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// A lattice point gets bitwise the same value from every block holding it, within 1e-12 of
+    /// `value`.
+    #[test]
+    fn lattice_blocks_agree_bitwise(m in scene(1..6, true), s0 in 0usize..9, s1 in 0usize..9, len in 3usize..10) {
+        let f = m.field();
+        let b = f.bounds();
+        let grid = GridSpec { origin: b.min - 0.05, spacing: b.size() / 17.0, dims: [22, 22, 22] };
+        let all: Vec<u32> = (0..f.key_count() as u32).collect();
+        let block = |start: [usize; 3]| {
+            let dims = [len + 4; 3];
+            let mut out = vec![0.0; dims.iter().product()];
+            f.sample_lattice(&grid, start, dims, &all, &mut out);
+            (start, dims, out)
+        };
+        let (a, b2) = (block([s0, s1, 4]), block([s0 + len / 2 + 1, s1 + 1, 5]));
+        let at = |(start, dims, out): &([usize; 3], [usize; 3], Vec<f64>), g: [usize; 3]| -> Option<f64> {
+            let l: Vec<usize> = (0..3).map(|x| g[x].checked_sub(start[x]).filter(|&v| v < dims[x])).collect::<Option<_>>()?;
+            Some(out[l[0] + dims[0] * (l[1] + dims[1] * l[2])])
+        };
+        let mut shared = 0;
+        for k in 0..22 {
+            for j in 0..22 {
+                for i in 0..22 {
+                    let g = [i, j, k];
+                    if let (Some(x), Some(y)) = (at(&a, g), at(&b2, g)) {
+                        prop_assert_eq!(x.to_bits(), y.to_bits());
+                        shared += 1;
+                    }
+                    if let Some(x) = at(&a, g) {
+                        let want = f.value(grid.point(i, j, k));
+                        prop_assert!((x - want).abs() < 1e-12, "{} vs {}", x, want);
+                    }
+                }
+            }
+        }
+        prop_assert!(shared > 0);
+    }
+
+    /// The restricted field matches the field along the segment; its keys make `sample_with`
+    /// bitwise `sample` there; `key_reach` bounds each key's contribution.
+    #[test]
+    fn segment_restriction_and_key_reach(m in scene(1..6, true), p in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0), axis in 0usize..3, len in 0.01f64..0.3) {
+        let f = m.field();
+        let p0 = DVec3::new(p.0, p.1, p.2);
+        let mut d = DVec3::ZERO;
+        d[axis] = len;
+        let all: Vec<u32> = (0..f.key_count() as u32).collect();
+        let mut seg = SegmentField::default();
+        f.restrict_to_segment(&all, p0, d, &mut seg);
+        prop_assert!(seg.keys().windows(2).all(|w| w[0] < w[1]));
+        for n in 0..=20 {
+            let t = n as f64 / 20.0;
+            let q = p0 + t * d;
+            let (v, slope) = seg.value_slope(t);
+            let (want, grad) = f.value_gradient(q);
+            prop_assert!((v - want).abs() < 1e-12, "{} vs {}", v, want);
+            prop_assert!((slope - grad.dot(d)).abs() < 1e-9 * (1.0 + grad.length()), "{} vs {}", slope, grad.dot(d));
+            let r = q.as_vec3().as_dvec3();
+            prop_assert_eq!(f.sample_with(seg.keys(), q), f.sample(q));
+            prop_assert_eq!(f.sample_with(seg.keys(), r), f.sample(r));
+        }
+        for (i, key) in m.keys.iter().enumerate() {
+            let r = f.key_reach(i);
+            let c = key.contribution(p0);
+            let dist = (p0 - r.center).length();
+            if c != 0.0 {
+                prop_assert!(dist < r.outer);
+            }
+            let t_lo = (dist - r.half_length).max(0.0) / r.max_scale;
+            let t_hi = dist / r.min_scale;
+            let (hi, lo) = (r.strength * r.kernel.value(t_lo), r.strength * r.kernel.value(t_hi));
+            let (lo, hi) = (lo.min(hi), lo.max(hi));
+            prop_assert!(c >= lo - 1e-12 && c <= hi + 1e-12, "{} not in [{}, {}]", c, lo, hi);
+        }
+    }
+}
+
 /// A scene with blending, rotations, ellipsoids, a segment and non-identity texture maps.
 fn textured_scene() -> Field {
     let map = |r: f64| FhcMap::parse(["x + sin(y)", "y*z", "z - R"], &[("R", r)]).unwrap();
     Model::new(vec![
         Key::new(DVec3::ZERO, 1.0).with_fhc(map(1.0)),
-        Key::new(DVec3::new(0.7, 0.2, 0.0), 0.8).with_axes(DVec3::new(1.3, 0.7, 1.0)).with_rotation(DVec3::new(10.0, 20.0, 30.0)),
-        Key::new(DVec3::new(-0.5, 0.4, 0.3), 0.6).with_shape(KeyShape::Segment { length: 0.8 }).with_fhc(map(0.6)),
+        Key::new(DVec3::new(0.7, 0.2, 0.0), 0.8)
+            .with_axes(DVec3::new(1.3, 0.7, 1.0))
+            .with_rotation(DVec3::new(10.0, 20.0, 30.0)),
+        Key::new(DVec3::new(-0.5, 0.4, 0.3), 0.6)
+            .with_shape(KeyShape::Segment { length: 0.8 })
+            .with_fhc(map(0.6)),
         Key::new(DVec3::new(0.1, -0.3, 0.2), 0.4).with_strength(-0.6),
     ])
     .field()
@@ -296,6 +382,22 @@ fn vertices_lie_on_the_surface() {
 }
 
 #[test]
+fn vertices_lie_on_the_surface_to_1e_6_cell_even_after_f32_rounding() {
+    // With cells large against f32 resolution the raw criterion holds as is:
+    // |F(v) − magic| < 1e-6 · |∇F| · cell at the stored (f32) positions.
+    let keys =
+        (0..6).map(|i| Key::new(DVec3::new(i as f64 * 0.9 - 2.2, (i % 2) as f64 * 0.7, 0.3), 2.0)).collect();
+    let f = Model::new(keys).field();
+    let cell = 0.25;
+    let (m, s, t) = mesh(&f, cell);
+    assert_clean(&m, &s, &t);
+    for p in &m.positions {
+        let (v, g) = f.value_gradient(v64(*p));
+        assert!((v - f.magic()).abs() < 1e-6 * g.length() * cell, "{p:?}: {v}");
+    }
+}
+
+#[test]
 fn normals_are_the_outward_field_gradient() {
     let f = textured_scene();
     let (m, s, t) = mesh(&f, 0.03);
@@ -315,7 +417,8 @@ fn normals_are_the_outward_field_gradient() {
             acc[i as usize] += n;
         }
     }
-    let mean = acc.iter().zip(&m.normals).map(|(a, n)| a.normalize().dot(v64(*n))).sum::<f64>() / acc.len() as f64;
+    let mean =
+        acc.iter().zip(&m.normals).map(|(a, n)| a.normalize().dot(v64(*n))).sum::<f64>() / acc.len() as f64;
     assert!(mean > 0.99, "mean dot {mean}");
 }
 
@@ -408,7 +511,8 @@ fn a_clip_box_caps_the_surface() {
             on_cap += 1;
             let n = v64(*n);
             let on_face = |a: usize| {
-                ((p[a] - clip.min[a]).abs() < 1e-6 && n[a] == -1.0) || ((p[a] - clip.max[a]).abs() < 1e-6 && n[a] == 1.0)
+                ((p[a] - clip.min[a]).abs() < 1e-6 && n[a] == -1.0)
+                    || ((p[a] - clip.max[a]).abs() < 1e-6 && n[a] == 1.0)
             };
             assert!((0..3).any(on_face), "{p} {n}");
         }
@@ -426,13 +530,15 @@ fn lattice_corners_exactly_on_the_surface() {
     model.magic = 0.5625;
     let f = model.field();
     assert_eq!(f.value(DVec3::new(0.5, 0.0, 0.0)), 0.5625);
-    let o = PolygonizeOptions { bounds: Some(Aabb::new(DVec3::splat(-1.0), DVec3::splat(1.0))), ..opts(0.125) };
+    let o =
+        PolygonizeOptions { bounds: Some(Aabb::new(DVec3::splat(-1.0), DVec3::splat(1.0))), ..opts(0.125) };
     let (m, s) = try_polygonize(&f, &o).unwrap();
     let t = MeshTopology::analyze(&m);
     assert_clean(&m, &s, &t);
     assert_eq!(t.euler_characteristic, 2);
     // Vertices next to such a corner stay apart from it and from each other.
-    let near: Vec<_> = m.positions.iter().filter(|p| (v64(**p) - DVec3::new(0.5, 0.0, 0.0)).length() < 1e-4).collect();
+    let near: Vec<_> =
+        m.positions.iter().filter(|p| (v64(**p) - DVec3::new(0.5, 0.0, 0.0)).length() < 1e-4).collect();
     assert!(!near.is_empty());
 }
 
@@ -503,8 +609,8 @@ fn random_scene(n: usize, radius: f64, seed: u64) -> Field {
     Model::new(keys).field()
 }
 
-/// Timing of the benchmark scenes (release: `cargo test --release -p softex --test polygonize
-/// -- --ignored --nocapture`).
+/// Timing of the benchmark scenes: `cargo test --release -p softex --test polygonize -- --ignored
+/// --nocapture` (`THREADS=2` for a two-thread pool). Best of 8 runs, wall and process CPU time.
 #[test]
 #[ignore]
 fn timing_random_scenes() {
@@ -514,20 +620,21 @@ fn timing_random_scenes() {
         let field = random_scene(n, radius, 1);
         for cell in [1.0 / 128.0, 1.0 / 256.0] {
             for complete in [true, false] {
-                let opts = PolygonizeOptions { cell: Some(cell), complete_search: complete, ..Default::default() };
+                let opts =
+                    PolygonizeOptions { cell: Some(cell), complete_search: complete, ..Default::default() };
                 let mut m = Mesh::default();
                 pool.install(|| polygonize(&field, &opts, &mut m).unwrap());
                 let reps = 8;
                 let mut best = f64::INFINITY;
+                let mut cpu = f64::INFINITY;
                 let mut stats = None;
-                let cpu0 = cpu_seconds();
                 for _ in 0..reps {
-                    let t0 = std::time::Instant::now();
+                    let (t0, c0) = (std::time::Instant::now(), cpu_seconds());
                     let s = pool.install(|| polygonize(&field, &opts, &mut m).unwrap());
                     best = best.min(t0.elapsed().as_secs_f64());
+                    cpu = cpu.min(cpu_seconds() - c0);
                     stats = Some(s);
                 }
-                let cpu = (cpu_seconds() - cpu0) / reps as f64;
                 let s = stats.unwrap();
                 println!(
                     "{n:5} keys R={radius:<4} cell=1/{:<3} search={complete:<5} {threads} thr: wall {:7.1} ms cpu {:7.1} ms {:8} tris {:5.2} M tri/s (cpu {:5.2}) {s:?}",
@@ -550,17 +657,4 @@ fn cpu_seconds() -> f64 {
     let f: Vec<&str> = after.split_whitespace().collect();
     let ticks = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
     (ticks(11) + ticks(12)) / 100.0
-}
-
-/// Profile target: the 2000-key scene at 1/256, repeated.
-#[test]
-#[ignore]
-fn profile_2000() {
-    let field = random_scene(2000, 0.05, 1);
-    let opts = PolygonizeOptions { cell: Some(1.0 / 256.0), ..Default::default() };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let mut m = Mesh::default();
-    for _ in 0..10 {
-        pool.install(|| polygonize(&field, &opts, &mut m).unwrap());
-    }
 }

@@ -1,10 +1,10 @@
 //! Polygon meshes of soft objects: the polygonizer and the indexed mesh it produces.
 //!
-//! [`polygonize()`] (in `polygonize.rs`, algorithm and guarantees in its docs) turns a
+//! [`polygonize()`] (algorithm and guarantees: module [`mod@polygonize`]) turns a
 //! [`Field`](crate::model::Field) into a closed, oriented, 2-manifold [`Mesh`] whose vertices lie
 //! on `F = magic` and carry analytic normals and `<f,h,c>`; [`topology`] checks such meshes.
 
-mod polygonize;
+pub mod polygonize;
 mod tables;
 pub mod topology;
 

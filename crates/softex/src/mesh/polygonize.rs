@@ -16,8 +16,10 @@
 //! row splat over the keys touching the brick), classifies cells with bit masks, and emits one
 //! vertex per crossed lattice edge it owns (the edge's lower corner lies in the brick). A brick
 //! whose face shows a sign change hands the brick across that face to the next wave; waves run
-//! in parallel. Cost therefore grows with the surface area (times the brick size), not with the
-//! volume of the bounds. Corner values are computed from global lattice indices only, so a
+//! in parallel (rayon), as do vertex placement (per brick) and output assembly. Cost therefore
+//! grows with the surface area (times the brick size), not with the volume of the bounds; the
+//! bound search below adds work only where bounds cannot decide, outside processed bricks (on the
+//! benchmark scenes, well under 1 % more cells). Corner values are computed from global lattice indices only, so a
 //! corner shared by several bricks gets bitwise the same value, hence the same sign, in each of
 //! them (corners on brick faces are evaluated once per brick that holds them: 19 % extra work
 //! that keeps bricks independent).
@@ -37,7 +39,8 @@
 //!    upper bound is `< magic` (no corner can be inside), when its lower bound is `> magic` and
 //!    it holds no outside-the-box corner (no corner can be outside), or when it lies in a brick
 //!    already processed. Surviving boxes are split down to 4³ cells, whose 125 corners are
-//!    sampled exactly (the same values the bricks see); any sign change seeds its brick.
+//!    sampled exactly (the same values the bricks see); any sign change seeds its brick. The
+//!    bounds are widened by 1e-9 of the summed strengths, far above rounding in the samples.
 //!
 //! **Guarantee** (with `complete_search`): every crossed cell of the lattice is polygonized. Every
 //! crossed cell is either in a brick reached by surface following, or lies in a 4³ box that no
@@ -54,8 +57,8 @@
 //!
 //! Marching cubes rather than tetrahedra (half the triangles for the same lattice). Its
 //! ambiguous faces (two diagonal corners inside, two outside) are always resolved the same way:
-//! the inside corners are separated (the inside is 6-connected, the outside 18-connected). The
-//! decision depends on the face's four corner signs only, so both cells sharing a face draw the
+//! the inside corners are separated (inside corners connect only along lattice edges, outside
+//! corners also across face diagonals: 6- and 18-connectivity). The decision depends on the face's four corner signs only, so both cells sharing a face draw the
 //! same segments: the surface is **watertight**. Each cell's loops are triangulated without
 //! diagonals between two edges of one face (see `tables.rs`), so every mesh edge is shared by
 //! exactly two triangles, traversed in opposite directions, and every vertex has a single fan:
@@ -67,16 +70,22 @@
 //! # Vertices
 //!
 //! On a crossed edge the vertex is the root of `F − magic` along the edge, found on the exact
-//! field: an initial guess from the cubic through the four lattice values along the edge's line,
-//! then safeguarded Newton steps (bracketed, with regula-falsi fallback) using
-//! [`Field::value_gradient_with`], stopping when the step is below about 1e-4 cell (the error
-//! is then ~1e-9 cell). The parameter is kept in `[δ, 1 − δ]` with `δ·cell` three `f32` ulps of
-//! the largest coordinate, so no two vertices coincide even after rounding to `f32`: a root
-//! closer than that to a corner moves by at most those three ulps. Positions are rounded to
-//! `f32`, and normal `−∇F/|∇F|` (analytic), `<f,h,c>` and the optional colour are computed by
-//! [`Field::sample_with`] *at the rounded position*, so they match `field.sample(position)`.
-//! Cap vertices (where the clip box cuts the inside) lie on the box face and take the box face's
-//! outward normal.
+//! field, not by linear interpolation. The field is first restricted to the edge
+//! ([`Field::restrict_to_segment`]: the few keys whose support meets it, each as
+//! `q(t) = q0 + t·dq`, so evaluating `F` and `dF/dt` costs no matrix product). The initial guess
+//! is a Newton step on the cubic through the four lattice values along the edge's line; then
+//! safeguarded Newton (as Numerical Recipes' `rtsafe`: a Newton step, corrected by that cubic's
+//! curvature, when it stays inside the bracket and converges, bisection otherwise) until a Newton
+//! step is below 1e-7 cell or the bracket below 1e-11 cell. The root is then exact to about
+//! 1e-12 cell (worst measured on the test and benchmark scenes: 2e-13), at about three
+//! evaluations along the edge per vertex. The parameter is kept in `[δ, 1 − δ]` with `δ·cell`
+//! three `f32` ulps of the largest coordinate, so no two vertices coincide even after rounding to
+//! `f32` (a root closer than that to a lattice corner, e.g. at a corner where `F == magic`
+//! exactly, moves by those three ulps). Positions are rounded to `f32`; the normal
+//! `−∇F/|∇F|` (analytic gradient), `<f,h,c>` and the optional colour are computed by
+//! [`Field::sample_with`] *at the rounded position*, bitwise what `field.sample(position)`
+//! gives. So `|F(v) − magic| ≤ |∇F|·(1e-12·cell + a few f32 ulps of |v|)`. Cap vertices (where
+//! the clip box cuts the inside) lie on the box face and take the face's outward normal.
 //!
 //! # Determinism
 //!
@@ -100,11 +109,15 @@ const B: usize = 16;
 const LEAF: usize = 4;
 /// Bins per brick edge.
 const SUB: usize = B / LEAF;
-/// Stop refining once a Newton step (or the bracket) is below this, in cells: quadratic
-/// convergence leaves an error far below it.
-const NEWTON_STOP: f64 = 1e-6;
-/// Most field evaluations spent on one vertex before settling for the bracket's best.
-const MAX_NEWTON: usize = 12;
+/// Stop refining once a Newton step is below this, in cells: quadratic convergence leaves an
+/// error of about its square.
+const NEWTON_STOP: f64 = 1e-7;
+/// Or once the bracket is below this, in cells.
+const BRACKET_STOP: f64 = 1e-11;
+/// Most field evaluations spent on one vertex (bisection alone reaches `BRACKET_STOP` in 37).
+const MAX_NEWTON: usize = 60;
+/// Newton steps on the lattice polynomial for the initial guess.
+const ROOT_STEPS: usize = 1;
 
 /// A per-vertex colour: `(fhc, position) → sRGB bytes`. The lifetime lets it borrow (a scene,
 /// a texture) for the duration of the call.
@@ -288,7 +301,7 @@ pub fn polygonize(
     }
     let ctx = Ctx::new(field, opts, clip, cell)?;
     let bricks = ctx.run(&mut stats)?;
-    ctx.assemble(&bricks, out, &mut stats);
+    ctx.assemble(&bricks, out, &mut stats)?;
     Ok(stats)
 }
 
@@ -362,9 +375,10 @@ struct KeyBins {
     keys: Vec<u32>,
 }
 
+/// One `f32` ulp at `|x|` (at least the smallest normal's).
 fn ulp32(x: f64) -> f64 {
-    let f = (x.abs() as f32).max(f32::MIN_POSITIVE);
-    f64::from(f.next_up()) - f64::from(f)
+    let f = (x.abs() as f32).clamp(f32::MIN_POSITIVE, f32::MAX / 2.0);
+    f64::from(f32::from_bits(f.to_bits() + 1)) - f64::from(f)
 }
 
 impl<'a> Ctx<'a> {
@@ -403,20 +417,7 @@ impl<'a> Ctx<'a> {
         let reaches: Vec<KeyReach> = (0..field.key_count()).map(|i| field.key_reach(i)).collect();
         let margin = 4.0 * ulp32(far) + 1e-9 * h;
         let bins = KeyBins::new(&reaches, &grid, nb, h, margin);
-        Ok(Ctx {
-            field,
-            opts,
-            magic: field.magic(),
-            grid,
-            n,
-            nb,
-            clip,
-            h,
-            delta,
-            margin,
-            reaches,
-            bins,
-        })
+        Ok(Ctx { field, opts, magic: field.magic(), grid, n, nb, clip, h, delta, margin, reaches, bins })
     }
 
     fn forced(&self, g: [usize; 3]) -> bool {
@@ -482,7 +483,9 @@ impl KeyBins {
         loop {
             let pairs: u64 = ranges
                 .iter()
-                .map(|r| r.iter().map(|&(lo, hi)| ((hi >> shift) - (lo >> shift) + 1) as u64).product::<u64>())
+                .map(|r| {
+                    r.iter().map(|&(lo, hi)| ((hi >> shift) - (lo >> shift) + 1) as u64).product::<u64>()
+                })
                 .sum();
             if pairs <= budget || shift >= 20 {
                 break;
@@ -618,14 +621,18 @@ impl Ctx<'_> {
         let mut triangles = 0u32;
         for k in 0..nz {
             for j in 0..ny {
-                let (r00, r10, r01, r11) = (row_bits(j, k), row_bits(j + 1, k), row_bits(j, k + 1), row_bits(j + 1, k + 1));
+                let (r00, r10, r01, r11) =
+                    (row_bits(j, k), row_bits(j + 1, k), row_bits(j, k + 1), row_bits(j + 1, k + 1));
                 let any = r00 | r10 | r01 | r11;
                 let all = r00 & r10 & r01 & r11;
                 let mut crossed = ((any | (any >> 1)) & !(all & (all >> 1))) & cell_mask;
                 while crossed != 0 {
                     let i = crossed.trailing_zeros() as usize;
                     crossed &= crossed - 1;
-                    let case = ((r00 >> i) & 3) | (((r10 >> i) & 3) << 2) | (((r01 >> i) & 3) << 4) | (((r11 >> i) & 3) << 6);
+                    let case = ((r00 >> i) & 3)
+                        | (((r10 >> i) & 3) << 2)
+                        | (((r01 >> i) & 3) << 4)
+                        | (((r11 >> i) & 3) << 6);
                     let case = case as u8;
                     triangles += table.count(case);
                     cells.push((((i + B * (j + B * k)) as u32) << 8) | u32::from(case));
@@ -742,8 +749,9 @@ impl Ctx<'_> {
         data
     }
 
-    /// The key list of the 4³-cell bin holding local corner `local` of brick `b` (computed on
-    /// first use), as a range of `s.bin_keys`.
+    /// The keys of the 4³-cell bin holding local corner `local` of the brick starting at
+    /// `start` (those of `brick_keys` whose support comes within `margin` of the bin; computed on
+    /// first use), as a range of `bin_keys`.
     fn bin_keys_for(
         &self,
         start: [usize; 3],
@@ -812,11 +820,16 @@ impl EdgePoly {
         EdgePoly { g0, c1, c2, c3 }
     }
 
+    /// Second derivative at `t`.
+    fn second(&self, t: f64) -> f64 {
+        2.0 * self.c2 + 6.0 * self.c3 * t
+    }
+
     /// Its root in `(0, 1)` by Newton from the linear guess; the linear guess if that fails.
     fn root(&self, g1: f64) -> f64 {
         let lin = self.g0 / (self.g0 - g1);
         let mut t = lin;
-        for _ in 0..4 {
+        for _ in 0..ROOT_STEPS {
             let p = self.g0 + t * (self.c1 + t * (self.c2 + t * self.c3));
             let dp = self.c1 + t * (2.0 * self.c2 + t * 3.0 * self.c3);
             let next = t - p / dp;
@@ -864,6 +877,8 @@ impl Ctx<'_> {
             if in0 { (0.0, f0 - magic, 1.0, f1 - magic) } else { (1.0, f1 - magic, 0.0, f0 - magic) };
         let mut cap = false;
         let mut t;
+        // The lattice polynomial along the edge (for the guess and a curvature estimate).
+        let mut poly = None;
         if forced0 || forced1 {
             // The clip box cuts this edge: the surface is either the field's root before the
             // box face, or the box face itself.
@@ -880,10 +895,16 @@ impl Ctx<'_> {
                 t = ti + gi * (to - ti) / (gi - go);
             }
         } else {
-            t = EdgePoly::new(line.map(|v| v.map(|v| v - magic)), f0 - magic, f1 - magic).root(f1 - magic);
+            let p = EdgePoly::new(line.map(|v| v.map(|v| v - magic)), f0 - magic, f1 - magic);
+            t = p.root(f1 - magic);
+            poly = Some(p);
         }
         if !cap {
-            // Safeguarded Newton on the exact field along the edge.
+            // Safeguarded Newton on the exact field along the edge (as `rtsafe`): a Newton step,
+            // corrected by the lattice polynomial's curvature, when it stays inside the bracket
+            // and converges; bisection otherwise. Stops on a tiny Newton step (quadratic
+            // convergence: the error left is far smaller) or a tiny bracket.
+            let mut last_step = f64::INFINITY;
             for _ in 0..MAX_NEWTON {
                 let (lo, hi) = (ti.min(to), ti.max(to));
                 if !(t > lo && t < hi) {
@@ -905,22 +926,22 @@ impl Ctx<'_> {
                     break;
                 }
                 let (lo, hi) = (ti.min(to), ti.max(to));
-                let mut next = t - gv / slope;
-                // Only a Newton step's size measures the error (quadratic convergence); the
-                // fallbacks converge linearly and must not stop the iteration.
-                let newton = next > lo && next < hi;
-                if !newton {
-                    next = ti + gi * (to - ti) / (gi - go);
-                    if !(next > lo && next < hi) {
-                        // Regula falsi lands on an end only when that end's value is already
-                        // negligible next to the other's: it is the root to rounding.
-                        t = if gi.abs() <= go.abs() { ti } else { to };
-                        break;
+                let dt = -gv / slope;
+                let mut next = t + dt;
+                if let Some(p) = &poly {
+                    let c = p.second(t) / (2.0 * slope);
+                    if (c * dt).abs() < 0.5 {
+                        next -= c * dt * dt;
                     }
                 }
                 let step = (next - t).abs();
+                let newton = next > lo && next < hi && step < 0.5 * last_step;
+                if !newton {
+                    next = 0.5 * (lo + hi);
+                }
+                last_step = (next - t).abs();
                 t = next;
-                if (newton && step < NEWTON_STOP) || hi - lo < NEWTON_STOP {
+                if (newton && step < NEWTON_STOP) || hi - lo < BRACKET_STOP {
                     break;
                 }
             }
@@ -1075,7 +1096,8 @@ impl Ctx<'_> {
     /// The bound search: seed bricks (not in `done`) holding a sign change.
     fn search_seeds(&self, done: &FxMap<u64, usize>, stats: &mut PolygonizeStats) -> Vec<[usize; 3]> {
         // Descend over bricks.
-        let all: Vec<u32> = (0..self.reaches.len() as u32).filter(|&k| self.reaches[k as usize].strength != 0.0).collect();
+        let all: Vec<u32> =
+            (0..self.reaches.len() as u32).filter(|&k| self.reaches[k as usize].strength != 0.0).collect();
         let mut candidates: Vec<([usize; 3], Vec<u32>)> = Vec::new();
         let top = self.nb.iter().copied().max().unwrap_or(1).next_power_of_two();
         self.descend_bricks([0; 3], top, &all, done, &mut candidates);
@@ -1212,7 +1234,12 @@ impl Ctx<'_> {
         Ok(bricks)
     }
 
-    fn check_cells(&self, stats: &PolygonizeStats, bricks: &[BrickData], pending: usize) -> Result<(), PolygonizeError> {
+    fn check_cells(
+        &self,
+        stats: &PolygonizeStats,
+        bricks: &[BrickData],
+        pending: usize,
+    ) -> Result<(), PolygonizeError> {
         let brick_cells = (B * B * B) as u64;
         if stats.cells_visited + pending as u64 * brick_cells > self.opts.max_cells {
             return Err(PolygonizeError::TooManyCells {
@@ -1257,7 +1284,12 @@ impl Ctx<'_> {
                     estimate: stats.cells_visited + frontier.len() as u64 * brick_cells,
                 });
             }
-            let take = (room as usize).min(frontier.len());
+            // And by the triangle budget, at the densest brick seen so far (at first, two
+            // triangles per cell of a brick face).
+            let densest =
+                bricks.iter().map(|b| u64::from(b.triangles)).max().unwrap_or(0).max(2 * (B * B) as u64);
+            let tri_room = self.opts.max_triangles.saturating_sub(tris) / densest + 1;
+            let take = (room.min(tri_room) as usize).min(frontier.len());
             let batch: Vec<[usize; 3]> = frontier.drain(..take).collect();
             let results: Vec<BrickData> =
                 batch.par_iter().map_init(Scratch::default, |s, &b| self.process_brick(b, s)).collect();
@@ -1311,8 +1343,14 @@ impl Ctx<'_> {
     // -----------------------------------------------------------------------------------------
     // Output
 
-    fn assemble(&self, bricks: &[BrickData], out: &mut Mesh, stats: &mut PolygonizeStats) {
-        let index: FxMap<u64, usize> = bricks.iter().enumerate().map(|(i, d)| (brick_id(d.coord), i)).collect();
+    fn assemble(
+        &self,
+        bricks: &[BrickData],
+        out: &mut Mesh,
+        stats: &mut PolygonizeStats,
+    ) -> Result<(), PolygonizeError> {
+        let index: FxMap<u64, usize> =
+            bricks.iter().enumerate().map(|(i, d)| (brick_id(d.coord), i)).collect();
         let mut voff = Vec::with_capacity(bricks.len() + 1);
         let mut toff = Vec::with_capacity(bricks.len() + 1);
         let (mut nv, mut nt) = (0usize, 0usize);
@@ -1325,6 +1363,13 @@ impl Ctx<'_> {
         voff.push(nv);
         toff.push(nt);
         stats.bricks = bricks.len();
+        if nv > u32::MAX as usize {
+            return Err(PolygonizeError::TooManyTriangles {
+                cell: self.h,
+                limit: self.opts.max_triangles,
+                estimate: nt as u64,
+            });
+        }
         stats.vertices = nv;
         stats.triangles = nt;
         stats.surface_cells = bricks.iter().map(|d| d.cells.len() as u64).sum();
@@ -1403,6 +1448,7 @@ impl Ctx<'_> {
             debug_assert_eq!(n, dst.len());
         });
         stats.components = count_components(nv, &out.triangles);
+        Ok(())
     }
 }
 
@@ -1436,15 +1482,27 @@ mod tests {
 
     #[test]
     fn edge_polynomial_is_exact_for_cubics() {
-        // g(t) = (t − 0.3)(t + 2)(t − 3): root at 0.3.
-        let g = |t: f64| (t - 0.3) * (t + 2.0) * (t - 3.0);
+        let value = |p: &EdgePoly, t: f64| p.g0 + t * (p.c1 + t * (p.c2 + t * p.c3));
+        // g(t) = (t − 0.3)(t + 1)(t − 3): root at 0.3.
+        let g = |t: f64| (t - 0.3) * (t + 1.0) * (t - 3.0);
         let p = EdgePoly::new([Some(g(-1.0)), Some(g(0.0)), Some(g(1.0)), Some(g(2.0))], g(0.0), g(1.0));
-        let t = p.root(g(1.0));
-        assert!((t - 0.3).abs() < 1e-12, "{t}");
+        for t in [-0.5, 0.1, 0.6, 1.7] {
+            assert!((value(&p, t) - g(t)).abs() < 1e-12);
+        }
+        // g = t³ − 2.3t² − 2.4t + 0.9, g'' = 6t − 4.6.
+        assert!((p.second(0.5) + 1.6).abs() < 1e-12);
+        // One Newton step on it beats the linear guess.
+        let lin = g(0.0) / (g(0.0) - g(1.0));
+        assert!((p.root(g(1.0)) - 0.3).abs() < 0.1 * (lin - 0.3).abs());
         let q = |t: f64| (t - 0.7) * (t + 1.5);
-        for line in [[Some(q(-1.0)), Some(q(0.0)), Some(q(1.0)), None], [None, Some(q(0.0)), Some(q(1.0)), Some(q(2.0))]] {
-            let t = EdgePoly::new(line, q(0.0), q(1.0)).root(q(1.0));
-            assert!((t - 0.7).abs() < 1e-12, "{t}");
+        for line in [
+            [Some(q(-1.0)), Some(q(0.0)), Some(q(1.0)), None],
+            [None, Some(q(0.0)), Some(q(1.0)), Some(q(2.0))],
+        ] {
+            let p = EdgePoly::new(line, q(0.0), q(1.0));
+            for t in [-0.5, 0.1, 0.6, 1.7] {
+                assert!((value(&p, t) - q(t)).abs() < 1e-12);
+            }
         }
     }
 

@@ -265,8 +265,8 @@ pub(crate) fn triangulate(l: &[usize]) -> Option<Vec<[usize; 3]>> {
 fn build() -> CaseTable {
     let mut start = [0u16; 257];
     let mut tris = Vec::new();
-    for case in 0..256usize {
-        start[case] = tris.len() as u16;
+    for (case, first) in start.iter_mut().take(256).enumerate() {
+        *first = tris.len() as u16;
         for l in case_loops(case as u8) {
             let t = triangulate(&l).expect("every marching-cubes loop has a clean triangulation");
             for [a, b, c] in t {
@@ -285,9 +285,9 @@ mod tests {
     #[test]
     fn edges_are_distinct_and_axis_aligned() {
         let mut seen = std::collections::HashSet::new();
-        for e in 0..12 {
+        for (e, &(_, axis)) in EDGE_ORIGIN.iter().enumerate() {
             let (c0, c1) = edge_corners(e);
-            assert_eq!(c1 ^ c0, 1 << EDGE_ORIGIN[e].1);
+            assert_eq!(c1 ^ c0, 1 << axis);
             assert!(seen.insert((c0, c1)));
         }
     }

@@ -211,11 +211,9 @@ impl MeshTopology {
             comp_vol[c] += det / 6.0;
             signed_volume += det / 6.0;
         }
-        for v in 0..nv {
-            if referenced[v] {
-                let r = find(&mut parent, v);
-                comp_v[comp_of_root[r]] += 1;
-            }
+        for (v, _) in referenced.iter().enumerate().filter(|(_, r)| **r) {
+            let r = find(&mut parent, v);
+            comp_v[comp_of_root[r]] += 1;
         }
         let mut comp_e = vec![0i64; comp_f.len()];
         let mut i = 0;
@@ -228,7 +226,8 @@ impl MeshTopology {
             comp_e[comp_of_root[r]] += 1;
             i = j;
         }
-        let component_euler: Vec<i64> = (0..comp_f.len()).map(|c| comp_v[c] - comp_e[c] + comp_f[c]).collect();
+        let component_euler: Vec<i64> =
+            (0..comp_f.len()).map(|c| comp_v[c] - comp_e[c] + comp_f[c]).collect();
         let euler_characteristic = component_euler.iter().sum();
 
         // Duplicate positions.

@@ -455,45 +455,10 @@ impl Field {
         }
     }
 
-    /// `F(p)` summed over the listed keys only.
+    /// [`Field::sample`] summed over the listed keys only.
     ///
-    /// Bitwise equal to [`Field::value`] when `keys` is ascending and holds every key whose
-    /// support contains `p` (others contribute exactly nothing).
-    #[inline]
-    #[must_use]
-    pub fn value_with(&self, keys: &[u32], p: DVec3) -> f64 {
-        let mut sum = 0.0;
-        for &i in keys {
-            let k = &self.keys[i as usize];
-            let (u, _, _) = k.locate(p);
-            if u < 1.0 {
-                sum += k.strength * k.kernel.value_sq(u);
-            }
-        }
-        sum
-    }
-
-    /// `(F(p), ∇F(p))` summed over the listed keys only; bitwise equal to
-    /// [`Field::value_gradient`] under the conditions of [`Field::value_with`].
-    #[inline]
-    #[must_use]
-    pub fn value_gradient_with(&self, keys: &[u32], p: DVec3) -> (f64, DVec3) {
-        let mut sum = 0.0;
-        let mut grad = DVec3::ZERO;
-        for &i in keys {
-            let k = &self.keys[i as usize];
-            let (u, qc, _) = k.locate(p);
-            if u < 1.0 {
-                let (kv, ku) = k.kernel.value_deriv_sq(u);
-                sum += k.strength * kv;
-                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
-            }
-        }
-        (sum, grad)
-    }
-
-    /// [`Field::sample`] summed over the listed keys only; bitwise equal to it under the
-    /// conditions of [`Field::value_with`].
+    /// Bitwise equal to [`Field::sample`] when `keys` is ascending and holds every key whose
+    /// support contains `p` (the others contribute exactly nothing).
     #[must_use]
     pub fn sample_with(&self, keys: &[u32], p: DVec3) -> Sample {
         let mut sum = 0.0;
@@ -539,7 +504,8 @@ impl Field {
     /// *global* lattice row, never from the block's corner: a lattice point gets bitwise the same
     /// value from every block that contains it (given ascending `keys` holding every key whose
     /// support contains the point). That is what lets a polygonizer sample overlapping blocks
-    /// independently and still make the same inside/outside decision everywhere.
+    /// independently and still make the same inside/outside decision everywhere. Values agree
+    /// with [`Field::value`] to rounding (about 1e-15 relative).
     ///
     /// # Panics
     /// If `out.len()` is not the block's point count.
@@ -582,7 +548,7 @@ impl Field {
                 let wj = w / grid.spacing.y;
                 let j0 = ceil_fast(jy - wj).max(lo[1] as f64);
                 let j1 = floor_fast(jy + wj).min(hi[1] as f64);
-                if !(j0 <= j1) {
+                if j0.partial_cmp(&j1).is_none_or(|o| o.is_gt()) {
                     continue;
                 }
                 for j in j0 as usize..=j1 as usize {
@@ -641,10 +607,13 @@ fn lattice_range_fast(grid: &GridSpec, b: &Aabb) -> Option<[(usize, usize); 3]> 
     Some(out)
 }
 
-/// Per-key constants of the rows of a lattice: row `(j, k)` has `q(i) = a + i·b` with
-/// `a = a0 + j·aj + k·ak`, a function of the global indices only.
+/// Per-key constants of the rows of a lattice, relative to the lattice point `c` nearest the
+/// key's centre: point `(i, j, k)` has `q = qc + (i − c_i)·b + (j − c_j)·aj + (k − c_k)·ak`.
+/// Everything is a function of the key and the global indices only (so a point's value does not
+/// depend on the block it is computed for), and the offsets stay small inside the support.
 struct RowSetup {
-    a0: DVec3,
+    c: DVec3,
+    qc: DVec3,
     aj: DVec3,
     ak: DVec3,
     b: DVec3,
@@ -654,16 +623,24 @@ struct RowSetup {
 
 impl RowSetup {
     fn new(key: &CompiledKey, grid: &GridSpec) -> RowSetup {
+        let c = ((key.center - grid.origin) / grid.spacing).round();
         let b = key.m.col(0) * grid.spacing.x;
         let bb = b.length_squared();
         RowSetup {
-            a0: key.m * (grid.origin - key.center),
+            c,
+            qc: key.m * (grid.origin + c * grid.spacing - key.center),
             aj: key.m.col(1) * grid.spacing.y,
             ak: key.m.col(2) * grid.spacing.z,
             b,
             bb,
             inv_bb: 1.0 / bb,
         }
+    }
+
+    /// `q` at `(c_i, j, k)`: the start of row `(j, k)`'s parametrisation.
+    #[inline]
+    fn row(&self, j: usize, k: usize) -> DVec3 {
+        self.qc + self.aj * (j as f64 - self.c.y) + self.ak * (k as f64 - self.c.z)
     }
 }
 
@@ -680,8 +657,10 @@ fn splat_row_block(
     i0: usize,
     row: &mut [f64],
 ) {
-    let a = rs.a0 + rs.aj * j as f64 + rs.ak * k as f64;
+    // Along the row q(t) = a + t·b with t = i − c_i.
+    let a = rs.row(j, k);
     let b = rs.b;
+    let ci = rs.c.x;
     let s = key.strength;
     if key.half == 0.0 {
         let (aa, ab, bb) = (a.length_squared(), a.dot(b), rs.bb);
@@ -690,18 +669,19 @@ fn splat_row_block(
             return;
         }
         let root = disc.sqrt();
-        let lo = ceil_fast((-ab - root) * rs.inv_bb).max(span.0 as f64);
-        let hi = floor_fast((-ab + root) * rs.inv_bb).min(span.1 as f64);
+        let lo = (ceil_fast((-ab - root) * rs.inv_bb) + ci).max(span.0 as f64);
+        let hi = (floor_fast((-ab + root) * rs.inv_bb) + ci).min(span.1 as f64);
         if lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) {
             return;
         }
         let (lo, hi) = (lo as usize, hi as usize);
         let (c0, c1) = (aa, 2.0 * ab);
+        let t0 = lo as f64 - ci;
         let row = &mut row[lo - i0..=hi - i0];
         macro_rules! splat {
             ($k:expr) => {
                 for (n, o) in row.iter_mut().enumerate() {
-                    let t = (lo + n) as f64;
+                    let t = t0 + n as f64;
                     let u = c0 + t * (c1 + t * bb);
                     let v = $k(u);
                     *o += if u < 1.0 { s * v } else { 0.0 };
@@ -722,7 +702,7 @@ fn splat_row_block(
         }
     } else {
         for i in span.0..=span.1 {
-            let q = a + b * i as f64;
+            let q = a + b * (i as f64 - ci);
             let qx = q.x - q.x.clamp(-key.half, key.half);
             let u = qx * qx + q.y * q.y + q.z * q.z;
             if u < 1.0 {
@@ -792,7 +772,12 @@ impl Field {
         let p1 = p0 + d;
         // Largest offset of an f32-rounded point of the segment from it, in world units.
         let far = p0.abs().max(p1.abs()).max_element() as f32;
-        let slack = 2.0 * f64::from(far.next_up() - far) + 1e-300;
+        let slack = if far.is_finite() {
+            // Two f32 ulps at the largest coordinate.
+            2.0 * f64::from(f32::from_bits(far.to_bits() + 1) - far) + 1e-300
+        } else {
+            f64::INFINITY
+        };
         for &i in keys {
             let k = &self.keys[i as usize];
             let q0 = k.m * (p0 - k.center);
@@ -801,9 +786,7 @@ impl Field {
                 // min over t in [0, 1] of u(t) = A + 2Bt + Ct², against 1 + margin.
                 let (a, b, c) = (q0.length_squared(), q0.dot(dq), dq.length_squared());
                 let u_min_below = |level: f64| -> bool {
-                    a < level
-                        || a + 2.0 * b + c < level
-                        || (b < 0.0 && -b < c && (a - level) * c < b * b)
+                    a < level || a + 2.0 * b + c < level || (b < 0.0 && -b < c && (a - level) * c < b * b)
                 };
                 u_min_below(1.0) || {
                     // Within rounding of the support: allow the f32 rounding of a point.
