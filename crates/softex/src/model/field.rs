@@ -299,7 +299,9 @@ impl Field {
     ///
     /// Each key is splatted over the exact span of each lattice row that its support crosses,
     /// so the cost is the number of (point, key) pairs inside supports plus one write per point.
-    /// Values agree with [`Field::value`] to rounding (about 1e-15 relative), summed in key order.
+    /// Values agree with [`Field::value`] to rounding, summed in key order: the row is expanded as a quadratic from its first point, so
+    /// the difference grows with the row's distance from the key (measured: at most 5e-13 with
+    /// R = 0.05 on a 256³ lattice of the unit cube; 1e-14 with R = 0.2).
     ///
     /// # Panics
     /// If `out.len() != grid.len()`.
@@ -505,7 +507,7 @@ impl Field {
     /// value from every block that contains it (given ascending `keys` holding every key whose
     /// support contains the point). That is what lets a polygonizer sample overlapping blocks
     /// independently and still make the same inside/outside decision everywhere. Values agree
-    /// with [`Field::value`] to rounding (about 1e-15 relative).
+    /// with [`Field::value`] to rounding, as in `sample_grid` (below 1e-12 absolute).
     ///
     /// # Panics
     /// If `out.len()` is not the block's point count.
