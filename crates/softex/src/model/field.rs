@@ -299,9 +299,10 @@ impl Field {
     ///
     /// Each key is splatted over the exact span of each lattice row that its support crosses,
     /// so the cost is the number of (point, key) pairs inside supports plus one write per point.
-    /// Values agree with [`Field::value`] to rounding, summed in key order: the row is expanded as a quadratic from its first point, so
-    /// the difference grows with the row's distance from the key (measured: at most 5e-13 with
-    /// R = 0.05 on a 256³ lattice of the unit cube; 1e-14 with R = 0.2).
+    /// Values agree with [`Field::value`] to rounding, summed in key order: each row is expanded
+    /// as a quadratic from its first point, so the difference grows with the row's distance from
+    /// the key (measured: at most 5e-13 with R = 0.05 on a 256³ lattice of the unit cube, 1e-14
+    /// with R = 0.2).
     ///
     /// # Panics
     /// If `out.len() != grid.len()`.
