@@ -7,8 +7,9 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use softex::render::aov::{write_exr, AovPlanes};
-use softex::render::image::{write_png, PngDepth};
-use softex::render::pipeline::{render_raster, RenderError, RenderOptions, Stage};
+use softex::render::image::{write_png, Image, PngDepth};
+use softex::render::pipeline::{render_raster, render_raytrace, RenderError, RenderOptions, Stage};
+use softex::render::raytrace::{TraceOptions, SUPPORTED_TRACE_SAMPLES};
 
 use crate::atomic::{self, AtomicFile};
 
@@ -27,7 +28,8 @@ pub struct RenderArgs {
     /// Scene time in seconds (scenes without animation are the same at every time).
     #[arg(long, value_name = "T", default_value_t = 0.0, value_parser = parse_time, allow_hyphen_values = true)]
     pub time: f64,
-    /// Sub-samples per pixel: 1, 4, 16 (4×4, the default) or 64 (8×8).
+    /// Sub-samples per pixel: 1, 4, 16 (4×4, the default) or 64 (8×8); the ray tracer also
+    /// takes 9, 25, 36 and 49 (any n×n up to 8×8: stratified, jittered rays).
     #[arg(long, value_name = "N", value_parser = parse_samples)]
     pub samples: Option<u32>,
     /// Polygonizer cell size (world units); default: about 1.5 pixels at the object.
@@ -43,9 +45,19 @@ pub struct RenderArgs {
     /// (N.X N.Y N.Z) and depth (Z), for retexturing in a compositor.
     #[arg(long)]
     pub aov: bool,
-    /// Renderer: `raster` (the paper's pipeline: mesh, A-buffer, deferred shading).
-    #[arg(long, value_name = "NAME", default_value = "raster", value_parser = ["raster"])]
+    /// Renderer: `raster` (the paper's pipeline: mesh, A-buffer, deferred shading) or
+    /// `raytrace` (rays against the exact iso-surface, no mesh; the same shading).
+    #[arg(long, value_name = "NAME", default_value = "raster", value_parser = ["raster", "raytrace"])]
     pub renderer: String,
+    /// Hard shadows from every light (ray tracer only; off by default).
+    #[arg(long)]
+    pub shadows: bool,
+    /// Ray tracer's adaptive antialiasing: a pixel gets its N samples where the centre samples
+    /// of its 3×3 neighbourhood differ by more than T (sum of |difference| over sRGB R, G, B
+    /// and alpha), or its centre ray passes within a pixel of the surface; 0 supersamples every
+    /// pixel. Default 0.1 (POV-Ray's +A default is 0.3).
+    #[arg(long, value_name = "T", value_parser = parse_threshold, allow_hyphen_values = true)]
+    pub aa_threshold: Option<f32>,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -65,8 +77,19 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 
 fn parse_samples(s: &str) -> Result<u32, String> {
     match s.trim().parse::<u32>() {
-        Ok(n) if softex::render::SUPPORTED_SAMPLES.contains(&n) => Ok(n),
-        _ => Err(format!("`{s}`: the rasterizer takes 1, 4, 16 or 64 sub-samples per pixel")),
+        Ok(n) if softex::render::SUPPORTED_SAMPLES.contains(&n) || SUPPORTED_TRACE_SAMPLES.contains(&n) => {
+            Ok(n)
+        }
+        _ => Err(format!(
+            "`{s}`: the rasterizer takes 1, 4, 16 or 64 sub-samples per pixel; the ray tracer n×n for n = 1 to 8 (1, 4, 9, 16, 25, 36, 49 or 64)"
+        )),
+    }
+}
+
+fn parse_threshold(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!("the antialiasing threshold must be a finite number >= 0, got {s}")),
     }
 }
 
@@ -107,7 +130,21 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
     if args.cell.is_some() {
         opts.cell = args.cell;
     }
-    opts.validate().map_err(|e| format!("{name}: error: {e}"))?;
+    let raytrace = args.renderer == "raytrace";
+    for (set, flag) in [(args.shadows, "--shadows"), (args.aa_threshold.is_some(), "--aa-threshold")] {
+        if set && !raytrace {
+            return Err(format!("{name}: error: {flag} needs the ray tracer (--renderer raytrace)"));
+        }
+    }
+    if raytrace && args.cell.is_some() {
+        return Err(format!("{name}: error: --cell sets the rasterizer's mesh; the ray tracer uses none"));
+    }
+    let mut trace_opts = TraceOptions::from_render(&opts, args.shadows);
+    if let Some(t) = args.aa_threshold {
+        trace_opts.aa_threshold = t;
+    }
+    if raytrace { trace_opts.validate() } else { opts.validate() }
+        .map_err(|e| format!("{name}: error: {e}"))?;
 
     atomic::remove_on_interrupt()?;
     let mut png_file = AtomicFile::create(out)?;
@@ -122,49 +159,70 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
             Stage::Polygonize => "polygonizing",
             Stage::Rasterize => "rasterizing",
             Stage::Shade => "shading",
+            Stage::Trace => "ray tracing",
         })
     };
-    let result = render_raster(&scene, &field, &opts, &progress);
-    bar.finish_and_clear();
-    let r = result.map_err(|e| match e {
+    let render_error = |e: RenderError| match e {
         RenderError::Mesh(m) => {
             format!("{name}: error: {m} (raise --max-triangles... or use a larger --cell)")
         }
         other => format!("{name}: error: {other}"),
-    })?;
+    };
+    let (image, planes, summary) = if raytrace {
+        let result = render_raytrace(&scene, &field, &trace_opts, &progress);
+        bar.finish_and_clear();
+        let r = result.map_err(render_error)?;
+        let summary = format!(
+            "raytrace{}, {} camera rays ({} pixels supersampled), {} shadow rays, trace {:.2} s",
+            if trace_opts.shadows { " with shadows" } else { "" },
+            r.stats.primary_rays,
+            r.stats.supersampled_pixels,
+            r.stats.shadow_rays,
+            r.trace_time.as_secs_f64()
+        );
+        (r.image, exr_path.is_some().then_some(r.aov), summary)
+    } else {
+        let result = render_raster(&scene, &field, &opts, &progress);
+        bar.finish_and_clear();
+        let r = result.map_err(render_error)?;
+        let summary = format!(
+            "{} triangles (cell {:.4}), mesh {:.2} s, raster {:.2} s, shade {:.2} s",
+            r.mesh_stats.triangles,
+            r.mesh_stats.cell,
+            r.mesh_time.as_secs_f64(),
+            r.raster_time.as_secs_f64(),
+            r.shade_time.as_secs_f64()
+        );
+        let planes = exr_path.is_some().then(|| AovPlanes::from_gbuffer(&r.gbuffer));
+        (r.image, planes, summary)
+    };
     let depth = if args.png16 { PngDepth::Sixteen } else { PngDepth::Eight };
     let mut buf = std::io::BufWriter::new(png_file.file());
-    write_png(&r.image, depth, args.alpha, &mut buf)
+    write_png(&image, depth, args.alpha, &mut buf)
         .map_err(|e| format!("{name}: error: cannot write the PNG: {e}"))?;
     buf.flush().map_err(|e| format!("{name}: error: cannot write the PNG: {e}"))?;
     drop(buf);
-    if let (Some(f), Some(p)) = (exr_file.as_mut(), exr_path.as_deref()) {
-        write_aov(&r, f, p)?;
+    if let (Some(f), Some(p), Some(planes)) = (exr_file.as_mut(), exr_path.as_deref(), planes.as_ref()) {
+        write_aov(&image, planes, f, p)?;
     }
     png_file.commit()?;
     if let Some(f) = exr_file {
         f.commit()?;
     }
     eprintln!(
-        "{name}: {}×{}, {} samples/pixel, {} triangles (cell {:.4}), mesh {:.2} s, raster {:.2} s, shade {:.2} s, total {:.2} s{}",
+        "{name}: {}×{}, {} samples/pixel, {summary}, total {:.2} s{}",
         opts.width,
         opts.height,
         opts.samples,
-        r.mesh_stats.triangles,
-        r.mesh_stats.cell,
-        r.mesh_time.as_secs_f64(),
-        r.raster_time.as_secs_f64(),
-        r.shade_time.as_secs_f64(),
         started.elapsed().as_secs_f64(),
         exr_path.map(|p| format!(", AOVs in {}", p.display())).unwrap_or_default()
     );
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_aov(r: &softex::render::pipeline::Rendered, f: &mut AtomicFile, path: &Path) -> Result<(), String> {
-    let planes = AovPlanes::from_gbuffer(&r.gbuffer);
+fn write_aov(image: &Image, planes: &AovPlanes, f: &mut AtomicFile, path: &Path) -> Result<(), String> {
     let mut buf = std::io::BufWriter::new(f.file());
-    write_exr(&r.image, &planes, &mut buf)
+    write_exr(image, planes, &mut buf)
         .map_err(|e| format!("{}: error: cannot write the EXR: {e}", path.display()))?;
     buf.flush().map_err(|e| format!("{}: error: cannot write the EXR: {e}", path.display()))
 }

@@ -6,11 +6,13 @@
 //! once (deferred shading), compositing fragments by coverage over the background.
 
 pub mod aov;
+pub mod bvh;
 pub mod camera;
 pub mod image;
 pub mod light;
 pub mod pipeline;
 pub mod raster;
+pub mod raytrace;
 pub mod surface;
 
 pub use camera::{Camera, Projection, View};

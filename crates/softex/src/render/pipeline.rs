@@ -68,6 +68,14 @@ pub enum RenderError {
     /// The polygonizer refused (e.g. the cell size would exceed a cap).
     #[error(transparent)]
     Mesh(#[from] PolygonizeError),
+    /// Unsupported sample count for the ray tracer.
+    #[error(
+        "{0} samples per pixel is not supported by the ray tracer: use a square, n×n for n = 1 to 8 (1, 4, 9, 16, 25, 36, 49 or 64)"
+    )]
+    TraceSamples(u32),
+    /// Adaptive antialiasing threshold out of range.
+    #[error("the antialiasing threshold must be a finite number >= 0, got {0}")]
+    AaThreshold(f32),
 }
 
 /// A finished render and what it took.
@@ -98,6 +106,8 @@ pub enum Stage {
     Rasterize,
     /// Texturing and lighting fragments.
     Shade,
+    /// Ray tracing and shading (the ray tracer's one stage).
+    Trace,
 }
 
 /// Render `scene` with the rasterizer: polygonize (vertex colours when the surface asks for
@@ -156,16 +166,23 @@ pub fn render_raster(
     Ok(Rendered { image, gbuffer, mesh, mesh_stats, mesh_time, raster_time, shade_time })
 }
 
-/// The cell size for rasterizing: about 1.5 pixels at the surface's distance (triangles then
-/// cover a pixel or two, below what the eye can see as facets), but no coarser than the
-/// polygonizer's default and no finer than 1/32 of it.
+/// The cell size for rasterizing, from the pixel footprint at the surface's distance and the
+/// curvature of the smallest key: a chord of length `c` across a sphere of radius `r` strays
+/// `c²/8r` from it, and marching-cubes triangle edges span up to about 1.7 cells, so cells of
+/// `√(8·r·0.1)/1.7` pixels keep silhouettes within 0.1 pixel of the true surface (`r` is the
+/// smallest key's own sphere, `R·min(axes)/2`, in pixels). The cell is
+/// kept between 1 and 6 pixels (6 keeps the linear interpolation of `<f,h,c>` across a triangle
+/// invisible) and between 1/32 of the polygonizer's default and that default.
 #[must_use]
 pub fn auto_cell(scene: &Scene, field: &Field, view: &super::View) -> Option<f64> {
     let base = PolygonizeOptions::default_cell(field)?;
     let b = scene.model.surface_bounds();
     let distance = if view.ortho { 1.0 } else { (b.center() - view.eye).dot(view.forward).max(1e-9) };
     let pixel = 2.0 * view.half_h * distance / view.height;
-    Some((1.5 * pixel).clamp(base / 32.0, base))
+    // The polygonizer's default is R·min(axes)/8; the key's own sphere has radius R·min(axes)/2.
+    let radius_px = 4.0 * base / pixel;
+    let cell_px = ((8.0 * radius_px * 0.1).sqrt() / 1.7).clamp(1.0, 6.0);
+    Some((cell_px * pixel).clamp(base / 32.0, base))
 }
 
 /// Visit `(key, Q⁺, key's own <f,h,c>)` for the keys contributing positively at `p`, through
@@ -178,4 +195,18 @@ pub fn per_key_fhc(scene: &Scene, field: &Field, p: DVec3, visit: &mut dyn FnMut
             visit(i as usize, q, key.fhc.eval(key.key_from_world(p)));
         }
     }
+}
+
+/// Render `scene` with the ray tracer ([`super::raytrace`]): rays against the exact
+/// iso-surface, shaded at each hit by the same [`super::surface::Surface::shade`] as the
+/// rasterizer, no mesh.
+pub fn render_raytrace(
+    scene: &Scene,
+    field: &Field,
+    opts: &super::raytrace::TraceOptions,
+    progress: &(dyn Fn(Stage) + Sync),
+) -> Result<super::raytrace::RayTraced, RenderError> {
+    opts.validate()?;
+    progress(Stage::Trace);
+    Ok(super::raytrace::trace_image(scene, field, opts))
 }

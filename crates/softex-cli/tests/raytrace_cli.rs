@@ -1,0 +1,125 @@
+//! `softex render --renderer raytrace` end to end: outputs, the summary line, and every bad
+//! combination of flags as a clear error that leaves no file behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const SOFTEX: &str = env!("CARGO_BIN_EXE_softex");
+
+fn examples() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
+}
+
+fn softex(args: &[&str]) -> Output {
+    Command::new(SOFTEX).args(args).output().expect("run softex")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Width and height from a PNG's IHDR.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");
+    let be = |o: usize| u32::from_be_bytes(bytes[o..o + 4].try_into().unwrap());
+    (be(16), be(20))
+}
+
+#[test]
+fn raytrace_writes_the_png_and_the_aovs_with_a_summary_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("shot.png");
+    let scene = examples().join("ellipsoid-and-capsule.toml");
+    let o = softex(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--renderer",
+        "raytrace",
+        "--samples",
+        "9",
+        "--shadows",
+        "--aov",
+        "--alpha",
+        "--size",
+        "64x48",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    let line = err.lines().last().unwrap();
+    assert!(line.contains("64×48, 9 samples/pixel, raytrace with shadows"), "{line}");
+    assert!(line.contains("camera rays") && line.contains("shadow rays"), "{line}");
+    assert!(line.contains("trace ") && line.contains(" s, total ") && line.contains("AOVs in"), "{line}");
+    assert_eq!(png_size(&std::fs::read(&out).unwrap()), (64, 48));
+    let exr = std::fs::read(dir.path().join("shot.exr")).unwrap();
+    assert_eq!(&exr[..4], &[0x76, 0x2f, 0x31, 0x01], "not an OpenEXR file");
+    assert_eq!(entries(dir.path()), vec!["shot.exr", "shot.png"]);
+}
+
+#[test]
+fn the_default_scene_ray_traces_with_the_scene_s_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.png");
+    let o = softex(&["render", "--renderer", "raytrace", "--size", "80x60", "-o", out.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("80×60, 16 samples/pixel, raytrace,"), "{err}");
+    assert_eq!(png_size(&std::fs::read(&out).unwrap()), (80, 60));
+    // Every n×n up to 8×8.
+    for n in ["1", "4", "25", "36", "49", "64"] {
+        let o = softex(&[
+            "render",
+            "--renderer",
+            "raytrace",
+            "--samples",
+            n,
+            "--aa-threshold",
+            "0",
+            "--size",
+            "16x12",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{n}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("{n} samples/pixel, raytrace")), "{}", stderr(&o));
+    }
+}
+
+/// A failure: the exit code, no panic, the message contains `needle`, and no file appears.
+fn assert_fails(args: &[&str], code: i32, needle: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.png");
+    let mut all = vec!["render", "-o", out.to_str().unwrap(), "--size", "16x12"];
+    all.extend_from_slice(args);
+    let o = softex(&all);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    assert!(err.contains(needle), "{args:?}: expected `{needle}` in: {err}");
+    assert!(entries(dir.path()).is_empty(), "{args:?} left files behind");
+}
+
+#[test]
+fn bad_flags_are_clear_errors() {
+    // Sample counts: parsed for both renderers, then checked against the one chosen.
+    assert_fails(&["--samples", "10"], 2, "1, 4, 9, 16, 25, 36, 49 or 64");
+    assert_fails(&["--renderer", "raytrace", "--samples", "0"], 2, "n×n for n = 1 to 8");
+    assert_fails(&["--samples", "9"], 1, "not supported by the rasterizer: use 1, 4, 16 or 64");
+    // Ray-tracer-only flags with the rasterizer.
+    assert_fails(&["--shadows"], 1, "--shadows needs the ray tracer (--renderer raytrace)");
+    assert_fails(&["--aa-threshold", "0.2"], 1, "--aa-threshold needs the ray tracer");
+    assert_fails(&["--renderer", "raytrace", "--aa-threshold", "-1"], 2, "finite number >= 0");
+    assert_fails(&["--renderer", "raytrace", "--aa-threshold", "nan"], 2, "finite number >= 0");
+    assert_fails(&["--renderer", "povray"], 2, "raytrace");
+    assert_fails(&["--renderer", "raytrace", "--cell", "0.1"], 1, "the ray tracer uses none");
+}

@@ -1,0 +1,1123 @@
+//! The ray tracer: rays against the exact iso-surface `F = magic`, no mesh.
+//!
+//! It shares everything but visibility with the rasterizer: the scene, camera ([`View::ray`]),
+//! lights, textures and the one shading function ([`super::surface::Surface::shade`]), which it
+//! calls at the exact hit with the analytic normal `−∇F/|∇F|`, `<f,h,c>` from
+//! [`Field::sample`] and the tangential Jacobian `∂<f,h,c>/∂P` by central differences. Its
+//! output (image with coverage alpha, and [`AovPlanes`]) is what the rasterizer is checked
+//! against.
+//!
+//! # Finding the first hit of a ray `o + s·d`
+//!
+//! 1. **Culling.** A [`Bvh`] over the keys' support boxes lists the keys whose box the ray
+//!    meets, nearest subtree first ([`Bvh::walk`]), with a *frontier*: no key not listed yet
+//!    starts before it. The sweep below runs up to each new frontier, so a ray stops at its
+//!    first hit without visiting (or even finding) the keys behind it.
+//! 2. **Intervals.** For each listed key, the ray's exact entry and exit of its support: in the
+//!    key's unit frame `q(s) = a + s·b`, a point key's `u(s) = |q(s)|²` is a quadratic, written
+//!    `u = u_c + c·(s − s_c)²` about the ray's closest approach (no cancellation near the hit).
+//!    A segment key's support (a capsule) is cut where `q_x = ±half` into up to three *pieces*
+//!    (cap, cylinder, cap), each again `u_c + c·(s − s_c)²` over its own span, so on any piece
+//!    `u` is one quadratic. The pieces' ends split the ray into sub-intervals on each of which
+//!    the set of active pieces is fixed; a sweep visits them front to back (in order of the
+//!    pieces' starts) and stops at the first hit. Outside every piece `F = 0 < magic`: nothing
+//!    to search.
+//! 3. **Rejection.** Every kernel decreases with `u`, so over a sub-interval `[a, b]` each
+//!    term's range follows exactly from the range of its `u` (the quadratic's minimum and
+//!    maximum on `[a, b]`): `F ≤ Σ_{strength>0} strength·K(u_min) + Σ_{strength<0}
+//!    strength·K(u_max)`. When that bound is below `magic` the sub-interval holds no surface
+//!    (most sub-intervals of most rays end here).
+//! 4. **Safe stepping.** Otherwise, with `M` a bound on `|F''(s)|` over `[a, b]` (per term
+//!    `|strength|·(max|K''|·max|u′|² + max|K′|·2c)`, with `max|K′|` and `max|K″|` taken over
+//!    the term's `u` range — both are non-increasing in `u` for every kernel — and
+//!    `max|u′| = 2c·max(|a − s_c|, |b − s_c|)`), Taylor's theorem gives
+//!    `F(s + h) ≤ F(s) + F′(s)·h + M·h²/2`. From a point where `F < magic` the step
+//!    `h` solving `F + F′h + Mh²/2 = magic` therefore cannot pass a point where `F ≥ magic`:
+//!    no step can cross a thin part or skip a grazing hit. Near a transversal crossing the step
+//!    tends to the Newton step from outside (quadratic convergence, no bracketing needed);
+//!    at a near miss it shrinks to `√(2·gap/M)` only while the ray is near the surface. The
+//!    sweep stops when a step is below `1e-12·(|s| + L)` (`L`: the size of the model): the
+//!    hit is then on `F = magic` to full double precision. This works for all five kernels,
+//!    including the non-polynomial Blinn and metaball kernels, which is why it was chosen over
+//!    POV-Ray's per-interval polynomial (exact only for the polynomial kernels).
+//!
+//! Guarantees: a ray reports a hit exactly when `F ≥ magic` somewhere along it (up to rounding
+//! of `F` itself), at the first such point, to about 1e-12 relative; a ray that grazes a
+//! surface, even touching it over a span of 1e-9, is hit; a sub-interval is never skipped
+//! unless a bound proves it empty. (A sub-interval that would take more than
+//! [`MAX_STEPS`] steps, which no test has produced, is reported as hit rather than missed.)
+//! A ray starting inside the surface (`F ≥ magic` at `s_min`) hits at `s_min`.
+//!
+//! # Images
+//!
+//! The image is cut into 16×16 tiles traced in parallel (rayon), each with its own scratch
+//! buffers (no allocation per ray once they have grown). With one sample, a pixel is its
+//! centre ray. With `samples = n²`, a supersampled pixel is the mean of `n × n` rays on an
+//! `n × n` grid, each jittered inside its cell by a hash of the pixel and sample index, the
+//! background standing in for the rays that miss; its alpha is the fraction that hit.
+//!
+//! Antialiasing is adaptive, as POV-Ray's: a first pass traces every pixel's centre ray; the
+//! pixels whose 3×3 neighbourhood of centre samples differs by more than
+//! [`TraceOptions::aa_threshold`] (silhouettes, texture edges, shadow edges), and those whose
+//! centre ray missed by less than a pixel ([`Tracer::first_hit_near`]: thin parts and
+//! slivers between pixel centres), get their `n × n` rays in a second pass; elsewhere the
+//! centre sample is the pixel. A threshold of 0 supersamples every pixel. What the adaptive
+//! pass can miss: a feature smaller than a pixel whose keys' supports no centre ray enters
+//! (a whole key thinner than a pixel between two centres), which `aa_threshold = 0` renders.
+//! Each pass depends only on the scene, the options and pixel positions, so results do not
+//! depend on the number of threads or the order of tiles.
+//!
+//! Hard shadows (optional) cast one ray from each shaded point towards each light, from a
+//! point offset off the surface along the normal (`1e-6` of the thinnest key). AOVs per
+//! pixel come from the hit sample nearest the pixel centre (the centre ray itself where it
+//! hits).
+
+use std::time::{Duration, Instant};
+
+use glam::{DMat3, DVec3, Vec3};
+use rayon::prelude::*;
+
+use super::aov::AovPlanes;
+use super::bvh::{Bvh, Walk};
+use super::pipeline::{per_key_fhc, RenderError, RenderOptions};
+use super::surface::{Bump, SurfacePoint};
+use super::{Image, View};
+use crate::model::{Aabb, Field, Kernel, KeyShape, Model, BLINN_EXPONENT};
+use crate::scene::{Scene, MAX_IMAGE_SIDE};
+
+/// Samples per pixel the ray tracer accepts: `n²` for `n = 1..=8`.
+pub const SUPPORTED_TRACE_SAMPLES: [u32; 8] = [1, 4, 9, 16, 25, 36, 49, 64];
+
+/// Most safe steps in one sub-interval before it is reported as hit (a safety net: steps
+/// shrink only near the surface, so real rays take a few to a few tens).
+pub const MAX_STEPS: u32 = 10_000;
+
+/// Side of the square tiles the image is traced in, pixels.
+pub const TILE: u32 = 16;
+
+/// A key prepared for ray intersection: its support is `u(q) < 1` for `q = m·(P − centre)`,
+/// `u = |q less the clamped segment part along x|²` (as the field's own compiled keys).
+#[derive(Debug, Clone, Copy)]
+struct RayKey {
+    center: DVec3,
+    m: DMat3,
+    half: f64,
+    strength: f64,
+    kernel: Kernel,
+    /// `1/(R·min(axes))`: a world distance `r` moves `q` by at most `r·inv_extent`.
+    inv_extent: f64,
+}
+
+/// One key's share of a ray over the span `[s0, s1]`: there `u(s) = uc + c·(s − sc)²`.
+#[derive(Debug, Clone, Copy)]
+struct Piece {
+    s0: f64,
+    s1: f64,
+    uc: f64,
+    c: f64,
+    sc: f64,
+    strength: f64,
+    kernel: Kernel,
+    inv_extent: f64,
+}
+
+impl Piece {
+    /// Range of `u` over `[a, b]` (inside the piece), clamped to `[0, 1]`.
+    #[inline]
+    fn u_range(&self, a: f64, b: f64) -> (f64, f64) {
+        let (ta, tb) = (a - self.sc, b - self.sc);
+        let (qa, qb) = (ta * ta, tb * tb);
+        let lo = if ta <= 0.0 && tb >= 0.0 { self.uc } else { self.uc + self.c * qa.min(qb) };
+        let hi = self.uc + self.c * qa.max(qb);
+        (lo.clamp(0.0, 1.0), hi.clamp(0.0, 1.0))
+    }
+}
+
+/// `(max |dK/du|, max |d²K/du²|)` over `u ∈ [lo, hi]`: both magnitudes are non-increasing in
+/// `u` for every kernel (the metaball's `K″` is 0 below `u = 1/9` and decreasing above).
+#[inline]
+fn derivative_bounds(kernel: Kernel, lo: f64, hi: f64) -> (f64, f64) {
+    match kernel {
+        Kernel::Wyvill => {
+            (22.0 / 9.0 + lo * (-34.0 / 9.0 + lo * (12.0 / 9.0)), 34.0 / 9.0 - lo * (24.0 / 9.0))
+        }
+        Kernel::Blinn => {
+            let e = (-BLINN_EXPONENT * lo).exp();
+            (BLINN_EXPONENT * e, BLINN_EXPONENT * BLINN_EXPONENT * e)
+        }
+        Kernel::Metaball => {
+            const NINTH: f64 = 1.0 / 9.0;
+            let k1 = if lo <= NINTH { 3.0 } else { 1.5 * (1.0 / lo.sqrt() - 1.0) };
+            let k2 = if hi <= NINTH {
+                0.0
+            } else {
+                let v = lo.max(NINTH);
+                0.75 / (v * v.sqrt())
+            };
+            (k1, k2)
+        }
+        Kernel::Soft => {
+            let w = 1.0 - lo;
+            (3.0 * w * w, 6.0 * w)
+        }
+        Kernel::Povray => (2.0 * (1.0 - lo), 2.0),
+    }
+}
+
+/// Per-thread buffers for [`Tracer::first_hit`]: reuse one per thread, so tracing allocates
+/// nothing once they have grown.
+#[derive(Debug, Clone, Default)]
+pub struct RayScratch {
+    pieces: Vec<Piece>,
+    /// Pieces found: `pending[head..]` are not yet reached by the sweep.
+    pending: Vec<u32>,
+    head: usize,
+    /// Pieces covering the sweep's current sub-interval.
+    active: Vec<u32>,
+    /// Where the sweep stands.
+    cur: f64,
+    /// Counters and the near-miss test of the ray being traced.
+    solve: SolveState,
+}
+
+/// What [`Tracer::solve`] keeps across sub-intervals and rays.
+#[derive(Debug, Clone, Copy, Default)]
+struct SolveState {
+    steps: u64,
+    step_limit_hits: u64,
+    /// Footprint `r(s) = r0 + r1·s` of the near-miss test, if on.
+    near: Option<(f64, f64)>,
+    /// The ray passed near the surface (see [`Tracer::first_hit_near`]).
+    near_miss: bool,
+}
+
+impl RayScratch {
+    /// Safe root-finding steps taken with this scratch (statistics).
+    #[must_use]
+    pub fn steps(&self) -> u64 {
+        self.solve.steps
+    }
+
+    /// Sub-intervals that ran out of steps and were reported as hit (statistics; expected 0).
+    #[must_use]
+    pub fn step_limit_hits(&self) -> u64 {
+        self.solve.step_limit_hits
+    }
+}
+
+/// The exact iso-surface of a [`Model`], prepared for ray intersection.
+#[derive(Debug, Clone)]
+pub struct Tracer {
+    keys: Vec<RayKey>,
+    bvh: Bvh,
+    magic: f64,
+    /// Size of the model (diagonal of the keys' supports), for tolerances.
+    scale: f64,
+    /// Smallest key extent `R·min(axes)`, for offsets.
+    min_extent: f64,
+}
+
+impl Tracer {
+    /// Prepare `model` (assumed valid, see [`Model::validate`]).
+    #[must_use]
+    pub fn new(model: &Model) -> Tracer {
+        let keys: Vec<RayKey> = model
+            .keys
+            .iter()
+            .map(|k| {
+                let scale = k.axes * k.radius;
+                // As the field compiles it: diag(1/(R·axes)) · key_from_world.
+                let m = DMat3::from_diagonal(scale.recip()) * k.world_from_key().transpose();
+                let half = match k.shape {
+                    KeyShape::Point => 0.0,
+                    KeyShape::Segment { length } => 0.5 * length / scale.x,
+                };
+                RayKey {
+                    center: k.position,
+                    m,
+                    half,
+                    strength: k.strength,
+                    kernel: k.kernel,
+                    inv_extent: 1.0 / scale.min_element(),
+                }
+            })
+            .collect();
+        let boxes: Vec<Aabb> = model
+            .keys
+            .iter()
+            .map(|k| {
+                let b = k.support_bounds();
+                // A little slack, so that rounding in the box test never drops a support.
+                b.expanded(1e-9 * b.size().max_element() + 1e-300)
+            })
+            .collect();
+        let bounds = boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+        let scale = if bounds.is_empty() { 1.0 } else { bounds.size().length() };
+        let min_extent =
+            model.keys.iter().map(|k| k.radius * k.axes.min_element()).fold(f64::INFINITY, f64::min);
+        Tracer {
+            bvh: Bvh::new(&boxes),
+            keys,
+            magic: model.magic,
+            scale,
+            min_extent: if min_extent.is_finite() { min_extent } else { 1.0 },
+        }
+    }
+
+    /// The iso-value.
+    #[must_use]
+    pub fn magic(&self) -> f64 {
+        self.magic
+    }
+
+    /// The first `s ∈ [s_min, s_max]` where the ray `origin + s·dir` reaches `F ≥ magic`, to
+    /// about `1e-12·(|s| + model size)`, or `None` if it never does. `dir` should be unit
+    /// length (tolerances are in its units).
+    pub fn first_hit(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        s_min: f64,
+        s_max: f64,
+        scratch: &mut RayScratch,
+    ) -> Option<f64> {
+        scratch.pieces.clear();
+        scratch.pending.clear();
+        scratch.head = 0;
+        scratch.active.clear();
+        scratch.cur = s_min;
+        let mut hit = None;
+        // Nearest subtrees first: sweep as far as the walk's frontier allows after each leaf,
+        // so that a ray stops at its first hit without visiting the keys behind it.
+        self.bvh.walk(origin, dir, s_min, s_max, |event| match event {
+            Walk::Item(k) => {
+                let before = scratch.pieces.len();
+                self.key_pieces(&self.keys[k as usize], origin, dir, s_min, s_max, &mut scratch.pieces);
+                scratch.pending.extend(before as u32..scratch.pieces.len() as u32);
+                false
+            }
+            Walk::Frontier(limit) => {
+                if scratch.head == scratch.pending.len() && scratch.active.is_empty() {
+                    return false;
+                }
+                hit = self.advance(scratch, limit);
+                hit.is_some()
+            }
+        });
+        hit
+    }
+
+    /// [`Tracer::first_hit`], and whether a ray that misses passed near the surface: within
+    /// the world distance `footprint.0 + footprint.1·s` of a point where a key's term alone
+    /// (its exact range over the ray's span, widened by that distance) could reach `magic`.
+    /// Conservative for features the ray's own keys make (thin parts, sub-pixel slivers);
+    /// keys whose support the ray does not enter are not considered. Adaptive antialiasing
+    /// supersamples the pixels whose centre ray is a near miss.
+    pub fn first_hit_near(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        s_min: f64,
+        s_max: f64,
+        footprint: (f64, f64),
+        scratch: &mut RayScratch,
+    ) -> (Option<f64>, bool) {
+        scratch.solve.near = Some(footprint);
+        scratch.solve.near_miss = false;
+        let hit = self.first_hit(origin, dir, s_min, s_max, scratch);
+        scratch.solve.near = None;
+        (hit, hit.is_none() && scratch.solve.near_miss)
+    }
+
+    /// Whether anything blocks the segment from `origin` along unit `dir` up to `distance`.
+    pub fn occluded(&self, origin: DVec3, dir: DVec3, distance: f64, scratch: &mut RayScratch) -> bool {
+        self.first_hit(origin, dir, 0.0, distance, scratch).is_some()
+    }
+
+    /// Append the pieces of key `k` along the ray, clipped to `[s_min, s_max]`.
+    fn key_pieces(&self, k: &RayKey, o: DVec3, d: DVec3, s_min: f64, s_max: f64, out: &mut Vec<Piece>) {
+        let a = k.m * (o - k.center);
+        let b = k.m * d;
+        let mut push = |lo: f64, hi: f64, uc: f64, c: f64, sc: f64| {
+            let (lo, hi) = (lo.max(s_min), hi.min(s_max));
+            if lo < hi {
+                out.push(Piece {
+                    s0: lo,
+                    s1: hi,
+                    uc,
+                    c,
+                    sc,
+                    strength: k.strength,
+                    kernel: k.kernel,
+                    inv_extent: k.inv_extent,
+                });
+            }
+        };
+        // The span of `u = |a' + s·b'|² < 1`, as `(lo, hi, uc, c, sc)`.
+        let quadratic = |a: DVec3, b: DVec3| -> Option<(f64, f64, f64, f64, f64)> {
+            let c = b.length_squared();
+            if c == 0.0 {
+                let uc = a.length_squared();
+                return (uc < 1.0).then_some((f64::NEG_INFINITY, f64::INFINITY, uc, 0.0, 0.0));
+            }
+            let sc = -a.dot(b) / c;
+            let uc = (a + b * sc).length_squared();
+            if uc >= 1.0 {
+                return None;
+            }
+            let w = ((1.0 - uc) / c).sqrt();
+            Some((sc - w, sc + w, uc, c, sc))
+        };
+        if k.half == 0.0 {
+            if let Some((lo, hi, uc, c, sc)) = quadratic(a, b) {
+                push(lo, hi, uc, c, sc);
+            }
+            return;
+        }
+        // Segment key: where q_x < −half (cap), −half ≤ q_x ≤ half (cylinder), q_x > half (cap).
+        let h = k.half;
+        let (minus, plus) = if b.x != 0.0 {
+            let (t1, t2) = ((-h - a.x) / b.x, (h - a.x) / b.x);
+            // Spans along s of the three regions, in order of increasing s.
+            if b.x > 0.0 {
+                (t1, t2)
+            } else {
+                (t2, t1)
+            }
+        } else if a.x.abs() <= h {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            // The ray stays in one cap region.
+            let sign = a.x.signum();
+            if let Some((lo, hi, uc, c, sc)) = quadratic(a - DVec3::X * (sign * h), b) {
+                push(lo, hi, uc, c, sc);
+            }
+            return;
+        };
+        // Entering side first: for b.x > 0 the ray goes from the −half cap to the +half cap.
+        let (first_cap, last_cap) = if b.x >= 0.0 { (-h, h) } else { (h, -h) };
+        if let Some((lo, hi, uc, c, sc)) = quadratic(a - DVec3::X * first_cap, b) {
+            push(lo, hi.min(minus), uc, c, sc);
+        }
+        let yz = |v: DVec3| DVec3::new(0.0, v.y, v.z);
+        if let Some((lo, hi, uc, c, sc)) = quadratic(yz(a), yz(b)) {
+            push(lo.max(minus), hi.min(plus), uc, c, sc);
+        }
+        if let Some((lo, hi, uc, c, sc)) = quadratic(a - DVec3::X * last_cap, b) {
+            push(lo.max(plus), hi, uc, c, sc);
+        }
+    }
+
+    /// Sweep the sub-intervals of the pieces from `scratch.cur` up to `limit` (every piece
+    /// starting before `limit` is known): the first hit, or `None` with the sweep's state kept
+    /// for the next call.
+    fn advance(&self, scratch: &mut RayScratch, limit: f64) -> Option<f64> {
+        let RayScratch { pieces, pending, head, active, cur, solve } = scratch;
+        // Pending pieces by start. They arrive nearly in order (nearest subtrees first), which
+        // the small-slice insertion sort handles in about linear time; the order depends on
+        // the pieces only, so the sweep is deterministic.
+        pending[*head..].sort_unstable_by(|&a, &b| pieces[a as usize].s0.total_cmp(&pieces[b as usize].s0));
+        loop {
+            while let Some(&i) = pending.get(*head) {
+                if pieces[i as usize].s0 > *cur {
+                    break;
+                }
+                active.push(i);
+                *head += 1;
+            }
+            let next_start = pending.get(*head).map_or(f64::INFINITY, |&i| pieces[i as usize].s0);
+            if active.is_empty() {
+                if next_start < limit {
+                    *cur = next_start;
+                    continue;
+                }
+                return None;
+            }
+            let mut end = next_start.min(limit);
+            for &i in active.iter() {
+                end = end.min(pieces[i as usize].s1);
+            }
+            if end > *cur {
+                if let Some(s) = self.solve(pieces, active, *cur, end, solve) {
+                    return Some(s);
+                }
+                *cur = end;
+            }
+            active.retain(|&i| pieces[i as usize].s1 > end);
+            if end >= limit {
+                return None;
+            }
+        }
+    }
+
+    /// The first point of `[a, b]` where `F ≥ magic`, summing the `active` pieces.
+    fn solve(&self, pieces: &[Piece], active: &[u32], a: f64, b: f64, state: &mut SolveState) -> Option<f64> {
+        // Bounds over [a, b]: F's maximum (exact per term) and |F''|'s.
+        let mut upper = 0.0;
+        let mut m2 = 0.0;
+        for &i in active {
+            let p = &pieces[i as usize];
+            let (lo, hi) = p.u_range(a, b);
+            upper += if p.strength > 0.0 {
+                p.strength * p.kernel.value_sq(lo)
+            } else {
+                p.strength * p.kernel.value_sq(hi)
+            };
+            let du = 2.0 * p.c * (a - p.sc).abs().max((b - p.sc).abs());
+            let (k1, k2) = derivative_bounds(p.kernel, lo, hi);
+            m2 += p.strength.abs() * (k2 * du * du + k1 * 2.0 * p.c);
+        }
+        if upper < self.magic {
+            if let (Some((r0, r1)), false) = (state.near, state.near_miss) {
+                state.near_miss = self.near_miss(pieces, active, a, b, r0 + r1 * a.abs().max(b.abs()));
+            }
+            return None;
+        }
+        let mut s = a;
+        for _ in 0..MAX_STEPS {
+            state.steps += 1;
+            let (mut f, mut fp) = (0.0, 0.0);
+            for &i in active {
+                let p = &pieces[i as usize];
+                let t = s - p.sc;
+                let u = p.uc + p.c * t * t;
+                if u < 1.0 {
+                    let (k, ku) = p.kernel.value_deriv_sq(u);
+                    f += p.strength * k;
+                    fp += p.strength * ku * (2.0 * p.c * t);
+                }
+            }
+            let gap = self.magic - f;
+            if gap <= 0.0 {
+                return Some(s);
+            }
+            // Largest h with gap = fp·h + m2·h²/2 (the stable root of each sign of fp).
+            let disc = (fp * fp + 2.0 * m2 * gap).sqrt();
+            let h = if fp >= 0.0 { 2.0 * gap / (fp + disc) } else { (disc - fp) / m2 };
+            if h.is_nan() || s + h >= b {
+                // Close enough to be worth a bound, not to the surface: a near miss.
+                state.near_miss = true;
+                return None;
+            }
+            let tol = 1e-12 * (s.abs() + self.scale);
+            if h <= tol {
+                return Some(s + h);
+            }
+            s += h;
+        }
+        state.step_limit_hits += 1;
+        Some(s)
+    }
+
+    /// Whether the terms' upper bound over `[a, b]`, with each term's `u` range widened by a
+    /// world distance `r` (`√u` moves by at most `r·inv_extent`), reaches `magic`.
+    fn near_miss(&self, pieces: &[Piece], active: &[u32], a: f64, b: f64, r: f64) -> bool {
+        let mut upper = 0.0;
+        for &i in active {
+            let p = &pieces[i as usize];
+            let (lo, hi) = p.u_range(a, b);
+            let rho = r * p.inv_extent;
+            upper += if p.strength > 0.0 {
+                let d = (lo.sqrt() - rho).max(0.0);
+                p.strength * p.kernel.value_sq(d * d)
+            } else {
+                let d = hi.sqrt() + rho;
+                p.strength * p.kernel.value_sq(d * d)
+            };
+        }
+        upper >= self.magic
+    }
+}
+
+/// Default of [`TraceOptions::aa_threshold`]: supersample where a pixel's neighbourhood
+/// differs by more than 0.1 (sRGB R + G + B + alpha), about a tenth of POV-Ray's default 0.3.
+pub const DEFAULT_AA_THRESHOLD: f32 = 0.1;
+
+/// Options of the ray tracer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceOptions {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Samples per pixel: one of [`SUPPORTED_TRACE_SAMPLES`] (`n²`, an `n × n` jittered grid).
+    pub samples: u32,
+    /// Hard shadows: a shadow ray from every shaded point to every light.
+    pub shadows: bool,
+    /// Adaptive antialiasing (with `samples > 1`): a pixel gets its `n × n` samples where the
+    /// centre samples of it and its 8 neighbours differ by more than this (the largest sum of
+    /// `|Δ|` over sRGB-encoded R, G, B and alpha, 0 to 4); elsewhere its centre sample is
+    /// the pixel. `0` supersamples every pixel.
+    pub aa_threshold: f32,
+}
+
+impl TraceOptions {
+    /// The size and sample count of `opts` (the rasterizer's options), with `shadows` and the
+    /// default [`TraceOptions::aa_threshold`].
+    #[must_use]
+    pub fn from_render(opts: &RenderOptions, shadows: bool) -> TraceOptions {
+        TraceOptions {
+            width: opts.width,
+            height: opts.height,
+            samples: opts.samples,
+            shadows,
+            aa_threshold: DEFAULT_AA_THRESHOLD,
+        }
+    }
+
+    /// Check sizes, sample counts and the threshold.
+    pub fn validate(&self) -> Result<(), RenderError> {
+        if self.width == 0 || self.height == 0 || self.width > MAX_IMAGE_SIDE || self.height > MAX_IMAGE_SIDE
+        {
+            return Err(RenderError::Size { width: self.width, height: self.height });
+        }
+        if !SUPPORTED_TRACE_SAMPLES.contains(&self.samples) {
+            return Err(RenderError::TraceSamples(self.samples));
+        }
+        if !(self.aa_threshold >= 0.0 && self.aa_threshold.is_finite()) {
+            return Err(RenderError::AaThreshold(self.aa_threshold));
+        }
+        Ok(())
+    }
+}
+
+/// Counts from one ray-traced image.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TraceStats {
+    /// Camera rays.
+    pub primary_rays: u64,
+    /// Camera rays that hit the surface.
+    pub hits: u64,
+    /// Shadow rays.
+    pub shadow_rays: u64,
+    /// Pixels that got their full `n × n` samples (adaptive antialiasing).
+    pub supersampled_pixels: u64,
+    /// Safe root-finding steps, all rays together.
+    pub steps: u64,
+    /// Sub-intervals reported as hit after [`MAX_STEPS`] steps (expected 0).
+    pub step_limit_hits: u64,
+}
+
+impl TraceStats {
+    fn add(&mut self, o: &TraceStats) {
+        self.primary_rays += o.primary_rays;
+        self.hits += o.hits;
+        self.shadow_rays += o.shadow_rays;
+        self.supersampled_pixels += o.supersampled_pixels;
+        self.steps += o.steps;
+        self.step_limit_hits += o.step_limit_hits;
+    }
+}
+
+/// A finished ray-traced image and what it took.
+#[derive(Debug, Clone)]
+pub struct RayTraced {
+    /// The image (linear RGB, coverage alpha: the fraction of samples that hit).
+    pub image: Image,
+    /// Per-pixel attributes of the hit sample nearest each pixel centre (for `--aov`).
+    pub aov: AovPlanes,
+    /// Counts.
+    pub stats: TraceStats,
+    /// Time spent tracing and shading.
+    pub trace_time: Duration,
+}
+
+/// What a camera sample found, for the AOVs.
+#[derive(Debug, Clone, Copy)]
+struct HitAttributes {
+    fhc: [f32; 3],
+    normal: [f32; 3],
+    depth: f32,
+}
+
+/// One finished pixel.
+#[derive(Debug, Clone, Copy)]
+struct Pixel {
+    color: Vec3,
+    alpha: f32,
+    aov: Option<HitAttributes>,
+    /// Its centre ray missed, but passed within a pixel of the surface.
+    near_miss: bool,
+}
+
+/// Everything a tile needs to trace and shade.
+struct Context<'a> {
+    scene: &'a Scene,
+    field: &'a Field,
+    tracer: &'a Tracer,
+    view: View,
+    n: u32,
+    shadows: bool,
+    bump: bool,
+    /// Central-difference step for the Jacobian.
+    jac_eps: f64,
+    /// Shadow rays start this far off the surface.
+    shadow_offset: f64,
+    /// A pixel's spacing at distance `s` along a camera ray: `r0 + r1·s` (world units).
+    footprint: (f64, f64),
+}
+
+/// `splitmix64`: a well-mixed 64-bit hash step.
+#[inline]
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The jitter of sample `k` of pixel `(x, y)` inside its grid cell, in `[0, 1)²`: a hash of the
+/// three numbers only.
+#[must_use]
+pub fn jitter(x: u32, y: u32, k: u32) -> (f64, f64) {
+    let h1 = splitmix(u64::from(x) | (u64::from(y) << 32));
+    let h2 = splitmix(h1 ^ u64::from(k).wrapping_mul(0xD6E8_FEB8_6659_FD93));
+    let h3 = splitmix(h2);
+    let unit = |h: u64| (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    (unit(h2), unit(h3))
+}
+
+/// `n` with `n² = samples` (samples one of [`SUPPORTED_TRACE_SAMPLES`]).
+fn grid_side(samples: u32) -> u32 {
+    (1..=8).find(|n| n * n == samples).unwrap_or(1)
+}
+
+/// The tiles of a `width × height` image: `(x0, y0, w, h)`, row by row.
+fn tiles(width: u32, height: u32) -> Vec<(u32, u32, u32, u32)> {
+    let mut out = Vec::new();
+    for y0 in (0..height).step_by(TILE as usize) {
+        for x0 in (0..width).step_by(TILE as usize) {
+            out.push((x0, y0, TILE.min(width - x0), TILE.min(height - y0)));
+        }
+    }
+    out
+}
+
+impl Context<'_> {
+    /// Trace and shade the camera ray through screen point `(sx, sy)`; with `near`, a miss
+    /// also says whether the ray passed within a pixel of the surface.
+    fn sample(
+        &self,
+        sx: f64,
+        sy: f64,
+        near: bool,
+        scratch: &mut RayScratch,
+        stats: &mut TraceStats,
+    ) -> Result<(Vec3, HitAttributes), bool> {
+        let (o, d) = self.view.ray(sx, sy);
+        stats.primary_rays += 1;
+        let (hit, near_miss) = if near {
+            self.tracer.first_hit_near(o, d, 0.0, f64::INFINITY, self.footprint, scratch)
+        } else {
+            (self.tracer.first_hit(o, d, 0.0, f64::INFINITY, scratch), false)
+        };
+        let s = hit.ok_or(near_miss)?;
+        stats.hits += 1;
+        Ok(self.shade(o, d, s, scratch, stats))
+    }
+
+    /// Shade the hit at `s` along `(o, d)`: colour and attributes.
+    fn shade(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        s: f64,
+        scratch: &mut RayScratch,
+        stats: &mut TraceStats,
+    ) -> (Vec3, HitAttributes) {
+        let scene = self.scene;
+        let field = self.field;
+        let p = o + d * s;
+        let sample = field.sample(p);
+        let normal = (-sample.gradient).try_normalize().unwrap_or(-d);
+        let fhc = sample.fhc.unwrap_or(DVec3::ZERO);
+        let jacobian = if self.bump { self.jacobian(p, normal, fhc) } else { DMat3::ZERO };
+        let sp = SurfacePoint { position: p, normal, fhc, jacobian, to_eye: -d, vertex_color: None };
+        let start = p + normal * self.shadow_offset;
+        let tracer = self.tracer;
+        let shadows = self.shadows;
+        let mut shadow_rays = 0u64;
+        let color = scene.surface.shade(
+            &sp,
+            &scene.lighting,
+            |visit| per_key_fhc(scene, field, p, visit),
+            |l, dist| {
+                if !shadows {
+                    return false;
+                }
+                shadow_rays += 1;
+                tracer.occluded(start, l, dist, scratch)
+            },
+        );
+        stats.shadow_rays += shadow_rays;
+        let depth = (p - self.view.eye).dot(self.view.forward);
+        let attrs = HitAttributes {
+            fhc: fhc.as_vec3().to_array(),
+            normal: normal.as_vec3().to_array(),
+            depth: depth as f32,
+        };
+        (color, attrs)
+    }
+
+    /// `∂<f,h,c>/∂P` along the surface: central differences along two tangents, zero along `n`.
+    fn jacobian(&self, p: DVec3, n: DVec3, centre: DVec3) -> DMat3 {
+        let (t1, t2) = n.any_orthonormal_pair();
+        let e = self.jac_eps;
+        let diff = |t: DVec3| -> DVec3 {
+            match (self.field.fhc(p + t * e), self.field.fhc(p - t * e)) {
+                (Some(a), Some(b)) => (a - b) / (2.0 * e),
+                (Some(a), None) => (a - centre) / e,
+                (None, Some(b)) => (centre - b) / e,
+                (None, None) => DVec3::ZERO,
+            }
+        };
+        let (d1, d2) = (diff(t1), diff(t2));
+        // J·v = d1 (t1·v) + d2 (t2·v).
+        DMat3::from_cols(d1 * t1.x + d2 * t2.x, d1 * t1.y + d2 * t2.y, d1 * t1.z + d2 * t2.z)
+    }
+
+    /// Pixel `(x, y)` from its centre sample alone (with `near`: noting a near miss).
+    fn centre(&self, x: u32, y: u32, near: bool, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
+        match self.sample(f64::from(x) + 0.5, f64::from(y) + 0.5, near, scratch, stats) {
+            Ok((color, aov)) => Pixel { color, alpha: 1.0, aov: Some(aov), near_miss: false },
+            Err(near_miss) => Pixel { color: self.scene.background, alpha: 0.0, aov: None, near_miss },
+        }
+    }
+
+    /// Pixel `(x, y)` from its `n × n` jittered samples: the mean colour (background for the
+    /// samples that miss), the fraction that hit, the attributes of the hit nearest the centre.
+    fn supersampled(&self, x: u32, y: u32, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
+        let n = self.n;
+        let inv_n = 1.0 / f64::from(n);
+        let mut sum = Vec3::ZERO;
+        let mut hits = 0u32;
+        let mut best: Option<(f64, HitAttributes)> = None;
+        for j in 0..n {
+            for i in 0..n {
+                let (jx, jy) = jitter(x, y, j * n + i);
+                let (fx, fy) = ((f64::from(i) + jx) * inv_n, (f64::from(j) + jy) * inv_n);
+                let Ok((c, attrs)) = self.sample(f64::from(x) + fx, f64::from(y) + fy, false, scratch, stats)
+                else {
+                    continue;
+                };
+                sum += c;
+                hits += 1;
+                let r2 = (fx - 0.5).powi(2) + (fy - 0.5).powi(2);
+                if best.is_none_or(|(b, _)| r2 < b) {
+                    best = Some((r2, attrs));
+                }
+            }
+        }
+        let total = (n * n) as f32;
+        let alpha = hits as f32 / total;
+        Pixel {
+            color: sum / total + self.scene.background * (1.0 - alpha),
+            alpha,
+            aov: best.map(|b| b.1),
+            near_miss: false,
+        }
+    }
+}
+
+/// The sRGB-encoded colour and alpha of a pixel, for contrast tests.
+fn encoded(p: &Pixel) -> [f32; 4] {
+    let c = p.color.to_array().map(super::image::linear_to_srgb);
+    [c[0], c[1], c[2], p.alpha]
+}
+
+/// Ray-trace `scene` (assumes `opts` is valid, see [`TraceOptions::validate`]; `field` is the
+/// scene model's field, used for shading).
+///
+/// Two passes over 16×16 tiles in parallel: every pixel's centre sample, then (with more than
+/// one sample) the `n × n` jittered samples of the pixels picked by
+/// [`TraceOptions::aa_threshold`] from the first pass. Each pixel depends only on the scene,
+/// the options and its position, never on threads or the order of tiles.
+#[must_use]
+pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTraced {
+    let started = Instant::now();
+    let (width, height) = (opts.width, opts.height);
+    let view = scene.camera_for(width, height).view(width, height);
+    let tracer = Tracer::new(&scene.model);
+    let ctx = Context {
+        scene,
+        field,
+        tracer: &tracer,
+        view,
+        n: grid_side(opts.samples),
+        shadows: opts.shadows && !scene.lighting.lights.is_empty(),
+        bump: scene.surface.bump != Bump::None,
+        jac_eps: 1e-5 * tracer.min_extent,
+        shadow_offset: 1e-6 * tracer.min_extent,
+        footprint: {
+            let spacing = 2.0 * view.half_h / view.height;
+            if view.ortho {
+                (spacing, 0.0)
+            } else {
+                (0.0, spacing)
+            }
+        },
+    };
+    let tiles = tiles(width, height);
+    let w = width as usize;
+    let mut stats = TraceStats::default();
+    let all = ctx.n > 1 && opts.aa_threshold == 0.0;
+
+    // Pass 1: the centre sample of every pixel (or, with a zero threshold, straight to the
+    // full grid).
+    let first: Vec<(Vec<Pixel>, TraceStats)> = tiles
+        .par_iter()
+        .map_init(RayScratch::default, |scratch, &(x0, y0, tw, th)| {
+            let (steps, limit) = (scratch.steps(), scratch.step_limit_hits());
+            let mut st = TraceStats::default();
+            let mut px = Vec::with_capacity((tw * th) as usize);
+            for y in y0..y0 + th {
+                for x in x0..x0 + tw {
+                    px.push(if all {
+                        st.supersampled_pixels += 1;
+                        ctx.supersampled(x, y, scratch, &mut st)
+                    } else {
+                        ctx.centre(x, y, ctx.n > 1, scratch, &mut st)
+                    });
+                }
+            }
+            st.steps = scratch.steps() - steps;
+            st.step_limit_hits = scratch.step_limit_hits() - limit;
+            (px, st)
+        })
+        .collect();
+    let blank = Pixel { color: scene.background, alpha: 0.0, aov: None, near_miss: false };
+    let mut pixels = vec![blank; w * height as usize];
+    for (&(x0, y0, tw, th), (px, st)) in tiles.iter().zip(&first) {
+        stats.add(st);
+        for ly in 0..th {
+            for lx in 0..tw {
+                pixels[(x0 + lx) as usize + w * (y0 + ly) as usize] = px[(lx + tw * ly) as usize];
+            }
+        }
+    }
+    drop(first);
+
+    // Pass 2: supersample where the 3×3 neighbourhood of centre samples has contrast, and
+    // where a centre ray missed by less than a pixel.
+    if ctx.n > 1 && !all {
+        let encoded: Vec<[f32; 4]> = pixels.iter().map(encoded).collect();
+        let contrast = |x: u32, y: u32| -> bool {
+            if pixels[x as usize + w * y as usize].near_miss {
+                return true;
+            }
+            let me = encoded[x as usize + w * y as usize];
+            for ny in y.saturating_sub(1)..=(y + 1).min(height - 1) {
+                for nx in x.saturating_sub(1)..=(x + 1).min(width - 1) {
+                    let o = encoded[nx as usize + w * ny as usize];
+                    let d: f32 = (0..4).map(|k| (me[k] - o[k]).abs()).sum();
+                    if d > opts.aa_threshold {
+                        return true;
+                    }
+                }
+            }
+            false
+        };
+        let second: Vec<(Vec<(usize, Pixel)>, TraceStats)> = tiles
+            .par_iter()
+            .map_init(RayScratch::default, |scratch, &(x0, y0, tw, th)| {
+                let (steps, limit) = (scratch.steps(), scratch.step_limit_hits());
+                let mut st = TraceStats::default();
+                let mut px = Vec::new();
+                for y in y0..y0 + th {
+                    for x in x0..x0 + tw {
+                        if contrast(x, y) {
+                            st.supersampled_pixels += 1;
+                            px.push((x as usize + w * y as usize, ctx.supersampled(x, y, scratch, &mut st)));
+                        }
+                    }
+                }
+                st.steps = scratch.steps() - steps;
+                st.step_limit_hits = scratch.step_limit_hits() - limit;
+                (px, st)
+            })
+            .collect();
+        for (px, st) in &second {
+            stats.add(st);
+            for &(i, p) in px {
+                pixels[i] = p;
+            }
+        }
+    }
+
+    let mut image = Image::new(width, height, scene.background);
+    let n = pixels.len();
+    let mut aov = AovPlanes {
+        fhc: vec![[0.0; 3]; n],
+        normal: vec![[0.0; 3]; n],
+        depth: vec![f32::INFINITY; n],
+        coverage: vec![0.0; n],
+    };
+    for (i, p) in pixels.iter().enumerate() {
+        image.pixels[i] = p.color;
+        image.alpha[i] = p.alpha;
+        aov.coverage[i] = p.alpha;
+        if let Some(a) = p.aov {
+            aov.fhc[i] = a.fhc;
+            aov.normal[i] = a.normal;
+            aov.depth[i] = a.depth;
+        }
+    }
+    RayTraced { image, aov, stats, trace_time: started.elapsed() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Key;
+
+    /// The first crossing of `F ≥ magic` by dense sampling and bisection (the reference).
+    fn reference(field: &Field, o: DVec3, d: DVec3, s1: f64) -> Option<f64> {
+        let n = 200_000;
+        let mut prev = 0.0;
+        for i in 1..=n {
+            let s = s1 * f64::from(i) / f64::from(n);
+            if field.value(o + d * s) >= field.magic() {
+                let (mut lo, mut hi) = (prev, s);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if field.value(o + d * mid) >= field.magic() {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                return Some(hi);
+            }
+            prev = s;
+        }
+        None
+    }
+
+    fn random_model(seed: u64, kernel: Kernel) -> Model {
+        let mut s = seed;
+        let mut r = move || {
+            s = splitmix(s);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let keys = (0..12)
+            .map(|i| {
+                let p = DVec3::new(r(), r(), r()) * 3.0 - 1.5;
+                let mut k = Key::new(p, 0.5 + r())
+                    .with_kernel(kernel)
+                    .with_axes(DVec3::new(0.3 + r(), 0.3 + r(), 0.1 + r()))
+                    .with_rotation(DVec3::new(r(), r(), r()) * 360.0)
+                    .with_strength(if i % 5 == 4 { -0.7 } else { 0.6 + r() });
+                if i % 3 == 0 {
+                    k = k.with_shape(KeyShape::Segment { length: 0.2 + r() });
+                }
+                k
+            })
+            .collect();
+        Model::new(keys)
+    }
+
+    #[test]
+    fn hits_agree_with_dense_sampling_for_every_kernel() {
+        let mut scratch = RayScratch::default();
+        for (ki, kernel) in Kernel::ALL.into_iter().enumerate() {
+            let model = random_model(17 + ki as u64, kernel);
+            let field = model.field();
+            let tracer = Tracer::new(&model);
+            let mut hits = 0;
+            for r in 0..120u32 {
+                let (a, b) = jitter(r, ki as u32, 7);
+                let o = DVec3::new(
+                    6.0 * (a * std::f64::consts::TAU).cos(),
+                    4.0 * b - 2.0,
+                    6.0 * (a * std::f64::consts::TAU).sin(),
+                );
+                let target = DVec3::new(b - 0.5, a - 0.5, 0.3 * (a - b)) * 2.0;
+                let d = (target - o).normalize();
+                let got = tracer.first_hit(o, d, 0.0, 14.0, &mut scratch);
+                let want = reference(&field, o, d, 14.0);
+                match (got, want) {
+                    (Some(g), Some(w)) => {
+                        hits += 1;
+                        assert!(g <= w + 1e-9, "{kernel:?} ray {r}: hit at {g}, reference {w}");
+                        assert!(
+                            (g - w).abs() < 1e-6,
+                            "{kernel:?} ray {r}: hit at {g}, reference {w} (a thinner part missed by sampling?)"
+                        );
+                        let v = field.value(o + d * g);
+                        assert!((v - field.magic()).abs() < 1e-9, "{kernel:?} ray {r}: F = {v} at the hit");
+                    }
+                    (None, Some(w)) => panic!("{kernel:?} ray {r}: missed, reference hit at {w}"),
+                    (Some(g), None) => {
+                        // Sampling can step over a thin part; the hit must be genuine.
+                        let v = field.value(o + d * g);
+                        assert!(v >= field.magic() - 1e-9, "{kernel:?} ray {r}: false hit, F = {v}");
+                    }
+                    (None, None) => {}
+                }
+            }
+            assert!(hits > 20, "{kernel:?}: only {hits} rays hit");
+        }
+    }
+
+    #[test]
+    fn derivative_bounds_hold() {
+        for kernel in Kernel::ALL {
+            for i in 0..=400 {
+                let lo = f64::from(i) / 400.0 * 0.999;
+                let (k1, k2) = derivative_bounds(kernel, lo, 1.0);
+                for j in 0..=50 {
+                    let u = lo + (0.999_999 - lo) * f64::from(j) / 50.0;
+                    let (_, d1) = kernel.value_deriv_sq(u);
+                    let h = 1e-6;
+                    let d2 = (kernel.value_deriv_sq((u + h).min(0.999_999_9)).1
+                        - kernel.value_deriv_sq((u - h).max(0.0)).1)
+                        / ((u + h).min(0.999_999_9) - (u - h).max(0.0));
+                    assert!(d1.abs() <= k1 * (1.0 + 1e-12) + 1e-12, "{kernel:?} K' at {u}: {d1} > {k1}");
+                    assert!(d2.abs() <= k2 * (1.0 + 1e-4) + 1e-6, "{kernel:?} K'' at {u}: {d2} > {k2}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn segment_pieces_cover_the_capsule_exactly() {
+        let model = Model::new(vec![Key::new(DVec3::ZERO, 1.0)
+            .with_shape(KeyShape::Segment { length: 2.0 })
+            .with_rotation(DVec3::new(10.0, 20.0, 30.0))
+            .with_axes(DVec3::new(1.0, 0.5, 0.8))]);
+        let field = model.field();
+        let tracer = Tracer::new(&model);
+        let mut pieces = Vec::new();
+        for r in 0..200u32 {
+            let (a, b) = jitter(r, 1, 2);
+            let o = DVec3::new(
+                3.0 * (a * std::f64::consts::TAU).cos(),
+                2.0 * b - 1.0,
+                3.0 * (a * std::f64::consts::TAU).sin(),
+            );
+            let d = (DVec3::new(b - 0.5, 0.4 * (a - 0.5), 0.0) - o).normalize();
+            pieces.clear();
+            tracer.key_pieces(&tracer.keys[0], o, d, 0.0, 10.0, &mut pieces);
+            for p in &pieces {
+                for t in 0..=10 {
+                    let s = p.s0 + (p.s1 - p.s0) * f64::from(t) / 10.0;
+                    let q = model.keys[0].key_from_world(o + d * s);
+                    let want = model.keys[0].normalised_distance_sq(q);
+                    let tt = s - p.sc;
+                    let got = p.uc + p.c * tt * tt;
+                    assert!((got - want).abs() < 1e-9, "ray {r}: u {got} vs {want}");
+                }
+            }
+            // Pieces abut and their union is where the field is non-zero.
+            for w in pieces.windows(2) {
+                assert!((w[0].s1 - w[1].s0).abs() < 1e-12, "ray {r}: gap between pieces");
+            }
+            for t in 0..400 {
+                let s = 10.0 * f64::from(t) / 400.0;
+                let inside = field.value(o + d * s) > 0.0;
+                let covered = pieces.iter().any(|p| p.s0 <= s && s <= p.s1);
+                assert!(!inside || covered, "ray {r}: s = {s} in the support but in no piece");
+            }
+        }
+    }
+}
