@@ -64,7 +64,7 @@ fn parse_time(s: &str) -> Result<f64, String> {
 }
 
 /// `--max-triangles`, `--max-cells`: a whole number ≥ 1.
-fn parse_count(s: &str) -> Result<u64, String> {
+pub(crate) fn parse_count(s: &str) -> Result<u64, String> {
     match s.trim().parse::<u64>() {
         Ok(0) => Err("must be at least 1".to_string()),
         Ok(n) => Ok(n),

@@ -35,6 +35,13 @@ pub struct RenderArgs {
     /// Polygonizer cell size (world units); default: about 1.5 pixels at the object.
     #[arg(long, value_name = "S", value_parser = parse_cell, allow_hyphen_values = true)]
     pub cell: Option<f64>,
+    /// Raise (or lower) the polygonizer's cap on triangles (default 20 000 000; rasterizer).
+    #[arg(long, value_name = "N", value_parser = crate::mesh::parse_count)]
+    pub max_triangles: Option<u64>,
+    /// Raise (or lower) the polygonizer's cap on lattice cells sampled (default 50 000 000;
+    /// rasterizer).
+    #[arg(long, value_name = "N", value_parser = crate::mesh::parse_count)]
+    pub max_cells: Option<u64>,
     /// Write 16-bit PNG channels instead of 8-bit.
     #[arg(long)]
     pub png16: bool,
@@ -130,6 +137,12 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
     if args.cell.is_some() {
         opts.cell = args.cell;
     }
+    if let Some(n) = args.max_triangles {
+        opts.max_triangles = n;
+    }
+    if let Some(n) = args.max_cells {
+        opts.max_cells = n;
+    }
     let raytrace = args.renderer == "raytrace";
     for (set, flag) in [(args.shadows, "--shadows"), (args.aa_threshold.is_some(), "--aa-threshold")] {
         if set && !raytrace {
@@ -164,7 +177,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
     };
     let render_error = |e: RenderError| match e {
         RenderError::Mesh(m) => {
-            format!("{name}: error: {m} (raise --max-triangles... or use a larger --cell)")
+            format!("{name}: error: {m} (for softex render: raise --max-cells or --max-triangles, or use a larger --cell)")
         }
         other => format!("{name}: error: {other}"),
     };
@@ -186,7 +199,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
         bar.finish_and_clear();
         let r = result.map_err(render_error)?;
         let summary = format!(
-            "{} triangles (cell {:.4}), mesh {:.2} s, raster {:.2} s, shade {:.2} s",
+            "{} triangles (cell {:.6}), mesh {:.2} s, raster {:.2} s, shade {:.2} s",
             r.mesh_stats.triangles,
             r.mesh_stats.cell,
             r.mesh_time.as_secs_f64(),

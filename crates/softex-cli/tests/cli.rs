@@ -132,3 +132,17 @@ fn usage_errors_exit_non_zero() {
     let out = softex(&["eval", "--time", "soon"], "");
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn render_caps_are_errors_naming_the_flags_and_leave_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("capped.png");
+    let r = softex(&["render", "-o", out.to_str().unwrap(), "--size", "64x48", "--max-triangles", "10"], "");
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r.stderr));
+    let e = text(&r.stderr);
+    assert!(e.contains("--max-triangles") && e.contains("--cell"), "{e}");
+    assert!(!out.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no temporary file left");
+    let r = softex(&["render", "-o", out.to_str().unwrap(), "--size", "64x48", "--max-cells", "0"], "");
+    assert_eq!(r.status.code(), Some(2), "0 is not a valid cap: {}", text(&r.stderr));
+}

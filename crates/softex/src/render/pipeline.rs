@@ -23,6 +23,8 @@ pub struct RenderOptions {
     pub cell: Option<f64>,
     /// Polygonizer triangle cap.
     pub max_triangles: u64,
+    /// Polygonizer cap on sampled lattice cells.
+    pub max_cells: u64,
 }
 
 impl RenderOptions {
@@ -35,6 +37,7 @@ impl RenderOptions {
             samples: scene.render.samples,
             cell: scene.render.cell,
             max_triangles: PolygonizeOptions::default().max_triangles,
+            max_cells: PolygonizeOptions::default().max_cells,
         }
     }
 
@@ -131,6 +134,7 @@ pub fn render_raster(
     let popts = PolygonizeOptions {
         cell: opts.cell.or_else(|| auto_cell(scene, field, &view)),
         max_triangles: opts.max_triangles,
+        max_cells: opts.max_cells,
         color: (surface.texture_at == TextureAt::Vertex).then_some(&vertex_color as &crate::mesh::ColorFn),
         ..PolygonizeOptions::default()
     };
