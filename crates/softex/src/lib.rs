@@ -2,10 +2,12 @@
 //!
 //! Pipeline, one module per stage: [`model`] (keys, kernels, the field) → [`texspace`]
 //! (per-key abstract texture space `<f,h,c>`) → [`mesh`] (the polygonizer) → [`export`]
-//! (PLY, OBJ, glTF). [`scene`] reads the scene file format.
+//! (PLY, OBJ, glTF), [`render`] (rasterizer, ray tracer, deferred shading); [`anim`] makes
+//! scenes functions of time. [`scene`] reads the scene file format.
 //! The crate does maths only: no terminal, no files, no processes.
 #![warn(missing_docs)]
 
+pub mod anim;
 pub mod export;
 pub mod mesh;
 pub mod model;

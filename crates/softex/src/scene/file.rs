@@ -57,6 +57,16 @@ pub struct SceneFile {
     /// Render settings (overridden by command-line flags).
     #[serde(default)]
     pub render: RenderSpec,
+    /// Length of the animation in seconds (see docs/animation.md). Default: 2 s when the scene
+    /// animates anything, else a still.
+    #[serde(default)]
+    pub duration: Option<Positive>,
+    /// Frames per second of `softex animate`. Default 24.
+    #[serde(default)]
+    pub fps: Option<Positive>,
+    /// The scene time whose key poses define `fhc = "rest"` texture spaces. Default 0.
+    #[serde(default)]
+    pub rest_time: Option<Finite>,
 }
 
 fn default_magic() -> Positive {

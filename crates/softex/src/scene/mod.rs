@@ -58,6 +58,9 @@ pub struct Scene {
     pub surface: Surface,
     /// Render settings from the scene file.
     pub render: RenderSettings,
+    /// The box the default camera frames, when it is not this scene's own surface: an
+    /// animation frames the surfaces of all its frames so that the camera does not jump.
+    pub framing: Option<crate::model::Aabb>,
 }
 
 /// Render settings a scene may give (`[render]`); command-line flags override them.
@@ -96,16 +99,24 @@ pub const DEFAULT_SCENE_NAME: &str = "<default scene>";
 
 impl Scene {
     /// Parse and validate `src`; `origin` names it in error messages (usually the file name).
+    ///
+    /// An animated scene is returned as it is at time 0; see [`crate::anim::Animation`] for
+    /// other times.
     pub fn parse(src: &str, origin: &str, format: Format) -> Result<Scene, SceneError> {
-        let file = match format {
-            Format::Toml => parse_toml(src, origin)?,
-            Format::Json => parse_json(src, origin)?,
-        };
-        // Errors found after reading are located by their field path.
-        let at = |path: &str, message: String| {
-            SceneError::at(origin, src, path.to_string(), &message, locate::locate(src, format, path))
-        };
-        Scene::from_file(file, &at)
+        crate::anim::Animation::parse(src, origin, format)?.scene_at(0.0)
+    }
+
+    /// Read `src` into its serde form; every error is located in `src`.
+    pub(crate) fn parse_file(src: &str, origin: &str, format: Format) -> Result<SceneFile, SceneError> {
+        match format {
+            Format::Toml => parse_toml(src, origin),
+            Format::Json => parse_json(src, origin),
+        }
+    }
+
+    /// An error at field `path` of `src`, located by the path.
+    pub(crate) fn error_at(src: &str, origin: &str, format: Format, path: &str, message: &str) -> SceneError {
+        SceneError::at(origin, src, path.to_string(), message, locate::locate(src, format, path))
     }
 
     /// Parse TOML.
@@ -124,7 +135,11 @@ impl Scene {
         Scene::from_toml_str(DEFAULT_SCENE_TOML, DEFAULT_SCENE_NAME).expect("the default scene is valid")
     }
 
-    fn from_file(file: SceneFile, at: &dyn Fn(&str, String) -> SceneError) -> Result<Scene, SceneError> {
+    /// Build the scene from its serde form; `at` turns a field path and message into an error.
+    pub(crate) fn from_file(
+        file: SceneFile,
+        at: &dyn Fn(&str, String) -> SceneError,
+    ) -> Result<Scene, SceneError> {
         let kernel = file.kernel;
         let mut keys = Vec::with_capacity(file.keys.0.len());
         let mut key_textures = Vec::with_capacity(file.keys.0.len());
@@ -186,6 +201,7 @@ impl Scene {
             background,
             surface,
             render,
+            framing: None,
         })
     }
 
@@ -193,7 +209,8 @@ impl Scene {
     #[must_use]
     pub fn camera_for(&self, width: u32, height: u32) -> Camera {
         self.camera.unwrap_or_else(|| {
-            Camera::framing(&self.model.surface_bounds(), f64::from(width) / f64::from(height.max(1)))
+            let bounds = self.framing.unwrap_or_else(|| self.model.surface_bounds());
+            Camera::framing(&bounds, f64::from(width) / f64::from(height.max(1)))
         })
     }
 
