@@ -61,8 +61,8 @@ impl GridSpec {
 enum KeyFhc {
     /// Affine map folded with the key's rotation: `fhc = m·(P − center) + b`.
     World(DMat3, DVec3),
-    /// General map of the local coordinates.
-    Local(Box<FhcMap>),
+    /// General map of the texture frame's coordinates `t = m·(P − center)`.
+    Local(Box<FhcMap>, DMat3),
 }
 
 /// A key prepared for evaluation: its support is the unit ball of `q = m·(P − center)`
@@ -83,19 +83,19 @@ struct CompiledKey {
 }
 
 impl CompiledKey {
-    /// `(u, q_clamped, q)` at `p`: `u = |q_clamped|²` is `(d/R)²`.
+    /// `(u, q_clamped)` at `p`: `u = |q_clamped|²` is `(d/R)²`.
     #[inline(always)]
-    fn locate(&self, p: DVec3) -> (f64, DVec3, DVec3) {
+    fn locate(&self, p: DVec3) -> (f64, DVec3) {
         let q = self.m * (p - self.center);
         let qc = DVec3::new(q.x - q.x.clamp(-self.half, self.half), q.y, q.z);
-        (qc.length_squared(), qc, q)
+        (qc.length_squared(), qc)
     }
 
     #[inline(always)]
-    fn fhc(&self, p: DVec3, q: DVec3) -> DVec3 {
+    fn fhc(&self, p: DVec3) -> DVec3 {
         match &self.fhc {
             KeyFhc::World(m, b) => *m * (p - self.center) + *b,
-            KeyFhc::Local(map) => map.eval(self.scale * q),
+            KeyFhc::Local(map, m) => map.eval(*m * (p - self.center)),
         }
     }
 }
@@ -126,10 +126,11 @@ impl Field {
                 let key_from_world = world_from_key.transpose();
                 let scale = k.axes * k.radius;
                 let m = DMat3::from_diagonal(scale.recip()) * key_from_world;
+                let texture_from_world = k.world_from_texture().transpose();
                 let fhc = match k.fhc.affine() {
-                    // fhc = (A·Rᵀ)·(P − c) + b; an identity A keeps Rᵀ exactly.
-                    Some((a, b)) => KeyFhc::World(a * key_from_world, b),
-                    None => KeyFhc::Local(Box::new(k.fhc.clone())),
+                    // fhc = (A·Tᵀ)·(P − c) + b; an identity A keeps Tᵀ exactly.
+                    Some((a, b)) => KeyFhc::World(a * texture_from_world, b),
+                    None => KeyFhc::Local(Box::new(k.fhc.clone()), texture_from_world),
                 };
                 let half = match k.shape {
                     KeyShape::Point => 0.0,
@@ -195,7 +196,7 @@ impl Field {
         let mut sum = 0.0;
         for &i in self.index.candidates(p) {
             let k = &self.keys[i as usize];
-            let (u, _, _) = k.locate(p);
+            let (u, _) = k.locate(p);
             if u < 1.0 {
                 sum += k.strength * k.kernel.value_sq(u);
             }
@@ -211,7 +212,7 @@ impl Field {
         let mut grad = DVec3::ZERO;
         for &i in self.index.candidates(p) {
             let k = &self.keys[i as usize];
-            let (u, qc, _) = k.locate(p);
+            let (u, qc) = k.locate(p);
             if u < 1.0 {
                 let (kv, ku) = k.kernel.value_deriv_sq(u);
                 sum += k.strength * kv;
@@ -242,14 +243,14 @@ impl Field {
         let keys_mode = self.mode == TextureSpaceMode::Keys;
         for &i in self.index.candidates(p) {
             let k = &self.keys[i as usize];
-            let (u, qc, q) = k.locate(p);
+            let (u, qc) = k.locate(p);
             if u < 1.0 {
                 let (kv, ku) = k.kernel.value_deriv_sq(u);
                 let contribution = k.strength * kv;
                 sum += contribution;
                 grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
                 if keys_mode && contribution > 0.0 {
-                    let v = k.fhc(p, q);
+                    let v = k.fhc(p);
                     // A lone contributor's coordinates are returned exactly, not as (Q·v)/Q.
                     if contributors == 0 {
                         single = v;
@@ -274,7 +275,7 @@ impl Field {
     pub fn value_brute_force(&self, p: DVec3) -> f64 {
         let mut sum = 0.0;
         for k in &self.keys {
-            let (u, _, _) = k.locate(p);
+            let (u, _) = k.locate(p);
             if u < 1.0 {
                 sum += k.strength * k.kernel.value_sq(u);
             }
@@ -473,14 +474,14 @@ impl Field {
         let keys_mode = self.mode == TextureSpaceMode::Keys;
         for &i in keys {
             let k = &self.keys[i as usize];
-            let (u, qc, q) = k.locate(p);
+            let (u, qc) = k.locate(p);
             if u < 1.0 {
                 let (kv, ku) = k.kernel.value_deriv_sq(u);
                 let contribution = k.strength * kv;
                 sum += contribution;
                 grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
                 if keys_mode && contribution > 0.0 {
-                    let v = k.fhc(p, q);
+                    let v = k.fhc(p);
                     if contributors == 0 {
                         single = v;
                     }

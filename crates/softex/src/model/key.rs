@@ -32,10 +32,23 @@ pub enum KeyShapeName {
     Segment,
 }
 
+/// Which frame a key's `<f,h,c>` map reads its local coordinates in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TextureFrame {
+    /// The key's own frame, body rotation included: the texture turns with the key (a
+    /// group's `texture = "follows"`, and every key outside a group).
+    #[default]
+    Key,
+    /// The key's frame without its body's rotation (`texture = "stays"`): the texture space
+    /// moves with the key's centre but keeps the key's own orientation while the body turns.
+    Unrotated,
+}
+
 /// One key of a soft object.
 ///
 /// Its local coordinates are `local = key_from_world(P) = Rᵀ·(P − position)` with
-/// `R = world_from_key = Rz·Ry·Rx` (rotation in degrees about X, then Y, then Z). Its contribution
+/// `R = world_from_key = body·Rz·Ry·Rx` (its own rotation in degrees about X, then Y, then Z,
+/// then the rotation of the body it belongs to; see [`TextureFrame`]). Its contribution
 /// is `Q = strength · K(d/radius)`, `d² = (qx/ax)² + (qy/ay)² + (qz/az)²`, where `q` is `local`
 /// less the nearest point of the shape (the origin for a point key).
 #[derive(Debug, Clone, PartialEq)]
@@ -58,6 +71,11 @@ pub struct Key {
     pub kernel: Kernel,
     /// Map from local coordinates to `<f,h,c>`.
     pub fhc: FhcMap,
+    /// Rotation of the rigid body (group) the key belongs to, applied after its own rotation.
+    /// Identity for a key in no group.
+    pub body: DMat3,
+    /// Which frame the `<f,h,c>` map reads.
+    pub texture_frame: TextureFrame,
 }
 
 impl Key {
@@ -74,6 +92,8 @@ impl Key {
             shape: KeyShape::Point,
             kernel: Kernel::Wyvill,
             fhc: FhcMap::identity(),
+            body: DMat3::IDENTITY,
+            texture_frame: TextureFrame::Key,
         }
     }
 
@@ -134,6 +154,9 @@ impl Key {
         if !finite(self.rotation) {
             return Err(ModelError::new("rotation", "must be finite"));
         }
+        if !self.body.is_finite() {
+            return Err(ModelError::new("body", "the body rotation must be finite"));
+        }
         if !(finite(self.axes) && self.axes.min_element() > 0.0) {
             return Err(ModelError::new("axes", "each axis must be a finite number > 0"));
         }
@@ -145,11 +168,35 @@ impl Key {
         Ok(())
     }
 
-    /// Rotation taking local directions to world directions: `Rz·Ry·Rx`.
+    /// The key's own rotation `Rz·Ry·Rx`, without its body's.
+    #[must_use]
+    pub fn own_rotation(&self) -> DMat3 {
+        euler_xyz_degrees(self.rotation)
+    }
+
+    /// Rotation taking local directions to world directions: `body·Rz·Ry·Rx`.
     #[must_use]
     pub fn world_from_key(&self) -> DMat3 {
-        let r = self.rotation * (std::f64::consts::PI / 180.0);
-        DMat3::from_rotation_z(r.z) * DMat3::from_rotation_y(r.y) * DMat3::from_rotation_x(r.x)
+        if self.body == DMat3::IDENTITY {
+            self.own_rotation()
+        } else {
+            self.body * self.own_rotation()
+        }
+    }
+
+    /// Rotation taking the axes of the frame the `<f,h,c>` map reads to world directions.
+    #[must_use]
+    pub fn world_from_texture(&self) -> DMat3 {
+        match self.texture_frame {
+            TextureFrame::Key => self.world_from_key(),
+            TextureFrame::Unrotated => self.own_rotation(),
+        }
+    }
+
+    /// The coordinates the `<f,h,c>` map reads at world point `p`.
+    #[must_use]
+    pub fn texture_from_world(&self, p: DVec3) -> DVec3 {
+        self.world_from_texture().transpose() * (p - self.position)
     }
 
     /// Local coordinates of world point `p`: `Rᵀ·(p − position)`.
@@ -196,4 +243,19 @@ impl Key {
         }
         Aabb::new(self.position - half, self.position + half)
     }
+}
+
+/// `Rz·Ry·Rx` for angles in degrees about X, then Y, then Z.
+#[must_use]
+pub fn euler_xyz_degrees(degrees: DVec3) -> DMat3 {
+    let r = degrees * (std::f64::consts::PI / 180.0);
+    DMat3::from_rotation_z(r.z) * DMat3::from_rotation_y(r.y) * DMat3::from_rotation_x(r.x)
+}
+
+/// The angles in degrees about X, then Y, then Z of rotation `m` (the inverse of
+/// [`euler_xyz_degrees`], up to the usual ambiguity at ±90° about Y).
+#[must_use]
+pub fn degrees_from_rotation(m: DMat3) -> DVec3 {
+    let (z, y, x) = glam::DQuat::from_mat3(&m).to_euler(glam::EulerRot::ZYX);
+    DVec3::new(x, y, z) * (180.0 / std::f64::consts::PI)
 }

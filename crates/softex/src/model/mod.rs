@@ -13,7 +13,7 @@ pub use aabb::Aabb;
 pub use field::{Field, GridSpec, KeyReach, Sample, SegmentField};
 pub use index::KeyIndex;
 pub use kernel::{Kernel, BLINN_EXPONENT};
-pub use key::{Key, KeyShape, KeyShapeName};
+pub use key::{degrees_from_rotation, euler_xyz_degrees, Key, KeyShape, KeyShapeName, TextureFrame};
 
 use glam::DVec3;
 

@@ -196,7 +196,7 @@ pub fn per_key_fhc(scene: &Scene, field: &Field, p: DVec3, visit: &mut dyn FnMut
         let key = &scene.model.keys[i as usize];
         let q = key.contribution(p);
         if q > 0.0 {
-            visit(i as usize, q, key.fhc.eval(key.key_from_world(p)));
+            visit(i as usize, q, key.fhc.eval(key.texture_from_world(p)));
         }
     }
 }

@@ -11,6 +11,7 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 
 use super::view::{CameraSpec, LightSpec, RenderSpec, SurfaceSpec};
+use crate::anim::spec::{GroupSpec, MorphSpec, TextureMorphSpec, TrackSpec};
 use crate::model::{Kernel, Key, KeyShape, KeyShapeName, DEFAULT_MAGIC};
 use crate::texspace::{Expr, FhcMap, TextureSpaceMode};
 use crate::texture::{Color, TextureDef, TextureRef};
@@ -67,6 +68,61 @@ pub struct SceneFile {
     /// The scene time whose key poses define `fhc = "rest"` texture spaces. Default 0.
     #[serde(default)]
     pub rest_time: Option<Finite>,
+    /// Named numbers that `fhc` expressions may use (and tracks may animate: `params.NAME`).
+    #[serde(default)]
+    pub params: BTreeMap<String, Finite>,
+    /// Animated properties (`[[track]]`, see docs/animation.md).
+    #[serde(default, rename = "track")]
+    pub tracks: Vec<TrackSpec>,
+    /// Rigid bodies of keys (`[[group]]`).
+    #[serde(default, rename = "group")]
+    pub groups: Vec<GroupSpec>,
+    /// Shape in-betweening (`[[morph]]`), in time order.
+    #[serde(default, rename = "morph")]
+    pub morphs: Vec<MorphSpec>,
+    /// Texture in-betweening (`[[texture_morph]]`).
+    #[serde(default, rename = "texture_morph")]
+    pub texture_morphs: Vec<TextureMorphSpec>,
+}
+
+thread_local! {
+    /// Constants besides `R` that `fhc` expressions may use while a scene is being read: the
+    /// scene time `t` and the `[params]`. Set by [`with_constants`].
+    static CONSTANTS: std::cell::RefCell<Vec<(String, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Run `read` with `constants` (name, value) visible to `fhc` expressions.
+pub(crate) fn with_constants<T>(constants: Vec<(String, f64)>, read: impl FnOnce() -> T) -> T {
+    let old = CONSTANTS.with(|c| std::mem::replace(&mut *c.borrow_mut(), constants));
+    let out = read();
+    CONSTANTS.with(|c| *c.borrow_mut() = old);
+    out
+}
+
+/// `R = radius` and the constants set by [`with_constants`].
+fn expr_constants(radius: f64) -> Vec<(String, f64)> {
+    let mut v = vec![(KEY_CONSTANTS[0].to_string(), radius)];
+    CONSTANTS.with(|c| v.extend(c.borrow().iter().cloned()));
+    if !v.iter().any(|(n, _)| n == "t") {
+        v.push(("t".into(), 0.0));
+    }
+    v
+}
+
+/// Whether expression `src` mentions the identifier `name` (a cheap scan of identifiers).
+pub(crate) fn mentions(src: &str, name: &str) -> bool {
+    let mut rest = src;
+    while let Some(i) = rest.find(|c: char| c.is_ascii_alphabetic() || c == '_') {
+        let tail = &rest[i..];
+        let end = tail.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(tail.len());
+        // An identifier right after a digit is part of a number such as `1e5`.
+        let after_digit = rest[..i].ends_with(|c: char| c.is_ascii_digit() || c == '.');
+        if !after_digit && &tail[..end] == name {
+            return true;
+        }
+        rest = &tail[end..];
+    }
+    false
 }
 
 fn default_magic() -> Positive {
@@ -104,8 +160,9 @@ struct KeySpec {
     /// This key's kernel; default: the scene's `kernel`.
     #[serde(default)]
     kernel: Option<Kernel>,
-    /// `[F, H, C]`: expressions of the local `x, y, z` (and the key's radius `R`) giving the
-    /// key's abstract texture coordinates. Default `["x", "y", "z"]`.
+    /// `[F, H, C]`: expressions of the local `x, y, z` (and the key's radius `R`, the time `t`,
+    /// the `[params]`) giving the key's abstract texture coordinates, or `"rest"`: the key's
+    /// local coordinates placed where the key is at `rest_time`. Default `["x", "y", "z"]`.
     #[serde(default)]
     fhc: FhcSrc,
     /// This key's own colour texture, for `[surface] blend = "colours"`. Default: the surface's.
@@ -122,7 +179,7 @@ fn unit_axes() -> Axes {
 }
 
 /// A key as read, before the scene-level kernel default is applied.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct KeyDef {
     /// The key, with kernel still to resolve.
     pub key: Key,
@@ -130,6 +187,10 @@ pub struct KeyDef {
     pub kernel: Option<Kernel>,
     /// The key's own colour texture, if it named one.
     pub texture: Option<TextureRef>,
+    /// `fhc = "rest"`: the map is set from the key's pose at the rest time.
+    pub rest: bool,
+    /// Whether the map mentions the time `t`.
+    pub uses_time: bool,
 }
 
 impl<'de> Deserialize<'de> for KeyDef {
@@ -145,10 +206,16 @@ impl<'de> Deserialize<'de> for KeyDef {
                 return Err(de::Error::custom("`shape = \"segment\"` needs `length` (a number > 0)"))
             }
         };
-        let constants = [(KEY_CONSTANTS[0], s.radius.0)];
-        let [f, h, c] = &s.fhc.0;
-        let fhc =
-            FhcMap::parse([f.as_str(), h.as_str(), c.as_str()], &constants).map_err(de::Error::custom)?;
+        let (fhc, rest, uses_time) = match &s.fhc.0 {
+            None => (FhcMap::identity(), true, false),
+            Some([f, h, c]) => {
+                let owned = expr_constants(s.radius.0);
+                let constants: Vec<(&str, f64)> = owned.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+                let map = FhcMap::parse([f.as_str(), h.as_str(), c.as_str()], &constants)
+                    .map_err(de::Error::custom)?;
+                (map, false, [f, h, c].iter().any(|e| mentions(e, "t")))
+            }
+        };
         Ok(KeyDef {
             key: Key {
                 name: s.name,
@@ -160,9 +227,13 @@ impl<'de> Deserialize<'de> for KeyDef {
                 shape,
                 kernel: Kernel::default(),
                 fhc,
+                body: glam::DMat3::IDENTITY,
+                texture_frame: crate::model::TextureFrame::Key,
             },
             kernel: s.kernel,
             texture: s.texture,
+            rest,
+            uses_time,
         })
     }
 }
@@ -230,13 +301,13 @@ pub struct Vec3(pub DVec3);
 #[derive(Debug, Clone, Copy)]
 pub struct Axes(pub DVec3);
 
-/// `[F, H, C]` expression sources, each checked to compile.
+/// `[F, H, C]` expression sources, each checked to compile; `None` for `"rest"`.
 #[derive(Debug, Clone)]
-pub struct FhcSrc(pub [String; 3]);
+pub struct FhcSrc(pub Option<[String; 3]>);
 
 impl Default for FhcSrc {
     fn default() -> Self {
-        FhcSrc(["x".into(), "y".into(), "z".into()])
+        FhcSrc(Some(["x".into(), "y".into(), "z".into()]))
     }
 }
 
@@ -343,8 +414,17 @@ impl<'de> Deserialize<'de> for FhcSrc {
             type Value = FhcSrc;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
                 f.write_str(
-                    "an array of three expression strings [F, H, C], e.g. [\"x\", \"y - 1.5\", \"z\"]",
+                    "an array of three expression strings [F, H, C], e.g. [\"x\", \"y - 1.5\", \"z\"], or \"rest\"",
                 )
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<FhcSrc, E> {
+                if v == "rest" {
+                    Ok(FhcSrc(None))
+                } else {
+                    Err(E::custom(format!(
+                        "`{v}` is not a map: write [F, H, C] (three expressions) or \"rest\""
+                    )))
+                }
             }
             fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<FhcSrc, A::Error> {
                 let mut out: Vec<String> = Vec::with_capacity(3);
@@ -355,10 +435,10 @@ impl<'de> Deserialize<'de> for FhcSrc {
                     out.push(s);
                 }
                 let n = out.len();
-                out.try_into().map(FhcSrc).map_err(|_| de::Error::invalid_length(n, &self))
+                out.try_into().map(|a| FhcSrc(Some(a))).map_err(|_| de::Error::invalid_length(n, &self))
             }
         }
-        d.deserialize_seq(V)
+        d.deserialize_any(V)
     }
 }
 
@@ -375,7 +455,8 @@ pub(crate) const ELEMENT_MARK: &str = "@element=";
 impl<'de> Deserialize<'de> for ExprSrc {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = String::deserialize(d)?;
-        let constants = KEY_CONSTANTS.map(|c| (c, 1.0));
+        let owned = expr_constants(1.0);
+        let constants: Vec<(&str, f64)> = owned.iter().map(|(n, v)| (n.as_str(), *v)).collect();
         match Expr::parse(&s, &constants) {
             Ok(_) => Ok(ExprSrc(s)),
             Err(e) => Err(de::Error::custom(format!(
@@ -392,12 +473,12 @@ impl JsonSchema for FhcSrc {
     }
     fn json_schema(_: &mut SchemaGenerator) -> Schema {
         json_schema!({
-            "type": "array",
-            "items": { "type": "string" },
-            "minItems": 3,
-            "maxItems": 3,
             "default": ["x", "y", "z"],
-            "description": "[F, H, C] expressions of the local x, y, z and the key radius R: numbers, + - * / % ^, parentheses, functions (sin, cos, sqrt, abs, floor, min, max, clamp, mix, ...), constants pi, tau, e."
+            "description": "[F, H, C] expressions of the local x, y, z, the key radius R, the time t and the [params]: numbers, + - * / % ^, parentheses, functions (sin, cos, sqrt, abs, floor, min, max, clamp, mix, ...), constants pi, tau, e. Or \"rest\": the key's local coordinates placed where the key is at rest_time.",
+            "anyOf": [
+                { "type": "array", "items": { "type": "string" }, "minItems": 3, "maxItems": 3 },
+                { "const": "rest" }
+            ]
         })
     }
 }

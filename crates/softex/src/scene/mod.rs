@@ -6,7 +6,7 @@
 //! machine-readable schema.
 
 mod error;
-mod file;
+pub(crate) mod file;
 mod locate;
 mod view;
 
@@ -58,6 +58,9 @@ pub struct Scene {
     pub surface: Surface,
     /// Render settings from the scene file.
     pub render: RenderSettings,
+    /// The texture definitions of `[textures]` as they are at this scene's time (after
+    /// texture in-betweening).
+    pub texture_defs: std::collections::BTreeMap<String, TextureDef>,
     /// The box the default camera frames, when it is not this scene's own surface: an
     /// animation frames the surfaces of all its frames so that the camera does not jump.
     pub framing: Option<crate::model::Aabb>,
@@ -136,18 +139,44 @@ impl Scene {
     }
 
     /// Build the scene from its serde form; `at` turns a field path and message into an error.
+    ///
+    /// `rest` holds the keys' poses at the rest time for `fhc = "rest"` maps; `None` means
+    /// this is the rest time (each such key's own pose is its rest pose).
     pub(crate) fn from_file(
         file: SceneFile,
         at: &dyn Fn(&str, String) -> SceneError,
+        rest: Option<&crate::anim::RestPoses>,
     ) -> Result<Scene, SceneError> {
         let kernel = file.kernel;
         let mut keys = Vec::with_capacity(file.keys.0.len());
         let mut key_textures = Vec::with_capacity(file.keys.0.len());
-        for d in file.keys.0 {
+        let mut rest_keys = Vec::new();
+        for (i, d) in file.keys.0.into_iter().enumerate() {
             let mut k = d.key;
             k.kernel = d.kernel.unwrap_or(kernel);
+            if d.rest {
+                rest_keys.push(i);
+            }
             keys.push(k);
             key_textures.push(d.texture);
+        }
+        apply_groups(&mut keys, &file.groups, at)?;
+        for i in rest_keys {
+            let k = &keys[i];
+            let (position, world_from_texture) = match rest {
+                None => (k.position, k.world_from_texture()),
+                Some(poses) => *poses.get(&crate::anim::key_id(k, i)).ok_or_else(|| {
+                    at(
+                        &format!("key[{i}].fhc"),
+                        format!(
+                            "key `{}` has fhc = \"rest\" but does not exist at the rest time; set `rest_time` to a time when it does",
+                            crate::anim::key_id(k, i)
+                        ),
+                    )
+                })?,
+            };
+            // At rest, fhc = W·Wᵀ·(P − c) + c = P: the key shows the world-space solid texture.
+            keys[i].fhc = crate::texspace::FhcMap::from_affine(world_from_texture, position);
         }
         let camera = match &file.camera {
             Some(c) => Some(c.to_camera().map_err(|m| at("camera", m))?),
@@ -169,6 +198,7 @@ impl Scene {
             .to_dvec3()
             .as_vec3();
         let surface = compile_surface(&file.textures, &file.surface, &key_textures, at)?;
+        let texture_defs = file.textures;
         let r = &file.render;
         let mut render = RenderSettings::default();
         for (name, v, slot) in
@@ -201,6 +231,7 @@ impl Scene {
             background,
             surface,
             render,
+            texture_defs,
             framing: None,
         })
     }
@@ -290,6 +321,56 @@ fn parse_json(src: &str, origin: &str) -> Result<SceneFile, SceneError> {
 pub fn json_schema() -> serde_json::Value {
     let schema = schemars::schema_for!(SceneFile);
     serde_json::to_value(schema).expect("schema serialises")
+}
+
+/// `, did you mean `x`?` for the known name nearest to `bad`, or nothing.
+pub(crate) fn nearest_name(bad: &str, known: &[String]) -> String {
+    let k: Vec<&str> = known.iter().map(String::as_str).collect();
+    error::nearest(bad, &k).map(|n| format!("; did you mean `{n}`?")).unwrap_or_default()
+}
+
+/// Move the keys of each `[[group]]` as one rigid body: `P' = pivot + translation +
+/// R·(P − pivot)`, the body rotation `R` composed after each key's own.
+fn apply_groups(
+    keys: &mut [crate::model::Key],
+    groups: &[crate::anim::spec::GroupSpec],
+    at: &dyn Fn(&str, String) -> SceneError,
+) -> Result<(), SceneError> {
+    use crate::anim::spec::GroupTexture;
+    use crate::model::TextureFrame;
+    let mut owner: Vec<Option<usize>> = vec![None; keys.len()];
+    for (gi, g) in groups.iter().enumerate() {
+        let members: Vec<usize> = match &g.keys {
+            None => (0..keys.len()).collect(),
+            // Names absent at this time (a morph's keys) are skipped; unknown ones were
+            // reported when the file was read.
+            Some(names) => names
+                .iter()
+                .filter_map(|n| keys.iter().position(|k| k.name.as_deref() == Some(n.as_str())))
+                .collect(),
+        };
+        let r = crate::model::euler_xyz_degrees(g.rotation.0);
+        for i in members {
+            if let Some(other) = owner[i] {
+                return Err(at(
+                    &format!("group[{gi}].keys"),
+                    format!(
+                        "key `{}` is already in group[{other}]; a key belongs to at most one group",
+                        crate::anim::key_id(&keys[i], i)
+                    ),
+                ));
+            }
+            owner[i] = Some(gi);
+            let k = &mut keys[i];
+            k.position = g.pivot.0 + g.translation.0 + r * (k.position - g.pivot.0);
+            k.body = r;
+            k.texture_frame = match g.texture {
+                GroupTexture::Follows => TextureFrame::Key,
+                GroupTexture::Stays => TextureFrame::Unrotated,
+            };
+        }
+    }
+    Ok(())
 }
 
 /// Compile `[textures]` and `[surface]` into a [`Surface`].

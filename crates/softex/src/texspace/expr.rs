@@ -1212,6 +1212,42 @@ impl Expr {
         self.affine
     }
 
+    /// `(1 − s)·a + s·b`, evaluated as one program (the two expressions may have been
+    /// compiled with different constants, e.g. two keys' radii `R`). Affine when both are.
+    /// Its [`source`](Expr::source) reads `mix(a, b, s)`, for display.
+    #[must_use]
+    pub fn blend(a: &Expr, b: &Expr, s: f64) -> Expr {
+        let mut code = Vec::with_capacity(a.code.len() + b.code.len() + 3);
+        code.extend_from_slice(&a.code);
+        code.push(Op::BinC(BinOp::Mul, 1.0 - s));
+        // `b` runs one slot higher on the stack; its ops are relative to the stack top.
+        code.extend_from_slice(&b.code);
+        code.push(Op::BinC(BinOp::Mul, s));
+        code.push(Op::Bin(BinOp::Add));
+        let affine = match (a.affine, b.affine) {
+            (Some(x), Some(y)) => {
+                let l = |p: f64, q: f64| (1.0 - s) * p + s * q;
+                let m = Affine {
+                    coeffs: [
+                        l(x.coeffs[0], y.coeffs[0]),
+                        l(x.coeffs[1], y.coeffs[1]),
+                        l(x.coeffs[2], y.coeffs[2]),
+                    ],
+                    offset: l(x.offset, y.offset),
+                };
+                (m.coeffs.iter().all(|c| c.is_finite()) && m.offset.is_finite()).then_some(m)
+            }
+            _ => None,
+        };
+        Expr {
+            source: format!("mix({}, {}, {s:?})", a.source, b.source),
+            code,
+            max_stack: a.max_stack.max(b.max_stack + 1),
+            affine,
+            uses: [a.uses[0] || b.uses[0], a.uses[1] || b.uses[1], a.uses[2] || b.uses[2]],
+        }
+    }
+
     /// The source text as given.
     #[must_use]
     pub fn source(&self) -> &str {

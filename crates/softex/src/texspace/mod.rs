@@ -86,6 +86,30 @@ impl FhcMap {
         Ok(FhcMap { exprs, affine })
     }
 
+    /// The affine map `fhc = matrix·local + offset` (e.g. a key's rest pose).
+    #[must_use]
+    pub fn from_affine(matrix: DMat3, offset: DVec3) -> FhcMap {
+        // Written out with round-trip number formatting, so the compiled map is exact.
+        let row = |k: usize| {
+            let r = matrix.row(k);
+            format!("({:?})*x + ({:?})*y + ({:?})*z + ({:?})", r.x, r.y, r.z, offset[k])
+        };
+        let (f, h, c) = (row(0), row(1), row(2));
+        FhcMap::parse([f.as_str(), h.as_str(), c.as_str()], &[])
+            .expect("an affine map of finite numbers compiles")
+    }
+
+    /// `(1 − s)·a + s·b`, component by component (shape in-betweening of two keys' maps).
+    #[must_use]
+    pub fn blend(a: &FhcMap, b: &FhcMap, s: f64) -> FhcMap {
+        let exprs = [0, 1, 2].map(|k| Expr::blend(&a.exprs[k], &b.exprs[k], s));
+        let affine = match (a.affine, b.affine) {
+            (Some((ma, oa)), Some((mb, ob))) => Some((ma * (1.0 - s) + mb * s, oa * (1.0 - s) + ob * s)),
+            _ => None,
+        };
+        FhcMap { exprs, affine }
+    }
+
     /// `<f,h,c>` at local point `local`.
     #[inline]
     #[must_use]
@@ -140,6 +164,50 @@ mod tests {
         let g = FhcMap::parse(["2*x + sin(z)", "y", "z"], &[]).unwrap();
         assert!(g.affine().is_none());
         assert!((g.eval(p).x - (0.6 + (-0.2f64).sin())).abs() < 1e-14);
+    }
+
+    #[test]
+    fn from_affine_is_exact() {
+        let m = DMat3::from_cols_array(&[0.1, -2.0, 1e-7, 3.5, 0.0, -0.0, 1.0 / 3.0, 7.0, -1e300]);
+        let b = DVec3::new(0.85, -1.0 / 7.0, 0.0);
+        let f = FhcMap::from_affine(m, b);
+        assert_eq!(f.affine(), Some((m, b)));
+        let p = DVec3::new(0.3, -0.2, 0.0);
+        let general = DVec3::new(
+            f.exprs()[0].eval(p.to_array()),
+            f.exprs()[1].eval(p.to_array()),
+            f.exprs()[2].eval(p.to_array()),
+        );
+        assert!((general - (m * p + b)).length() < 1e-12 * (m * p + b).length().max(1.0));
+    }
+
+    #[test]
+    fn blend_mixes_general_and_affine_maps() {
+        let a = FhcMap::parse(["x + R", "sin(y)", "z"], &[("R", 2.0)]).unwrap();
+        let b = FhcMap::parse(["2*x", "y*y", "R"], &[("R", 5.0)]).unwrap();
+        let s = 0.25;
+        let m = FhcMap::blend(&a, &b, s);
+        let p = DVec3::new(0.3, 0.7, -0.2);
+        let want = a.eval(p) * (1.0 - s) + b.eval(p) * s;
+        assert!((m.eval(p) - want).length() < 1e-14);
+        assert!(m.affine().is_none());
+        let m0 = FhcMap::blend(&FhcMap::identity(), &b, 0.0);
+        assert!((m0.eval(p) - p).length() < 1e-15);
+        let both = FhcMap::blend(
+            &FhcMap::identity(),
+            &FhcMap::parse(["x", "y - R", "z"], &[("R", 1.5)]).unwrap(),
+            0.5,
+        );
+        let (mat, off) = both.affine().unwrap();
+        assert_eq!(mat, DMat3::IDENTITY);
+        assert_eq!(off, DVec3::new(0.0, -0.75, 0.0));
+        // The general path agrees with the affine one.
+        let g = DVec3::new(
+            both.exprs()[0].eval(p.to_array()),
+            both.exprs()[1].eval(p.to_array()),
+            both.exprs()[2].eval(p.to_array()),
+        );
+        assert!((g - both.eval(p)).length() < 1e-15);
     }
 
     #[test]
