@@ -107,3 +107,33 @@ fn the_default_scene_renders() {
     assert!(covered > 96 * 72 / 8, "the droplets cover {covered} pixels");
     assert!(r.mesh_stats.components == 1);
 }
+
+#[test]
+fn render_settings_in_the_scene_file() {
+    let base = "[[key]]\nposition = [0.0, 0.0, 0.0]\nradius = 1.0\n";
+    let s = Scene::from_toml_str(
+        &format!(
+            "{base}[render]\nrenderer = \"raytrace\"\nsamples = 9\nshadows = true\naa_threshold = 0.3\n"
+        ),
+        "t.toml",
+    )
+    .unwrap();
+    assert_eq!(s.render.renderer, softex::scene::RendererName::Raytrace);
+    assert_eq!((s.render.samples, s.render.shadows, s.render.aa_threshold), (9, true, Some(0.3)));
+    let d = Scene::from_toml_str(base, "t.toml").unwrap().render;
+    assert_eq!(
+        (d.renderer, d.samples, d.shadows, d.aa_threshold),
+        (softex::scene::RendererName::Raster, 16, false, None)
+    );
+    for (extra, field, says) in [
+        ("samples = 9\n", "render.samples", "also takes 9"),
+        ("shadows = true\n", "render.shadows", "renderer = \"raytrace\""),
+        ("aa_threshold = 0.2\n", "render.aa_threshold", "ray-tracer setting"),
+        ("renderer = \"raytrace\"\ncell = 0.1\n", "render.cell", "uses none"),
+        ("renderer = \"raytrace\"\nsamples = 10\n", "render.samples", "n = 1 to 8"),
+        ("renderer = \"pathtrace\"\n", "render.renderer", "raster"),
+    ] {
+        let e = Scene::from_toml_str(&format!("{base}[render]\n{extra}"), "t.toml").unwrap_err().to_string();
+        assert!(e.contains(field) && e.contains(says), "{extra}: {e}");
+    }
+}

@@ -12,7 +12,7 @@ mod view;
 
 pub use error::SceneError;
 pub use file::SceneFile;
-pub use view::{BumpSpec, CameraSpec, LightSpec, RenderSpec, SurfaceSpec};
+pub use view::{BumpSpec, CameraSpec, LightSpec, RenderSpec, RendererName, SurfaceSpec};
 
 use glam::Vec3;
 
@@ -77,11 +77,25 @@ pub struct RenderSettings {
     pub samples: u32,
     /// Polygonizer cell size; `None`: the polygonizer's default.
     pub cell: Option<f64>,
+    /// Which renderer. Default raster.
+    pub renderer: RendererName,
+    /// Hard shadows (ray tracer). Default false.
+    pub shadows: bool,
+    /// The ray tracer's antialiasing threshold; `None`: its default.
+    pub aa_threshold: Option<f32>,
 }
 
 impl Default for RenderSettings {
     fn default() -> Self {
-        RenderSettings { width: 640, height: 480, samples: 16, cell: None }
+        RenderSettings {
+            width: 640,
+            height: 480,
+            samples: 16,
+            cell: None,
+            renderer: RendererName::Raster,
+            shadows: false,
+            aa_threshold: None,
+        }
     }
 }
 
@@ -214,15 +228,42 @@ impl Scene {
                 *slot = v;
             }
         }
+        render.renderer = r.renderer.unwrap_or_default();
+        let raytrace = render.renderer == RendererName::Raytrace;
         if let Some(n) = r.samples {
-            if !SUPPORTED_SAMPLES.contains(&n) {
+            let ok = if raytrace {
+                crate::render::raytrace::SUPPORTED_TRACE_SAMPLES.contains(&n)
+            } else {
+                SUPPORTED_SAMPLES.contains(&n)
+            };
+            if !ok {
                 return Err(at(
                     "render.samples",
-                    format!("expected one of 1, 4, 16, 64 sub-samples per pixel, found {n}"),
+                    if raytrace {
+                        format!("expected n×n sub-samples per pixel for n = 1 to 8 (1, 4, 9, 16, 25, 36, 49 or 64), found {n}")
+                    } else {
+                        format!("expected one of 1, 4, 16, 64 sub-samples per pixel (the ray tracer, `renderer = \"raytrace\"`, also takes 9, 25, 36 and 49), found {n}")
+                    },
                 ));
             }
             render.samples = n;
         }
+        for (name, set) in [("shadows", r.shadows.is_some()), ("aa_threshold", r.aa_threshold.is_some())] {
+            if set && !raytrace {
+                return Err(at(
+                    &format!("render.{name}"),
+                    format!("`{name}` is a ray-tracer setting; add `renderer = \"raytrace\"` to [render]"),
+                ));
+            }
+        }
+        if r.cell.is_some() && raytrace {
+            return Err(at(
+                "render.cell",
+                "`cell` sets the rasterizer's mesh; the ray tracer uses none".into(),
+            ));
+        }
+        render.shadows = r.shadows.unwrap_or(false);
+        render.aa_threshold = r.aa_threshold.map(|a| a.0 as f32);
         render.cell = r.cell.map(|c| c.0);
         Ok(Scene {
             model: Model { keys, magic: file.magic.0, texture_space: file.texture_space },

@@ -153,6 +153,39 @@ pub struct RenderSpec {
     /// Polygonizer cell size for the rasterizer. Default: chosen from the smallest key.
     #[serde(default)]
     pub cell: Option<Positive>,
+    /// `"raster"` (default: the paper's pipeline) or `"raytrace"` (rays against the exact
+    /// iso-surface).
+    #[serde(default)]
+    pub renderer: Option<RendererName>,
+    /// Hard shadows from every light (ray tracer only). Default false.
+    #[serde(default)]
+    pub shadows: Option<bool>,
+    /// The ray tracer's adaptive antialiasing threshold (>= 0; 0 supersamples every pixel).
+    /// Default 0.1.
+    #[serde(default)]
+    pub aa_threshold: Option<NonNegative>,
+}
+
+/// Which renderer draws the image.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum RendererName {
+    /// Polygonize, rasterize into an A-buffer, texture and shade it afterwards.
+    #[default]
+    Raster,
+    /// Intersect rays with the exact iso-surface; the same shading.
+    Raytrace,
+}
+
+impl RendererName {
+    /// The name used in scene files and on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            RendererName::Raster => "raster",
+            RendererName::Raytrace => "raytrace",
+        }
+    }
 }
 
 /// Lighting from the scene's lights and ambient term, or the documented defaults.
