@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Install what the independent-reader tests (tests/python) need; safe to run again.
+# Install what the tests need beyond Rust; safe to run again.
 #
+#   ffmpeg, ffprobe              softex animate's video output and its tests (apt, only if missing)
 #   .venv-test/                  Python venv with tests/python/requirements.txt (every package pinned)
 #   tests/python/node_modules/   the Khronos glTF validator (npm package gltf-validator, pinned below)
 #
-# Needs python3 (>= 3.11, with the venv module), node and npm on PATH, and PyPI and the npm
-# registry reachable. A second run only checks that the pinned versions are there.
+# Needs python3 (>= 3.11, with the venv module), node and npm on PATH, PyPI and the npm
+# registry reachable, and, where ffmpeg is missing, apt-get with Debian's packages (as root, or
+# with sudo). A second run only checks that everything is there.
 # Then: .venv-test/bin/pytest -q tests/python   (see tests/python/README.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,6 +20,19 @@ VENV=.venv-test
 for tool in python3 node npm; do
     command -v "$tool" >/dev/null || { echo "setup-test-tools: $tool is not on PATH" >&2; exit 1; }
 done
+
+# ffmpeg (with libx264 and libvpx-vp9, which Debian's build has) writes softex animate's .mp4 and
+# .webm; ffprobe reads them back in crates/softex-cli/tests/animate_cli.rs.
+if ! command -v ffmpeg >/dev/null || ! command -v ffprobe >/dev/null; then
+    command -v apt-get >/dev/null || {
+        echo "setup-test-tools: ffmpeg/ffprobe are not on PATH and there is no apt-get: install ffmpeg" >&2
+        exit 1
+    }
+    sudo=()
+    if [ "$(id -u)" -ne 0 ]; then sudo=(sudo); fi
+    "${sudo[@]}" apt-get update -qq
+    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends ffmpeg >/dev/null
+fi
 
 if ! "$VENV/bin/python" -c 'import sys' 2>/dev/null; then
     rm -rf "$VENV"
@@ -38,4 +53,4 @@ if [ "$have" != "$GLTF_VALIDATOR_VERSION" ]; then
         "gltf-validator@$GLTF_VALIDATOR_VERSION"
 fi
 
-echo "setup-test-tools: ok ($("$VENV/bin/python" --version); $(grep -Ec '^[A-Za-z]' "$REQUIREMENTS") Python packages; gltf-validator $GLTF_VALIDATOR_VERSION)"
+echo "setup-test-tools: ok ($("$VENV/bin/python" --version); $(grep -Ec '^[A-Za-z]' "$REQUIREMENTS") Python packages; gltf-validator $GLTF_VALIDATOR_VERSION; $(ffmpeg -version | head -n 1 | cut -d' ' -f1-3))"

@@ -6,6 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
-cargo test --workspace --locked
+# Before the Rust tests: softex animate's video tests need ffmpeg and ffprobe (and fail under CI
+# without them).
 bash scripts/setup-test-tools.sh
+cargo test --workspace --locked
 .venv-test/bin/pytest -q tests/python

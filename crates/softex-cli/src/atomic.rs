@@ -12,14 +12,25 @@
 //! status 130. A commit and the handler take the same lock, so an interrupt either removes the
 //! temporary file before the rename or finds the rename done and the output complete.
 //! (SIGKILL cannot be caught: a killed process may leave a `*.tmp` file, never a partial output.)
+//!
+//! A child process that writes a temporary file itself (ffmpeg, for `softex animate`) is
+//! registered with [`register_child`]: the handler kills it first, so it cannot create or
+//! finish the file after the file is removed.
 
 use std::fs::File;
 use std::io;
 use std::path::{Path, PathBuf};
+use std::process::{Child, ExitStatus};
 use std::sync::{Mutex, MutexGuard, Once};
 
 /// Temporary files not yet committed or removed: the interrupt handler deletes these.
 static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Child processes writing pending temporary files; killed by the interrupt handler.
+static CHILDREN: Mutex<Vec<u32>> = Mutex::new(Vec::new());
+
+/// What the interrupt handler prints.
+static INTERRUPT_MESSAGE: Mutex<Option<String>> = Mutex::new(None);
 
 /// Exit status after an interrupt (128 + SIGINT, the shell convention).
 pub const INTERRUPTED_EXIT: i32 = 130;
@@ -38,15 +49,66 @@ pub fn remove_on_interrupt() -> Result<(), String> {
         result = ctrlc::set_handler(|| {
             // Held until the process exits, so no commit can rename a file after this point.
             let files = pending();
+            kill_children();
             for f in files.iter() {
                 let _ = std::fs::remove_file(f);
             }
-            eprintln!("interrupted: no output written");
+            let message = INTERRUPT_MESSAGE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            eprintln!("{}", message.as_deref().unwrap_or("interrupted: no output written"));
             std::process::exit(INTERRUPTED_EXIT);
         })
         .map_err(|e| format!("error: cannot install the interrupt handler: {e}"));
     });
     result
+}
+
+/// Replace the interrupt handler's message (default: `interrupted: no output written`), for
+/// outputs that keep finished parts.
+pub fn set_interrupt_message(message: String) {
+    *INTERRUPT_MESSAGE.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(message);
+}
+
+/// Kill (and reap) the registered children, so none writes a file after this returns.
+fn kill_children() {
+    let children = CHILDREN.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    for &pid in children.iter() {
+        #[cfg(unix)]
+        // SAFETY: plain system calls on a child of this process. It has not been reaped (so the
+        // pid cannot have been reused): `wait_child` unregisters it before reaping it.
+        unsafe {
+            if let Ok(pid) = libc::pid_t::try_from(pid) {
+                libc::kill(pid, libc::SIGKILL);
+                libc::waitpid(pid, std::ptr::null_mut(), 0);
+            }
+        }
+        #[cfg(not(unix))]
+        let _ = pid;
+    }
+}
+
+/// Have the interrupt handler kill `child` (which writes a pending temporary file) before it
+/// removes the temporary files. Wait for it with [`wait_child`] only.
+pub fn register_child(child: &Child) {
+    CHILDREN.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(child.id());
+}
+
+/// Wait for a child registered with [`register_child`] to exit, unregister it, then reap it.
+///
+/// Waiting without reaping first keeps its pid from being reused while the interrupt handler
+/// may still kill it.
+pub fn wait_child(child: &mut Child) -> io::Result<ExitStatus> {
+    #[cfg(unix)]
+    // SAFETY: `waitid` fills the zeroed `siginfo_t` it is given; WNOWAIT leaves the child
+    // waitable, so `Child::wait` below still gets its status.
+    unsafe {
+        let mut info: libc::siginfo_t = std::mem::zeroed();
+        while libc::waitid(libc::P_PID, child.id(), &mut info, libc::WEXITED | libc::WNOWAIT) == -1
+            && io::Error::last_os_error().kind() == io::ErrorKind::Interrupted
+        {}
+    }
+    let pid = child.id();
+    CHILDREN.lock().unwrap_or_else(std::sync::PoisonError::into_inner).retain(|&p| p != pid);
+    child.wait()
 }
 
 /// Check that `dest` can be an output file: its directory exists and it is not a directory.
@@ -116,10 +178,14 @@ impl AtomicFile {
         self.temp.as_mut().expect("not committed yet").as_file_mut()
     }
 
-    /// The temporary file's path (for messages and tests).
-    #[cfg_attr(not(test), allow(dead_code))]
+    /// The temporary file's path (for a child process to write, and for tests).
     pub fn temp_path(&self) -> &Path {
         self.temp.as_ref().expect("not committed yet").path()
+    }
+
+    /// The destination.
+    pub fn dest(&self) -> &Path {
+        &self.dest
     }
 
     /// Flush the content to disk and rename it to the destination.

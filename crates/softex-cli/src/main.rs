@@ -3,6 +3,7 @@
 //! A thin layer over the `softex` library: argument parsing, files, standard streams and exit
 //! codes live here; all the maths lives in the library.
 
+mod animate;
 mod atomic;
 mod eval;
 mod mesh;
@@ -12,6 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use softex::anim::Animation;
 use softex::scene::{Format, Scene, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
 
 /// Largest scene file read (scene files are text; anything bigger is a mistake).
@@ -36,8 +38,9 @@ enum Command {
     Eval {
         /// Scene file (.toml, or .json); the built-in default scene when omitted.
         scene: Option<PathBuf>,
-        /// Scene time in seconds (scenes without animation are the same at every time).
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        /// Scene time in seconds: the scene as its animation has it then (a still scene is the
+        /// same at every time).
+        #[arg(long, value_name = "T", default_value_t = 0.0, allow_negative_numbers = true)]
         time: f64,
     },
     /// Polygonize the scene and write the mesh (PLY, OBJ or GLB, by the output's extension).
@@ -52,6 +55,15 @@ enum Command {
     /// A progress line shows on a terminal; the summary goes to standard error. Outputs appear
     /// only when complete.
     Render(render::RenderArgs),
+    /// Render an animation: every frame of an animated scene (frame k at time k/fps) to an MP4
+    /// (H.264) or WebM (VP9) video through ffmpeg, a looping GIF or animated PNG, or a
+    /// directory of numbered PNG frames, by the output's name.
+    ///
+    /// Frames render in parallel, a bounded number at a time. A progress bar with ETA shows on
+    /// a terminal; the summary goes to standard error. A video, GIF or APNG appears only when
+    /// complete; in a directory each frame appears only when complete, so --resume can carry
+    /// on after an interrupt and --shard can split the work between machines.
+    Animate(animate::AnimateArgs),
     /// Print the JSON Schema of scene files (for editors and validators).
     Schema,
 }
@@ -70,7 +82,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode, String> {
     match cli.command {
         Command::Check { scene } => {
-            let (name, scene) = load_scene(scene.as_deref())?;
+            let (name, scene) = load_scene(scene.as_deref(), 0.0)?;
             println!("{name}: ok: {}", scene.summary());
             Ok(ExitCode::SUCCESS)
         }
@@ -78,11 +90,12 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             if !time.is_finite() {
                 return Err(format!("error: --time must be a finite number of seconds, got {time}"));
             }
-            let (_, scene) = load_scene(scene.as_deref())?;
+            let (_, scene) = load_scene(scene.as_deref(), time)?;
             eval::run(&scene)
         }
         Command::Mesh(args) => mesh::run(args),
         Command::Render(args) => render::run(args),
+        Command::Animate(args) => animate::run(args),
         Command::Schema => {
             let schema = softex::scene::json_schema();
             println!("{}", serde_json::to_string_pretty(&schema).expect("schema serialises"));
@@ -91,12 +104,22 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
     }
 }
 
-/// Read and validate a scene file, or the built-in default scene.
-fn load_scene(path: Option<&Path>) -> Result<(String, Scene), String> {
+/// Read and validate a scene file, or the built-in default (still) scene, as it is at `time`.
+fn load_scene(path: Option<&Path>, time: f64) -> Result<(String, Scene), String> {
+    let (name, anim) = load_animation(path)?;
+    let scene = anim.scene_at(time).map_err(|e| e.to_string())?;
+    Ok((name, scene))
+}
+
+/// Read and validate a scene file as an animation, or the built-in default still scene (a
+/// one-frame animation); the name is the file's, for messages.
+///
+/// The file must be a regular file of at most [`MAX_SCENE_BYTES`] bytes of UTF-8 text.
+fn load_animation(path: Option<&Path>) -> Result<(String, Animation), String> {
     let Some(path) = path else {
-        let scene =
-            Scene::from_toml_str(DEFAULT_SCENE_TOML, DEFAULT_SCENE_NAME).map_err(|e| e.to_string())?;
-        return Ok((DEFAULT_SCENE_NAME.to_string(), scene));
+        let anim = Animation::parse(DEFAULT_SCENE_TOML, DEFAULT_SCENE_NAME, Format::Toml)
+            .map_err(|e| e.to_string())?;
+        return Ok((DEFAULT_SCENE_NAME.to_string(), anim));
     };
     let name = path.display().to_string();
     let meta =
@@ -117,6 +140,6 @@ fn load_scene(path: Option<&Path>) -> Result<(String, Scene), String> {
             e.utf8_error().valid_up_to()
         )
     })?;
-    let scene = Scene::parse(&src, &name, Format::from_name(&name)).map_err(|e| e.to_string())?;
-    Ok((name, scene))
+    let anim = Animation::parse(&src, &name, Format::from_name(&name)).map_err(|e| e.to_string())?;
+    Ok((name, anim))
 }

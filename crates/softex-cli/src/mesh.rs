@@ -27,7 +27,8 @@ pub struct MeshArgs {
     /// the polygonizer from the scene's size.
     #[arg(long, value_name = "S", value_parser = parse_cell, allow_hyphen_values = true)]
     pub cell: Option<f64>,
-    /// Scene time in seconds (scenes without animation are the same at every time).
+    /// Scene time in seconds: the scene as its animation has it then (a still scene is the
+    /// same at every time).
     #[arg(long, value_name = "T", default_value_t = 0.0, value_parser = parse_time, allow_hyphen_values = true)]
     pub time: f64,
     /// Write ASCII PLY instead of binary little-endian (PLY only).
@@ -85,9 +86,7 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     }
     let ply_encoding = if args.ascii { PlyEncoding::Ascii } else { PlyEncoding::BinaryLittleEndian };
     atomic::check_destination(out)?;
-    let (_scene_name, scene) = crate::load_scene(args.scene.as_deref())?;
-    // Scenes have no animation yet: `time` is validated and otherwise unused.
-    let _ = args.time;
+    let (_scene_name, scene) = crate::load_scene(args.scene.as_deref(), args.time)?;
 
     atomic::remove_on_interrupt()?;
     let mut file = AtomicFile::create(out)?;

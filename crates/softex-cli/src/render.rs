@@ -1,4 +1,8 @@
 //! `softex render`: a still image of a scene (PNG, with an optional OpenEXR of the A-buffer).
+//!
+//! The rendering options shared with `softex animate` ([`ImageArgs`]) and the function that
+//! renders one scene with them ([`Renderer::render`]) live here too, so both commands take the
+//! same flags with the same checks and messages.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -10,6 +14,7 @@ use softex::render::aov::{write_exr, AovPlanes};
 use softex::render::image::{write_png, Image, PngDepth};
 use softex::render::pipeline::{render_raster, render_raytrace, RenderError, RenderOptions, Stage};
 use softex::render::raytrace::{TraceOptions, SUPPORTED_TRACE_SAMPLES};
+use softex::scene::Scene;
 
 use crate::atomic::{self, AtomicFile};
 
@@ -22,26 +27,12 @@ pub struct RenderArgs {
     /// Output PNG file.
     #[arg(short, long, value_name = "OUT.png", default_value = "softex.png")]
     pub output: PathBuf,
-    /// Image size, e.g. 1920x1080 (default: the scene's `[render]`, else 640x480).
-    #[arg(long, value_name = "WxH", value_parser = parse_size)]
-    pub size: Option<(u32, u32)>,
-    /// Scene time in seconds (scenes without animation are the same at every time).
+    /// Scene time in seconds: the scene as its animation has it then (tracks hold their first
+    /// and last values outside the animation; a still scene is the same at every time).
     #[arg(long, value_name = "T", default_value_t = 0.0, value_parser = parse_time, allow_hyphen_values = true)]
     pub time: f64,
-    /// Sub-samples per pixel: 1, 4, 16 (4×4, the default) or 64 (8×8); the ray tracer also
-    /// takes 9, 25, 36 and 49 (any n×n up to 8×8: stratified, jittered rays).
-    #[arg(long, value_name = "N", value_parser = parse_samples)]
-    pub samples: Option<u32>,
-    /// Polygonizer cell size (world units); default: about 1.5 pixels at the object.
-    #[arg(long, value_name = "S", value_parser = parse_cell, allow_hyphen_values = true)]
-    pub cell: Option<f64>,
-    /// Raise (or lower) the polygonizer's cap on triangles (default 20 000 000; rasterizer).
-    #[arg(long, value_name = "N", value_parser = crate::mesh::parse_count)]
-    pub max_triangles: Option<u64>,
-    /// Raise (or lower) the polygonizer's cap on lattice cells sampled (default 50 000 000;
-    /// rasterizer).
-    #[arg(long, value_name = "N", value_parser = crate::mesh::parse_count)]
-    pub max_cells: Option<u64>,
+    #[command(flatten)]
+    pub image: ImageArgs,
     /// Write 16-bit PNG channels instead of 8-bit.
     #[arg(long)]
     pub png16: bool,
@@ -52,6 +43,30 @@ pub struct RenderArgs {
     /// (N.X N.Y N.Z) and depth (Z), for retexturing in a compositor.
     #[arg(long)]
     pub aov: bool,
+}
+
+/// How to render one image: the options `softex render` and `softex animate` share.
+#[derive(clap::Args)]
+pub struct ImageArgs {
+    /// Image size, e.g. 1920x1080 (default: the scene's `[render]`, else 640x480).
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Sub-samples per pixel: 1, 4, 16 (4×4) or 64 (8×8); the ray tracer also takes 9, 25, 36
+    /// and 49 (any n×n up to 8×8: stratified, jittered rays). Default: the scene's `[render]`,
+    /// else 16.
+    #[arg(long, value_name = "N", value_parser = parse_samples)]
+    pub samples: Option<u32>,
+    /// Polygonizer cell size (world units; rasterizer only); default: about 1.5 pixels at the
+    /// object.
+    #[arg(long, value_name = "S", value_parser = parse_cell, allow_hyphen_values = true)]
+    pub cell: Option<f64>,
+    /// Raise (or lower) the polygonizer's cap on triangles (default 20 000 000; rasterizer).
+    #[arg(long, value_name = "N", value_parser = crate::mesh::parse_count)]
+    pub max_triangles: Option<u64>,
+    /// Raise (or lower) the polygonizer's cap on lattice cells sampled (default 50 000 000;
+    /// rasterizer).
+    #[arg(long, value_name = "N", value_parser = crate::mesh::parse_count)]
+    pub max_cells: Option<u64>,
     /// Renderer: `raster` (the paper's pipeline: mesh, A-buffer, deferred shading) or
     /// `raytrace` (rays against the exact iso-surface, no mesh; the same shading).
     #[arg(long, value_name = "NAME", default_value = "raster", value_parser = ["raster", "raytrace"])]
@@ -67,7 +82,7 @@ pub struct RenderArgs {
     pub aa_threshold: Option<f32>,
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X', '×'])
         .ok_or_else(|| format!("`{s}` is not a size: write WIDTHxHEIGHT, e.g. 1920x1080"))?;
@@ -114,6 +129,124 @@ fn parse_time(s: &str) -> Result<f64, String> {
     }
 }
 
+/// [`ImageArgs`] checked and resolved against a scene's `[render]` settings: renders any
+/// number of scenes (the frames of an animation) with the same size, samples and renderer.
+pub struct Renderer {
+    raster: RenderOptions,
+    /// `Some` for the ray tracer.
+    trace: Option<TraceOptions>,
+}
+
+/// One rendered image and a summary of how it was made.
+pub struct Rendered {
+    /// The image.
+    pub image: Image,
+    /// The A-buffer's planes, when asked for.
+    pub planes: Option<AovPlanes>,
+    /// What the renderer did, for the summary line (no size or sample count).
+    pub summary: String,
+}
+
+impl ImageArgs {
+    /// Check the options and resolve the defaults from `scene` (size, samples and cell from
+    /// its `[render]` table). Errors are complete messages prefixed with `name`.
+    pub fn renderer(&self, scene: &Scene, name: &str) -> Result<Renderer, String> {
+        let mut opts = RenderOptions::from_scene(scene);
+        if let Some((w, h)) = self.size {
+            (opts.width, opts.height) = (w, h);
+        }
+        if let Some(n) = self.samples {
+            opts.samples = n;
+        }
+        if self.cell.is_some() {
+            opts.cell = self.cell;
+        }
+        if let Some(n) = self.max_triangles {
+            opts.max_triangles = n;
+        }
+        if let Some(n) = self.max_cells {
+            opts.max_cells = n;
+        }
+        let raytrace = self.renderer == "raytrace";
+        for (set, flag) in [(self.shadows, "--shadows"), (self.aa_threshold.is_some(), "--aa-threshold")] {
+            if set && !raytrace {
+                return Err(format!("{name}: error: {flag} needs the ray tracer (--renderer raytrace)"));
+            }
+        }
+        if raytrace && self.cell.is_some() {
+            return Err(format!(
+                "{name}: error: --cell sets the rasterizer's mesh; the ray tracer uses none"
+            ));
+        }
+        let trace = raytrace.then(|| {
+            let mut t = TraceOptions::from_render(&opts, self.shadows);
+            if let Some(a) = self.aa_threshold {
+                t.aa_threshold = a;
+            }
+            t
+        });
+        match &trace {
+            Some(t) => t.validate(),
+            None => opts.validate(),
+        }
+        .map_err(|e| format!("{name}: error: {e}"))?;
+        Ok(Renderer { raster: opts, trace })
+    }
+}
+
+impl Renderer {
+    /// Image width and height, pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.raster.width, self.raster.height)
+    }
+
+    /// Samples per pixel.
+    pub fn samples(&self) -> u32 {
+        self.raster.samples
+    }
+
+    /// Render `scene` (with its A-buffer planes when `aov`), reporting stages to `progress`.
+    /// The error is the reason alone, without a file name or `error:`.
+    pub fn render(
+        &self,
+        scene: &Scene,
+        aov: bool,
+        progress: &(dyn Fn(Stage) + Sync),
+    ) -> Result<Rendered, String> {
+        let field = scene.model.try_field().map_err(|e| e.to_string())?;
+        let render_error = |e: RenderError| match e {
+            RenderError::Mesh(m) => {
+                format!("{m} (raise --max-cells or --max-triangles, or use a larger --cell)")
+            }
+            other => other.to_string(),
+        };
+        if let Some(trace) = &self.trace {
+            let r = render_raytrace(scene, &field, trace, progress).map_err(render_error)?;
+            let summary = format!(
+                "raytrace{}, {} camera rays ({} pixels supersampled), {} shadow rays, trace {:.2} s",
+                if trace.shadows { " with shadows" } else { "" },
+                r.stats.primary_rays,
+                r.stats.supersampled_pixels,
+                r.stats.shadow_rays,
+                r.trace_time.as_secs_f64()
+            );
+            Ok(Rendered { image: r.image, planes: aov.then_some(r.aov), summary })
+        } else {
+            let r = render_raster(scene, &field, &self.raster, progress).map_err(render_error)?;
+            let summary = format!(
+                "{} triangles (cell {:.6}), mesh {:.2} s, raster {:.2} s, shade {:.2} s",
+                r.mesh_stats.triangles,
+                r.mesh_stats.cell,
+                r.mesh_time.as_secs_f64(),
+                r.raster_time.as_secs_f64(),
+                r.shade_time.as_secs_f64()
+            );
+            let planes = aov.then(|| AovPlanes::from_gbuffer(&r.gbuffer));
+            Ok(Rendered { image: r.image, planes, summary })
+        }
+    }
+}
+
 /// Run `softex render`; the summary goes to standard error.
 pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
     let started = Instant::now();
@@ -121,49 +254,19 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
     let name = out.display().to_string();
     let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if ext.as_deref() != Some("png") {
-        return Err(format!("{name}: error: the output must be a .png file"));
+        return Err(format!(
+            "{name}: error: the output must be a .png file (for an animation, use softex animate)"
+        ));
     }
     atomic::check_destination(out)?;
     let exr_path = args.aov.then(|| out.with_extension("exr"));
-    let (_, scene) = crate::load_scene(args.scene.as_deref())?;
-    let _ = args.time; // validated; scenes have no animation yet
-    let mut opts = RenderOptions::from_scene(&scene);
-    if let Some((w, h)) = args.size {
-        (opts.width, opts.height) = (w, h);
-    }
-    if let Some(n) = args.samples {
-        opts.samples = n;
-    }
-    if args.cell.is_some() {
-        opts.cell = args.cell;
-    }
-    if let Some(n) = args.max_triangles {
-        opts.max_triangles = n;
-    }
-    if let Some(n) = args.max_cells {
-        opts.max_cells = n;
-    }
-    let raytrace = args.renderer == "raytrace";
-    for (set, flag) in [(args.shadows, "--shadows"), (args.aa_threshold.is_some(), "--aa-threshold")] {
-        if set && !raytrace {
-            return Err(format!("{name}: error: {flag} needs the ray tracer (--renderer raytrace)"));
-        }
-    }
-    if raytrace && args.cell.is_some() {
-        return Err(format!("{name}: error: --cell sets the rasterizer's mesh; the ray tracer uses none"));
-    }
-    let mut trace_opts = TraceOptions::from_render(&opts, args.shadows);
-    if let Some(t) = args.aa_threshold {
-        trace_opts.aa_threshold = t;
-    }
-    if raytrace { trace_opts.validate() } else { opts.validate() }
-        .map_err(|e| format!("{name}: error: {e}"))?;
+    let (_, scene) = crate::load_scene(args.scene.as_deref(), args.time)?;
+    let renderer = args.image.renderer(&scene, &name)?;
 
     atomic::remove_on_interrupt()?;
     let mut png_file = AtomicFile::create(out)?;
     let mut exr_file = exr_path.as_deref().map(AtomicFile::create).transpose()?;
 
-    let field = scene.model.try_field().map_err(|e| format!("error: {e}"))?;
     let bar = ProgressBar::new_spinner();
     bar.set_style(ProgressStyle::with_template("{spinner} {elapsed_precise} {msg}").expect("valid template"));
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
@@ -175,40 +278,9 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
             Stage::Trace => "ray tracing",
         })
     };
-    let render_error = |e: RenderError| match e {
-        RenderError::Mesh(m) => {
-            format!("{name}: error: {m} (for softex render: raise --max-cells or --max-triangles, or use a larger --cell)")
-        }
-        other => format!("{name}: error: {other}"),
-    };
-    let (image, planes, summary) = if raytrace {
-        let result = render_raytrace(&scene, &field, &trace_opts, &progress);
-        bar.finish_and_clear();
-        let r = result.map_err(render_error)?;
-        let summary = format!(
-            "raytrace{}, {} camera rays ({} pixels supersampled), {} shadow rays, trace {:.2} s",
-            if trace_opts.shadows { " with shadows" } else { "" },
-            r.stats.primary_rays,
-            r.stats.supersampled_pixels,
-            r.stats.shadow_rays,
-            r.trace_time.as_secs_f64()
-        );
-        (r.image, exr_path.is_some().then_some(r.aov), summary)
-    } else {
-        let result = render_raster(&scene, &field, &opts, &progress);
-        bar.finish_and_clear();
-        let r = result.map_err(render_error)?;
-        let summary = format!(
-            "{} triangles (cell {:.6}), mesh {:.2} s, raster {:.2} s, shade {:.2} s",
-            r.mesh_stats.triangles,
-            r.mesh_stats.cell,
-            r.mesh_time.as_secs_f64(),
-            r.raster_time.as_secs_f64(),
-            r.shade_time.as_secs_f64()
-        );
-        let planes = exr_path.is_some().then(|| AovPlanes::from_gbuffer(&r.gbuffer));
-        (r.image, planes, summary)
-    };
+    let result = renderer.render(&scene, exr_path.is_some(), &progress);
+    bar.finish_and_clear();
+    let Rendered { image, planes, summary } = result.map_err(|e| format!("{name}: error: {e}"))?;
     let depth = if args.png16 { PngDepth::Sixteen } else { PngDepth::Eight };
     let mut buf = std::io::BufWriter::new(png_file.file());
     write_png(&image, depth, args.alpha, &mut buf)
@@ -222,11 +294,10 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
     if let Some(f) = exr_file {
         f.commit()?;
     }
+    let (width, height) = renderer.size();
     eprintln!(
-        "{name}: {}×{}, {} samples/pixel, {summary}, total {:.2} s{}",
-        opts.width,
-        opts.height,
-        opts.samples,
+        "{name}: {width}×{height}, {} samples/pixel, {summary}, total {:.2} s{}",
+        renderer.samples(),
         started.elapsed().as_secs_f64(),
         exr_path.map(|p| format!(", AOVs in {}", p.display())).unwrap_or_default()
     );
