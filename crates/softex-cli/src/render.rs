@@ -14,6 +14,7 @@ use softex::render::aov::{write_exr, AovPlanes};
 use softex::render::image::{write_png, Image, PngDepth};
 use softex::render::pipeline::{render_raster, render_raytrace, RenderError, RenderOptions, Stage};
 use softex::render::raytrace::{TraceOptions, SUPPORTED_TRACE_SAMPLES};
+use softex::scene::RendererName;
 use softex::scene::Scene;
 
 use crate::atomic::{self, AtomicFile};
@@ -68,10 +69,12 @@ pub struct ImageArgs {
     #[arg(long, value_name = "N", value_parser = crate::mesh::parse_count)]
     pub max_cells: Option<u64>,
     /// Renderer: `raster` (the paper's pipeline: mesh, A-buffer, deferred shading) or
-    /// `raytrace` (rays against the exact iso-surface, no mesh; the same shading).
-    #[arg(long, value_name = "NAME", default_value = "raster", value_parser = ["raster", "raytrace"])]
-    pub renderer: String,
-    /// Hard shadows from every light (ray tracer only; off by default).
+    /// `raytrace` (rays against the exact iso-surface, no mesh; the same shading). Default:
+    /// the scene's `[render] renderer`, else raster.
+    #[arg(long, value_name = "NAME", value_parser = ["raster", "raytrace"])]
+    pub renderer: Option<String>,
+    /// Hard shadows from every light (ray tracer only; default: the scene's `[render]
+    /// shadows`, else off).
     #[arg(long)]
     pub shadows: bool,
     /// Ray tracer's adaptive antialiasing: a pixel gets its N samples where the centre samples
@@ -167,7 +170,10 @@ impl ImageArgs {
         if let Some(n) = self.max_cells {
             opts.max_cells = n;
         }
-        let raytrace = self.renderer == "raytrace";
+        let raytrace = match self.renderer.as_deref() {
+            Some(r) => r == "raytrace",
+            None => scene.render.renderer == RendererName::Raytrace,
+        };
         for (set, flag) in [(self.shadows, "--shadows"), (self.aa_threshold.is_some(), "--aa-threshold")] {
             if set && !raytrace {
                 return Err(format!("{name}: error: {flag} needs the ray tracer (--renderer raytrace)"));
@@ -178,9 +184,12 @@ impl ImageArgs {
                 "{name}: error: --cell sets the rasterizer's mesh; the ray tracer uses none"
             ));
         }
+        // The scene's ray-tracer settings apply only when the scene asked for the ray tracer.
+        let scene_trace = scene.render.renderer == RendererName::Raytrace;
         let trace = raytrace.then(|| {
-            let mut t = TraceOptions::from_render(&opts, self.shadows);
-            if let Some(a) = self.aa_threshold {
+            let mut t =
+                TraceOptions::from_render(&opts, self.shadows || (scene_trace && scene.render.shadows));
+            if let Some(a) = self.aa_threshold.or(scene.render.aa_threshold.filter(|_| scene_trace)) {
                 t.aa_threshold = a;
             }
             t

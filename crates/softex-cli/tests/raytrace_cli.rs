@@ -123,3 +123,40 @@ fn bad_flags_are_clear_errors() {
     assert_fails(&["--renderer", "povray"], 2, "raytrace");
     assert_fails(&["--renderer", "raytrace", "--cell", "0.1"], 1, "the ray tracer uses none");
 }
+
+/// `[render] renderer = "raytrace"` (with its `samples`, `shadows`, `aa_threshold`) is the
+/// default the flags override.
+#[test]
+fn the_scene_can_choose_the_ray_tracer() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[render]\nrenderer = \"raytrace\"\nsamples = 9\nshadows = true\nwidth = 40\nheight = 30\n\
+         [[key]]\nposition = [0.0, 0.0, 0.0]\nradius = 1.0\n",
+    )
+    .unwrap();
+    let out = dir.path().join("a.png");
+    let o = softex(&["render", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains("raytrace with shadows") && e.contains("9 samples/pixel") && e.contains("40×30"),
+        "{e}"
+    );
+    let o = softex(&["render", scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--renderer", "raster"]);
+    let e = stderr(&o);
+    assert!(!o.status.success() && e.contains("9"), "raster takes 1, 4, 16 or 64 samples: {e}");
+    let o = softex(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--renderer",
+        "raster",
+        "--samples",
+        "4",
+    ]);
+    let e = stderr(&o);
+    assert!(o.status.success() && e.contains("triangles") && !e.contains("raytrace"), "{e}");
+}
