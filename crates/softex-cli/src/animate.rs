@@ -112,7 +112,7 @@ fn parse_shard(s: &str) -> Result<(u64, u64), String> {
 
 /// What the output is, from its name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum OutputKind {
+pub(crate) enum OutputKind {
     Mp4,
     Webm,
     Gif,
@@ -302,6 +302,44 @@ pub fn run(args: AnimateArgs) -> Result<ExitCode, String> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Render every frame of `anim` at `fps` with `renderer` into the file `out`, a video, GIF or
+/// APNG (`kind`, not [`OutputKind::Frames`]), the way `softex animate` does: frames in parallel a
+/// window at a time, written in order, the file appearing only when complete. `on_frame` runs
+/// after each frame is written (for a progress bar). Errors are complete messages naming `out`.
+///
+/// For `softex gallery`; the caller checks ffmpeg first and installs the interrupt handler.
+pub(crate) fn write_animation(
+    anim: &Animation,
+    renderer: &crate::render::Renderer,
+    fps: f64,
+    kind: OutputKind,
+    out: &Path,
+    on_frame: &dyn Fn(),
+) -> Result<(), String> {
+    assert!(kind != OutputKind::Frames, "write_animation writes one file");
+    let name = out.display().to_string();
+    let frames: Vec<u64> = (0..anim.timing().frame_count(fps)).collect();
+    let mut sink = Sink::open(kind, out, &name, renderer.size(), fps, frames.len())?;
+    let encoding = sink.encoding();
+    for chunk in frames.chunks(rayon::current_num_threads().max(1)) {
+        let encoded: Vec<Result<Encoded, String>> = chunk
+            .par_iter()
+            .map(|&k| {
+                let t = Timing::frame_time(k, fps);
+                let fail = |e: &str| frame_error(&name, kind, k, t, e);
+                let scene = anim.scene_at(t).map_err(|e| fail(&e.to_string()))?;
+                let image = renderer.render(&scene, false, &|_| {}).map_err(|e| fail(&e))?.image;
+                encoding.encode(image, out).map_err(|e| fail(&e))
+            })
+            .collect();
+        for e in encoded {
+            sink.write(e?)?;
+            on_frame();
+        }
+    }
+    sink.finish()
+}
+
 /// The error for a `--frames` range outside the animation, stating the valid range.
 fn frames_outside(scene: &str, first: u64, last: u64, total: u64, timing: Timing, fps: f64) -> String {
     let asked =
@@ -326,7 +364,7 @@ fn frame_error(name: &str, kind: OutputKind, k: u64, t: f64, detail: &str) -> St
 }
 
 /// Check that ffmpeg runs and has `encoder`, before anything is rendered.
-fn check_ffmpeg(name: &str, encoder: &str) -> Result<(), String> {
+pub(crate) fn check_ffmpeg(name: &str, encoder: &str) -> Result<(), String> {
     let result = Command::new("ffmpeg")
         .args(["-hide_banner", "-encoders"])
         .stdin(Stdio::null())

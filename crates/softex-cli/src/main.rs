@@ -6,6 +6,7 @@
 mod animate;
 mod atomic;
 mod eval;
+mod gallery;
 mod mesh;
 mod render;
 
@@ -64,6 +65,14 @@ enum Command {
     /// complete; in a directory each frame appears only when complete, so --resume can carry
     /// on after an interrupt and --shard can split the work between machines.
     Animate(animate::AnimateArgs),
+    /// Render the gallery: every figure of the paper (and a few more scenes), embedded in the
+    /// binary, into DIR: a PNG strip per entry (the scene at a few stage times side by side), an
+    /// MP4 (H.264, through ffmpeg; a GIF where ffmpeg is missing) per animated entry, and
+    /// DIR/index.html, a contact sheet with captions that explain each one.
+    ///
+    /// A progress bar shows on a terminal; the summary goes to standard error. Every file
+    /// appears only when complete; index.html is written last.
+    Gallery(gallery::GalleryArgs),
     /// Print the JSON Schema of scene files (for editors and validators).
     Schema,
 }
@@ -96,6 +105,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
         Command::Mesh(args) => mesh::run(args),
         Command::Render(args) => render::run(args),
         Command::Animate(args) => animate::run(args),
+        Command::Gallery(args) => gallery::run(args),
         Command::Schema => {
             let schema = softex::scene::json_schema();
             println!("{}", serde_json::to_string_pretty(&schema).expect("schema serialises"));
