@@ -91,8 +91,20 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode, String> {
     match cli.command {
         Command::Check { scene } => {
-            let (name, scene) = load_scene(scene.as_deref(), 0.0)?;
-            println!("{name}: ok: {}", scene.summary());
+            let (name, anim) = load_animation(scene.as_deref())?;
+            let scene = anim.scene_at(0.0).map_err(|e| e.to_string())?;
+            let timing = anim.timing();
+            let animated = if anim.is_animated() {
+                format!(
+                    ", animated: {} s at {} fps ({} frames)",
+                    timing.duration,
+                    timing.fps,
+                    timing.frame_count(timing.fps)
+                )
+            } else {
+                String::new()
+            };
+            println!("{name}: ok: {}{animated}", scene.summary());
             Ok(ExitCode::SUCCESS)
         }
         Command::Eval { scene, time } => {

@@ -576,3 +576,13 @@ fn a_failing_ffmpeg_is_quoted_and_leaves_no_output() {
     );
     assert_eq!(entries(dir.path()), ["bin", "five.toml"], "no output or temporary file left");
 }
+
+/// `softex check` says how long an animated scene lasts.
+#[test]
+fn check_reports_the_animation_timing() {
+    let scene = format!("{}/../../examples/fig8-sphere-to-torus.toml", env!("CARGO_MANIFEST_DIR"));
+    let o =
+        std::process::Command::new(env!("CARGO_BIN_EXE_softex")).args(["check", &scene]).output().unwrap();
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && s.contains("animated: 3 s at 24 fps (72 frames)"), "{s}");
+}
