@@ -70,22 +70,34 @@
 //! # Vertices
 //!
 //! On a crossed edge the vertex is the root of `F − magic` along the edge, found on the exact
-//! field, not by linear interpolation. The field is first restricted to the edge
-//! ([`Field::restrict_to_segment`]: the few keys whose support meets it, each as
-//! `q(t) = q0 + t·dq`, so evaluating `F` and `dF/dt` costs no matrix product). The initial guess
-//! is a Newton step on the cubic through the four lattice values along the edge's line; then
-//! safeguarded Newton (as Numerical Recipes' `rtsafe`: a Newton step, corrected by that cubic's
-//! curvature, when it stays inside the bracket and converges, bisection otherwise) until a Newton
-//! step is below 1e-7 cell or the bracket below 1e-11 cell. The root is then exact to about
-//! 1e-12 cell (worst measured on the test and benchmark scenes: 2e-13), at about three
-//! evaluations along the edge per vertex. The parameter is kept in `[δ, 1 − δ]` with `δ·cell`
-//! three `f32` ulps of the largest coordinate, so no two vertices coincide even after rounding to
-//! `f32` (a root closer than that to a lattice corner, e.g. at a corner where `F == magic`
-//! exactly, moves by those three ulps). Positions are rounded to `f32`; the normal
+//! field, not by linear interpolation. The initial guess is a Newton step on the cubic through
+//! the four lattice values along the edge's line. The parameter is kept in `[δ, 1 − δ]` with
+//! `δ·cell` three `f32` ulps of the largest coordinate, so no two vertices coincide even after
+//! rounding to `f32` (a root closer than that to a lattice corner, e.g. at a corner where
+//! `F == magic` exactly, moves by those three ulps). Positions are rounded to `f32`; the normal
 //! `−∇F/|∇F|` (analytic gradient), `<f,h,c>` and the optional colour are computed by
 //! [`Field::sample_with`] *at the rounded position*, bitwise what `field.sample(position)`
-//! gives. So `|F(v) − magic| ≤ |∇F|·(1e-12·cell + a few f32 ulps of |v|)`. Cap vertices (where
-//! the clip box cuts the inside) lie on the box face and take the face's outward normal.
+//! gives. Two ways to the root, the fast one first:
+//!
+//! - **Fast (two evaluations, almost every vertex).** `F` and `∂F/∂x_axis` at the guess
+//!   ([`Field::value_slope_with`]) give one Newton step, corrected by the cubic's curvature; the
+//!   result, rounded to `f32`, is sampled as above. That final sample is also a check: a second
+//!   such step from the sampled point estimates the root with an error of the order of the
+//!   square of their distance (about an `f32` ulp), and the vertex is accepted only if that
+//!   estimate rounds to the *same* `f32` position. Otherwise the estimate is sampled in turn (once more at most), and if
+//!   that fails too, or a step leaves the bracket the first evaluation left, the safe way runs.
+//! - **Safe (edges the clip box cuts, and the rare fallbacks).** The field is restricted to the
+//!   edge ([`Field::restrict_to_segment`]: the few keys whose support meets it, each as
+//!   `q(t) = q0 + t·dq`, so evaluating `F` and `dF/dt` costs no matrix product), then
+//!   safeguarded Newton (as Numerical Recipes' `rtsafe`: a Newton step, corrected by that cubic's
+//!   curvature, when it stays inside the bracket and converges, bisection otherwise) until a
+//!   Newton step is below 1e-7 cell or the bracket below 1e-11 cell. The root is then exact to
+//!   about 1e-12 cell (worst measured on the test and benchmark scenes: 2e-13).
+//!
+//! Either way the stored position is the `f32` rounding of a root known to about 1e-12 cell (on
+//! the benchmark scenes the fast way gives bitwise the meshes the safe way alone gave), at
+//! about two evaluations per vertex (was 3–3.6 with the safe way alone). So `|F(v) − magic| ≤ |∇F|·(1e-12·cell + a few f32 ulps of |v|)`. Cap vertices
+//! (where the clip box cuts the inside) lie on the box face and take the face's outward normal.
 //!
 //! # Determinism
 //!
@@ -101,7 +113,7 @@ use rayon::prelude::*;
 
 use super::tables::{case_table, EDGE_ORIGIN};
 use super::Mesh;
-use crate::model::{Aabb, Field, GridSpec, KeyReach, SegmentField};
+use crate::model::{Aabb, Field, GridSpec, KeyReach, Sample, SegmentField};
 
 /// Brick edge, in cells.
 const B: usize = 16;
@@ -116,6 +128,8 @@ const NEWTON_STOP: f64 = 1e-7;
 const BRACKET_STOP: f64 = 1e-11;
 /// Most field evaluations spent on one vertex (bisection alone reaches `BRACKET_STOP` in 37).
 const MAX_NEWTON: usize = 60;
+/// Final samples the fast path may spend before it gives up to the safeguarded one.
+const FAST_TRIES: usize = 2;
 /// Newton steps on the lattice polynomial for the initial guess.
 const ROOT_STEPS: usize = 1;
 
@@ -521,11 +535,12 @@ impl KeyBins {
 // Bricks
 
 /// Crossed owned edges of one lattice row of a brick: bit `i` of `m[a]` is the edge along axis
-/// `a` from local corner `(i, j, k)`; `base` counts the brick's vertices before this row.
+/// `a` from local corner `(i, j, k)`; `base[a]` counts the brick's vertices before this row's
+/// edges along axis `a` (those of earlier rows, then this row's along earlier axes).
 #[derive(Debug, Clone, Copy, Default)]
 struct RowEdges {
     m: [u32; 3],
-    base: u32,
+    base: [u32; 3],
 }
 
 /// Everything kept of a processed brick.
@@ -551,11 +566,7 @@ impl BrickData {
     #[inline]
     fn vertex(&self, i: usize, j: usize, k: usize, a: usize) -> u32 {
         let r = &self.rows[j + B * k];
-        let mut idx = r.base;
-        for before in 0..a {
-            idx += r.m[before].count_ones();
-        }
-        idx + (r.m[a] & ((1u32 << i) - 1)).count_ones()
+        r.base[a] + (r.m[a] & ((1u32 << i) - 1)).count_ones()
     }
 }
 
@@ -687,9 +698,13 @@ impl Ctx<'_> {
                 let mx = (r ^ (r >> 1)) & xmask;
                 let my = if j + 1 < cy { (r ^ row_bits(j + 1, k)) & imask } else { 0 };
                 let mz = if k + 1 < cz { (r ^ row_bits(j, k + 1)) & imask } else { 0 };
-                let e = RowEdges { m: [mx as u32, my as u32, mz as u32], base: count };
-                count += e.m.iter().map(|m| m.count_ones()).sum::<u32>();
-                rows[j + B * k] = e;
+                let m = [mx as u32, my as u32, mz as u32];
+                let mut base = [0u32; 3];
+                for a in 0..3 {
+                    base[a] = count;
+                    count += m[a].count_ones();
+                }
+                rows[j + B * k] = RowEdges { m, base };
             }
         }
 
@@ -792,6 +807,28 @@ struct Vertex {
     evals: u32,
 }
 
+/// A crossed lattice edge: from `p0` along axis `a`, length `len`; `forced*`: its ends lie
+/// outside the clip box; `f*`: the lattice values at its ends.
+struct Edge {
+    p0: DVec3,
+    a: usize,
+    len: f64,
+    forced0: bool,
+    forced1: bool,
+    f0: f64,
+    f1: f64,
+}
+
+impl Edge {
+    /// The point at parameter `t`.
+    #[inline]
+    fn at(&self, t: f64) -> DVec3 {
+        let mut p = self.p0;
+        p[self.a] = self.p0[self.a] + t * self.len;
+        p
+    }
+}
+
 /// The interpolating polynomial `g0 + c1·t + c2·t² + c3·t³` through the values along the edge's
 /// line at `t = −1, 0, 1, 2` (those available; linear through the ends if neither outer one is).
 #[derive(Debug, Clone, Copy)]
@@ -825,6 +862,20 @@ impl EdgePoly {
         2.0 * self.c2 + 6.0 * self.c3 * t
     }
 
+    /// The Newton step from `t` where the field is `g` with slope `slope` (per unit `t`),
+    /// corrected by this polynomial's curvature (a Halley-like second-order step) while that
+    /// correction is small.
+    #[inline]
+    fn step(&self, t: f64, g: f64, slope: f64) -> f64 {
+        let dt = -g / slope;
+        let c = self.second(t) / (2.0 * slope);
+        if (c * dt).abs() < 0.5 {
+            dt - c * dt * dt
+        } else {
+            dt
+        }
+    }
+
     /// Its root in `(0, 1)` by Newton from the linear guess; the linear guess if that fails.
     fn root(&self, g1: f64) -> f64 {
         let lin = self.g0 / (self.g0 - g1);
@@ -844,7 +895,8 @@ impl EdgePoly {
 
 impl Ctx<'_> {
     /// The vertex on the crossed edge along axis `a` from global corner `g`. `line` holds the
-    /// field at `t = −1, 0, 1, 2` along the edge (the two ends always present).
+    /// field at `t = −1, 0, 1, 2` along the edge (the two ends always present); `keys` holds
+    /// (ascending) every key whose support comes near the edge.
     fn place_vertex(
         &self,
         g: [usize; 3],
@@ -853,23 +905,74 @@ impl Ctx<'_> {
         keys: &[u32],
         seg: &mut SegmentField,
     ) -> Vertex {
-        let magic = self.magic;
         let mut g1 = g;
         g1[a] += 1;
-        let p0 = self.point(g);
-        let p1 = self.point(g1);
-        let len = p1[a] - p0[a];
+        let edge = Edge {
+            p0: self.point(g),
+            a,
+            len: self.point(g1)[a] - self.point(g)[a],
+            forced0: self.forced(g),
+            forced1: self.forced(g1),
+            f0: line[1].expect("edge start"),
+            f1: line[2].expect("edge end"),
+        };
+        if !(edge.forced0 || edge.forced1) {
+            let magic = self.magic;
+            let poly = EdgePoly::new(line.map(|v| v.map(|v| v - magic)), edge.f0 - magic, edge.f1 - magic);
+            if let Some(v) = self.place_fast(&edge, &poly, keys) {
+                return v;
+            }
+        }
+        self.place_safe(&edge, line, keys, seg)
+    }
+
+    /// The common case, in two point evaluations: value and slope at the lattice polynomial's
+    /// root, one Newton step (corrected by the polynomial's curvature) from there, then the final
+    /// sample at the `f32`-rounded position, which also verifies the root: a Newton step from the
+    /// sampled point must land within [`ACCEPT`] of the parameter used (else the step is taken and
+    /// sampled again, at most [`FAST_TRIES`] times). `None` when any of this fails; the caller
+    /// then runs [`Ctx::place_safe`].
+    fn place_fast(&self, e: &Edge, poly: &EdgePoly, keys: &[u32]) -> Option<Vertex> {
+        let magic = self.magic;
+        let in0 = e.f0 > magic;
+        let t0 = poly.root(e.f1 - magic);
+        let (v, slope) = self.field.value_slope_with(keys, e.at(t0), e.a);
+        let (gv, sl) = (v - magic, slope * e.len);
+        // The bracket left by the first evaluation.
+        let (lo, hi) = if (gv > 0.0) == in0 { (t0, 1.0) } else { (0.0, t0) };
+        let mut next = t0 + poly.step(t0, gv, sl);
+        let mut evals = 1u32;
+        for _ in 0..FAST_TRIES {
+            if !(next > lo && next < hi) {
+                return None;
+            }
+            let t = next.clamp(self.delta, 1.0 - self.delta);
+            let p32 = e.at(t).as_vec3();
+            let pr = p32.as_dvec3();
+            let sample = self.field.sample_with(keys, pr);
+            evals += 1;
+            let tr = (pr[e.a] - e.p0[e.a]) / e.len;
+            let root = tr + poly.step(tr, sample.value - magic, sample.gradient[e.a] * e.len);
+            if e.at(root.clamp(self.delta, 1.0 - self.delta)).as_vec3() == p32 {
+                return Some(self.vertex(e, p32, &sample, in0, false, evals));
+            }
+            next = root;
+        }
+        None
+    }
+
+    /// The general case (also edges the clip box cuts): the field restricted to the edge,
+    /// safeguarded Newton to convergence, then the final sample.
+    fn place_safe(&self, e: &Edge, line: [Option<f64>; 4], keys: &[u32], seg: &mut SegmentField) -> Vertex {
+        let magic = self.magic;
+        let a = e.a;
+        let len = e.len;
+        let p0 = e.p0;
         let mut d = DVec3::ZERO;
         d[a] = len;
         self.field.restrict_to_segment(keys, p0, d, seg);
-        let at = |t: f64| -> DVec3 {
-            let mut p = p0;
-            p[a] = p0[a] + t * len;
-            p
-        };
-        let (forced0, forced1) = (self.forced(g), self.forced(g1));
-        let f0 = line[1].expect("edge start");
-        let f1 = line[2].expect("edge end");
+        let (forced0, forced1) = (e.forced0, e.forced1);
+        let (f0, f1) = (e.f0, e.f1);
         let mut evals = 0u32;
         // Bracket: (t, g) at an inside end (g > 0) and an outside end (g <= 0).
         let in0 = !forced0 && f0 > magic;
@@ -947,13 +1050,17 @@ impl Ctx<'_> {
             }
         }
         let t = t.clamp(self.delta, 1.0 - self.delta);
-        let p32 = at(t).as_vec3();
-        let pr = p32.as_dvec3();
-        let sample = self.field.sample_with(seg.keys(), pr);
+        let p32 = e.at(t).as_vec3();
+        let sample = self.field.sample_with(seg.keys(), p32.as_dvec3());
         evals += 1;
+        self.vertex(e, p32, &sample, in0, cap, evals)
+    }
+
+    /// The vertex at `p32` from the field's sample there.
+    fn vertex(&self, e: &Edge, p32: glam::Vec3, sample: &Sample, in0: bool, cap: bool, evals: u32) -> Vertex {
         // Outward along the edge: from its inside end towards its outside end.
         let mut along = DVec3::ZERO;
-        along[a] = if in0 { 1.0 } else { -1.0 };
+        along[e.a] = if in0 { 1.0 } else { -1.0 };
         let normal = if cap {
             along
         } else {
@@ -966,7 +1073,7 @@ impl Ctx<'_> {
             }
         };
         let fhc = sample.fhc.unwrap_or(DVec3::ZERO);
-        let color = self.opts.color.map(|c| c(fhc, pr));
+        let color = self.opts.color.map(|c| c(fhc, p32.as_dvec3()));
         Vertex {
             position: p32.to_array(),
             normal: normal.as_vec3().to_array(),

@@ -500,6 +500,31 @@ impl Field {
         Sample { value: sum, gradient: grad, fhc }
     }
 
+    /// `(F(p), ∂F/∂p_axis)` summed over the listed keys only: the value and one component of
+    /// the gradient, without the rest of [`Field::sample_with`] (for root finding along a
+    /// lattice edge). Equal to [`Field::value_gradient`]'s value and gradient component to
+    /// rounding when `keys` holds every key whose support contains `p`.
+    ///
+    /// # Panics
+    /// If `axis > 2`.
+    #[inline]
+    #[must_use]
+    pub fn value_slope_with(&self, keys: &[u32], p: DVec3, axis: usize) -> (f64, f64) {
+        let mut sum = 0.0;
+        let mut slope = 0.0;
+        for &i in keys {
+            let k = &self.keys[i as usize];
+            let (u, qc) = k.locate(p);
+            if u < 1.0 {
+                let (kv, ku) = k.kernel.value_deriv_sq(u);
+                sum += k.strength * kv;
+                // ∂u/∂p_axis = 2·q_clamped·(m·e_axis)
+                slope += (2.0 * k.strength * ku) * qc.dot(k.m.col(axis));
+            }
+        }
+        (sum, slope)
+    }
+
     /// `F` on the block `start .. start + dims` of the lattice `grid`, summed over the listed
     /// keys, into `out` (x fastest, `out[i + dims[0]·(j + dims[1]·k)]` is lattice point
     /// `start + (i, j, k)`).
