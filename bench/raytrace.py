@@ -221,10 +221,10 @@ def make_table(results) -> str:
             e = aa["edges"]
             mark = (" (matched)" if aa["matched"] else " (closest; not matched)") if n == aa["chosen"] else ""
             ok = ("yes" if ratio >= TARGET_AA else f"no (< {TARGET_AA:g}×)") if n == aa["chosen"] else "—"
+            iou_cell = f"{aa['iou']:.4f}" if n == aa["chosen"] else "—"
             rows.append(
                 f"| {name} | AA, softex {n} rays{mark} | {p} | {s} | {q} | "
-                f"{e['povray']['mae']:.4f} / {e[f'softex{n}']['mae']:.4f} | "
-                f"{aa['iou'] if n == aa['chosen'] else float('nan'):.4f} | {ok} |"
+                f"{e['povray']['mae']:.4f} / {e[f'softex{n}']['mae']:.4f} | {iou_cell} | {ok} |"
             )
     return "\n".join(rows)
 
@@ -276,8 +276,9 @@ def write_benchmarks(table, facts, results, total_s, busy_frac):
 {disturbed}{table}
 """
     text = R.BENCHMARKS.read_text()
-    row = ("| Ray tracer | `bash bench/run-raytrace.sh` | "
-           f"{max(1, round(total_s / 60))} minute{'s' if round(total_s / 60) > 1 else ''} |")
+    minutes = max(1, round(total_s / 60))
+    row = (f"| Ray tracer | `bench/run-raytrace.sh` | about {minutes} minute{'s' if minutes > 1 else ''} "
+           "on 2 cores, after the first build and POV-Ray install |")
     if re.search(r"^\| Ray tracer \|.*$", text, re.M):
         text = re.sub(r"^\| Ray tracer \|.*$", row, text, count=1, flags=re.M)
     else:

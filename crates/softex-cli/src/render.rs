@@ -53,7 +53,7 @@ pub struct ImageArgs {
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
     /// Sub-samples per pixel: 1, 4, 16 (4×4) or 64 (8×8); the ray tracer also takes 9, 25, 36
-    /// and 49 (any n×n up to 8×8: stratified, jittered rays). Default: the scene's `[render]`,
+    /// and 49 (any n×n up to 8×8: correlated multi-jittered rays). Default: the scene's `[render]`,
     /// else 16.
     #[arg(long, value_name = "N", value_parser = parse_samples)]
     pub samples: Option<u32>,

@@ -52,8 +52,9 @@
 //!
 //! The image is cut into 16×16 tiles traced in parallel (rayon), each with its own scratch
 //! buffers (no allocation per ray once they have grown). With one sample, a pixel is its
-//! centre ray. With `samples = n²`, a supersampled pixel is the mean of `n × n` rays on an
-//! `n × n` grid, each jittered inside its cell by a hash of the pixel and sample index, the
+//! centre ray. With `samples = n²`, a supersampled pixel is the mean of `n × n` rays placed
+//! by correlated multi-jittered sampling (one per cell of the `n × n` grid and one per row and
+//! column of the fine `n² × n²` grid, jittered by a hash of the pixel and sample index), the
 //! background standing in for the rays that miss; its alpha is the fraction that hit.
 //!
 //! Antialiasing is adaptive, as POV-Ray's: a first pass traces every pixel's centre ray; the
@@ -677,6 +678,35 @@ pub fn jitter(x: u32, y: u32, k: u32) -> (f64, f64) {
     (unit(h2), unit(h3))
 }
 
+/// Two permutations of `0..n` for pixel `(x, y)` (Fisher–Yates driven by a hash of the pixel),
+/// shared by all its samples: the sub-cell orders of [`sample_offset`].
+fn pixel_permutations(x: u32, y: u32, n: u32) -> ([u8; 8], [u8; 8]) {
+    let mut px = [0, 1, 2, 3, 4, 5, 6, 7];
+    let mut py = px;
+    let mut h = splitmix((u64::from(x) | (u64::from(y) << 32)) ^ 0x5851_F42D_4C95_7F2D);
+    for perm in [&mut px, &mut py] {
+        for k in (1..n as usize).rev() {
+            h = splitmix(h);
+            perm.swap(k, (h % (k as u64 + 1)) as usize);
+        }
+    }
+    (px, py)
+}
+
+/// Where sample `(i, j)` of the `n × n` pattern of pixel `(x, y)` lies in the pixel, `[0, 1)²`:
+/// correlated multi-jittered (Kensler 2013). Each of the `n × n` grid cells holds one sample,
+/// and so does each of the `n²` columns and `n²` rows of the fine grid (`x` sub-cell
+/// `i·n + px[j]`, `y` sub-cell `j·n + py[i]`), jittered inside its fine cell. Against plain
+/// jitter this makes a near-axis edge's coverage `n²`-stratified instead of `n`-stratified,
+/// cutting the edge error at equal ray counts.
+fn sample_offset(x: u32, y: u32, n: u32, i: u32, j: u32, px: &[u8; 8], py: &[u8; 8]) -> (f64, f64) {
+    let (jx, jy) = jitter(x, y, j * n + i);
+    let nf = f64::from(n);
+    let fx = (f64::from(i) + (f64::from(px[j as usize]) + jx) / nf) / nf;
+    let fy = (f64::from(j) + (f64::from(py[i as usize]) + jy) / nf) / nf;
+    (fx, fy)
+}
+
 /// `n` with `n² = samples` (samples one of [`SUPPORTED_TRACE_SAMPLES`]).
 fn grid_side(samples: u32) -> u32 {
     (1..=8).find(|n| n * n == samples).unwrap_or(1)
@@ -784,18 +814,18 @@ impl Context<'_> {
         }
     }
 
-    /// Pixel `(x, y)` from its `n × n` jittered samples: the mean colour (background for the
-    /// samples that miss), the fraction that hit, the attributes of the hit nearest the centre.
+    /// Pixel `(x, y)` from its `n × n` samples (see [`sample_offset`]): the mean colour
+    /// (background for the samples that miss), the fraction that hit, the attributes of the hit
+    /// nearest the centre.
     fn supersampled(&self, x: u32, y: u32, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
         let n = self.n;
-        let inv_n = 1.0 / f64::from(n);
         let mut sum = Vec3::ZERO;
         let mut hits = 0u32;
         let mut best: Option<(f64, HitAttributes)> = None;
+        let (px, py) = pixel_permutations(x, y, n);
         for j in 0..n {
             for i in 0..n {
-                let (jx, jy) = jitter(x, y, j * n + i);
-                let (fx, fy) = ((f64::from(i) + jx) * inv_n, (f64::from(j) + jy) * inv_n);
+                let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
                 let Ok((c, attrs)) = self.sample(f64::from(x) + fx, f64::from(y) + fy, false, scratch, stats)
                 else {
                     continue;
@@ -968,6 +998,30 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sample_pattern_is_stratified_on_the_coarse_and_the_fine_grid() {
+        for n in 1..=8u32 {
+            for (x, y) in [(0, 0), (17, 3), (639, 479)] {
+                let (px, py) = pixel_permutations(x, y, n);
+                let mut coarse = std::collections::HashSet::new();
+                let (mut fine_x, mut fine_y) =
+                    (std::collections::HashSet::new(), std::collections::HashSet::new());
+                for j in 0..n {
+                    for i in 0..n {
+                        let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
+                        assert!((0.0..1.0).contains(&fx) && (0.0..1.0).contains(&fy));
+                        let nf = f64::from(n);
+                        coarse.insert(((fx * nf) as u32, (fy * nf) as u32));
+                        fine_x.insert((fx * nf * nf) as u32);
+                        fine_y.insert((fy * nf * nf) as u32);
+                    }
+                }
+                let n2 = (n * n) as usize;
+                assert_eq!((coarse.len(), fine_x.len(), fine_y.len()), (n2, n2, n2), "n = {n}");
+            }
+        }
+    }
     use crate::model::Key;
 
     /// The first crossing of `F ≥ magic` by dense sampling and bisection (the reference).
