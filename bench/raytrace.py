@@ -254,14 +254,16 @@ def write_benchmarks(table, facts, results, total_s, busy_frac):
   side, 640×480, 2 threads (POV-Ray `+WT2`, softex `RAYON_NUM_THREADS=2`).
 - One sample per pixel: POV-Ray `-A`, softex `--samples 1`: one ray through each pixel centre.
 - Antialiased: POV-Ray `{' '.join(R.POV_AA)}`; softex `--samples N --aa-threshold {AA_THRESHOLD}`
-  (adaptive: N stratified jittered rays where the 3×3 neighbourhood's centre rays differ by more
+  (adaptive: N correlated multi-jittered rays where the 3×3 neighbourhood's centre rays differ by more
   than the threshold, the same sRGB + alpha measure as POV-Ray's, or the centre ray passes within
   a pixel of the surface). Edge quality is matched by measurement: the edge error (mean
   |α − α_ref| over partly covered pixels) against softex with 64 rays in every pixel; the ratio
   counts at the smallest N in {AA_CANDIDATES} with an edge error no larger than POV-Ray's
   ("matched" below; if none is, the N with the smallest error, marked "not matched"). softex's
-  rays are jittered (stratified), POV-Ray's corner grid is regular: at equal ray counts jitter
-  trades aliasing for noise, which this mean error counts against it.
+  rays are jittered (one per cell of the n×n grid and of each axis' n²-cell grid), POV-Ray's
+  corner grid is regular: at equal ray counts jitter trades aliasing for noise, which this mean
+  error counts against it. softex also supersamples whole pixels (all N rays) where POV-Ray
+  refines sub-squares recursively, so it traces more rays at a silhouette (counts below).
 - Wall time around each command (start-up, parse, trace, PNG), median of {REPS} runs after a
   warm-up, alternating; in brackets the renderers' own times (POV-Ray: parse + bounding + trace
   from its statistics, which excludes its ~0.7 s fixed start-up; softex: `trace` from its summary
