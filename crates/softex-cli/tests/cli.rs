@@ -149,3 +149,37 @@ fn render_caps_are_errors_naming_the_flags_and_leave_no_file() {
     let r = softex(&["render", "-o", out.to_str().unwrap(), "--size", "64x48", "--max-cells", "0"], "");
     assert_eq!(r.status.code(), Some(2), "0 is not a valid cap: {}", text(&r.stderr));
 }
+
+/// Every step of docs/tutorial.md renders (the animated steps at their end, 2 s), and the
+/// surface is in the picture.
+#[test]
+fn every_tutorial_step_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    for step in ["01-one-key", "02-two-keys", "03-texture", "04-texture-space", "05-animate", "06-finishing"]
+    {
+        let out = dir.path().join(format!("{step}.png"));
+        let o = softex(
+            &[
+                "render",
+                &example(&format!("tutorial/{step}.toml")),
+                "-o",
+                out.to_str().unwrap(),
+                "--size",
+                "64x48",
+                "--time",
+                "2",
+                "--alpha",
+            ],
+            "",
+        );
+        assert!(o.status.success(), "{step}: {}", text(&o.stderr));
+        let bytes = std::fs::read(&out).unwrap();
+        let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!((info.width, info.height), (64, 48));
+        let covered = buf.chunks(4).filter(|p| p[3] > 128).count();
+        assert!(covered > 64, "{step}: the surface covers {covered} pixels");
+    }
+}
