@@ -106,6 +106,9 @@ pub fn write_png(
     let mut enc = png::Encoder::new(w, img.width, img.height);
     enc.set_color(if with_alpha { png::ColorType::Rgba } else { png::ColorType::Rgb });
     enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    // The PNG-tuned fast deflate (fdeflate): several times faster than the default level for
+    // files a little larger; encoding was a third of a 1080p render's wall time.
+    enc.set_compression(png::Compression::Fast);
     let n = img.pixels.len();
     let mut writer;
     match depth {
