@@ -262,8 +262,9 @@ def write_benchmarks(table, facts, results, total_s, busy_frac):
   ("matched" below; if none is, the N with the smallest error, marked "not matched"). softex's
   rays are jittered (one per cell of the n×n grid and of each axis' n²-cell grid), POV-Ray's
   corner grid is regular: at equal ray counts jitter trades aliasing for noise, which this mean
-  error counts against it. softex also supersamples whole pixels (all N rays) where POV-Ray
-  refines sub-squares recursively, so it traces more rays at a silhouette (counts below).
+  error counts against it. A pixel flagged by contrast alone first traces its pattern's four
+  corner rays and stops there when they agree with its centre; otherwise (and for near misses)
+  it traces all N, where POV-Ray refines sub-squares recursively (ray counts below).
 - Wall time around each command (start-up, parse, trace, PNG), median of {REPS} runs after a
   warm-up, alternating; in brackets the renderers' own times (POV-Ray: parse + bounding + trace
   from its statistics, which excludes its ~0.7 s fixed start-up; softex: `trace` from its summary

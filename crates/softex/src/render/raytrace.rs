@@ -62,7 +62,10 @@
 //! [`TraceOptions::aa_threshold`] (silhouettes, texture edges, shadow edges), and those whose
 //! centre ray missed by less than a pixel ([`Tracer::first_hit_near`]: thin parts and
 //! slivers between pixel centres), get their `n × n` rays in a second pass; elsewhere the
-//! centre sample is the pixel. A threshold of 0 supersamples every pixel. What the adaptive
+//! centre sample is the pixel. A pixel flagged only by contrast first traces the four corner
+//! samples of its pattern: when they agree with its centre (all hit or all miss, within half
+//! the threshold), the contrast belongs to a neighbour and those five samples are the pixel;
+//! otherwise it gets all `n × n` (the four reused). Near misses always get all of them. A threshold of 0 supersamples every pixel. What the adaptive
 //! pass can miss: a feature smaller than a pixel whose keys' supports no centre ray enters
 //! (a whole key thinner than a pixel between two centres), which `aa_threshold = 0` renders.
 //! Each pass depends only on the scene, the options and pixel positions, so results do not
@@ -814,10 +817,64 @@ impl Context<'_> {
         }
     }
 
+    /// Pixel `(x, y)` flagged by its neighbourhood's contrast, whose centre sample is `centre`:
+    /// first the four corner samples of its `n × n` pattern (one near each corner of the
+    /// pixel). If they and the centre all hit or all miss and differ from the centre by at
+    /// most half of `threshold` (the same sRGB + alpha measure), the contrast lies in a
+    /// neighbour and the pixel is the mean of those five; otherwise it gets all `n²` samples
+    /// (the four reused). Near misses never come here: they always get every sample.
+    fn refined(
+        &self,
+        x: u32,
+        y: u32,
+        centre: &Pixel,
+        threshold: f32,
+        scratch: &mut RayScratch,
+        stats: &mut TraceStats,
+    ) -> Pixel {
+        let n = self.n;
+        let (px, py) = pixel_permutations(x, y, n);
+        let corners = [(0, 0), (n - 1, 0), (0, n - 1), (n - 1, n - 1)];
+        let me = encoded(centre);
+        let mut probes: [TracedSample; 4] = [(0.0, 0.0, None); 4];
+        let mut uniform = true;
+        let mut sum = centre.color;
+        for (k, &(i, j)) in corners.iter().enumerate() {
+            let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
+            let r = self.sample(f64::from(x) + fx, f64::from(y) + fy, false, scratch, stats).ok();
+            let p = match &r {
+                Some((c, _)) => Pixel { color: *c, alpha: 1.0, aov: None, near_miss: false },
+                None => Pixel { color: self.scene.background, alpha: 0.0, aov: None, near_miss: false },
+            };
+            let e = encoded(&p);
+            let d: f32 = (0..4).map(|c| (me[c] - e[c]).abs()).sum();
+            uniform &= p.alpha == centre.alpha && d <= 0.5 * threshold;
+            sum += p.color;
+            probes[k] = (fx, fy, r);
+        }
+        if uniform {
+            return Pixel { color: sum / 5.0, alpha: centre.alpha, aov: centre.aov, near_miss: false };
+        }
+        self.supersampled_with(x, y, &probes, scratch, stats)
+    }
+
     /// Pixel `(x, y)` from its `n × n` samples (see [`sample_offset`]): the mean colour
     /// (background for the samples that miss), the fraction that hit, the attributes of the hit
     /// nearest the centre.
     fn supersampled(&self, x: u32, y: u32, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
+        self.supersampled_with(x, y, &[], scratch, stats)
+    }
+
+    /// As [`Context::supersampled`], with the four corner samples already traced (`known`,
+    /// in the order (0, 0), (n − 1, 0), (0, n − 1), (n − 1, n − 1); empty: none).
+    fn supersampled_with(
+        &self,
+        x: u32,
+        y: u32,
+        known: &[TracedSample],
+        scratch: &mut RayScratch,
+        stats: &mut TraceStats,
+    ) -> Pixel {
         let n = self.n;
         let mut sum = Vec3::ZERO;
         let mut hits = 0u32;
@@ -825,9 +882,20 @@ impl Context<'_> {
         let (px, py) = pixel_permutations(x, y, n);
         for j in 0..n {
             for i in 0..n {
-                let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
-                let Ok((c, attrs)) = self.sample(f64::from(x) + fx, f64::from(y) + fy, false, scratch, stats)
-                else {
+                let corner =
+                    [(0, 0), (n - 1, 0), (0, n - 1), (n - 1, n - 1)].iter().position(|&c| c == (i, j));
+                let (fx, fy, r) = match corner.and_then(|k| known.get(k)) {
+                    Some(&(fx, fy, r)) => (fx, fy, r),
+                    None => {
+                        let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
+                        (
+                            fx,
+                            fy,
+                            self.sample(f64::from(x) + fx, f64::from(y) + fy, false, scratch, stats).ok(),
+                        )
+                    }
+                };
+                let Some((c, attrs)) = r else {
                     continue;
                 };
                 sum += c;
@@ -848,6 +916,9 @@ impl Context<'_> {
         }
     }
 }
+
+/// A sample already traced: its offset in the pixel and its colour and attributes if it hit.
+type TracedSample = (f64, f64, Option<(Vec3, HitAttributes)>);
 
 /// The sRGB-encoded colour and alpha of a pixel, for contrast tests.
 fn encoded(p: &Pixel) -> [f32; 4] {
@@ -956,8 +1027,15 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
                 for y in y0..y0 + th {
                     for x in x0..x0 + tw {
                         if contrast(x, y) {
+                            let i = x as usize + w * y as usize;
+                            let centre = &pixels[i];
+                            let p = if centre.near_miss {
+                                ctx.supersampled(x, y, scratch, &mut st)
+                            } else {
+                                ctx.refined(x, y, centre, opts.aa_threshold, scratch, &mut st)
+                            };
                             st.supersampled_pixels += 1;
-                            px.push((x as usize + w * y as usize, ctx.supersampled(x, y, scratch, &mut st)));
+                            px.push((i, p));
                         }
                     }
                 }
