@@ -14,9 +14,10 @@ Two comparisons, both without shadows (POV-Ray `no_shadow`, softex's default):
   softex `--samples 1` (one ray through each pixel centre).
 - Antialiased: POV-Ray `+A0.3 +AM2 +R3 -J` (the issue's settings; at a silhouette 5x5 corner
   rays, the trapezoid rule on a 4x4 grid). softex: adaptive stratified supersampling, `--samples
-  N --aa-threshold 0.3` (a pixel gets N jittered rays on an n x n grid where the centre rays of
-  its 3x3 neighbourhood differ by > 0.3, summed over sRGB R, G, B and alpha, the same measure
-  as POV-Ray's, or where its centre ray passes within a pixel of the surface). Matching edge
+  N --aa-threshold 0.3` (a pixel gets N jittered rays on an n x n grid where its centre ray and
+  a 4-neighbour's differ by > 0.3, summed over sRGB R, G, B and alpha, the same measure
+  as POV-Ray's, or where its centre ray passes within a pixel of the surface; four corner rays
+  first, the rest only if those disagree with the centre). Matching edge
   quality: the edge error (mean |alpha - alpha_ref| over the pixels partly covered in any image)
   against a reference, softex with 64 rays in every pixel (`--samples 64 --aa-threshold 0`), is
   measured for POV-Ray and for softex at N = 9 and 16; the ratio is taken at the smallest N
@@ -254,17 +255,18 @@ def write_benchmarks(table, facts, results, total_s, busy_frac):
   side, 640×480, 2 threads (POV-Ray `+WT2`, softex `RAYON_NUM_THREADS=2`).
 - One sample per pixel: POV-Ray `-A`, softex `--samples 1`: one ray through each pixel centre.
 - Antialiased: POV-Ray `{' '.join(R.POV_AA)}`; softex `--samples N --aa-threshold {AA_THRESHOLD}`
-  (adaptive: N correlated multi-jittered rays where the 3×3 neighbourhood's centre rays differ by more
-  than the threshold, the same sRGB + alpha measure as POV-Ray's, or the centre ray passes within
-  a pixel of the surface). Edge quality is matched by measurement: the edge error (mean
+  (adaptive: N correlated multi-jittered rays where the centre ray and one of its 4-neighbours'
+  differ by more than the threshold, the same sRGB + alpha measure as POV-Ray's, or the centre ray
+  passes within a pixel of the surface). Edge quality is matched by measurement: the edge error (mean
   |α − α_ref| over partly covered pixels) against softex with 64 rays in every pixel; the ratio
   counts at the smallest N in {AA_CANDIDATES} with an edge error no larger than POV-Ray's
   ("matched" below; if none is, the N with the smallest error, marked "not matched"). softex's
   rays are jittered (one per cell of the n×n grid and of each axis' n²-cell grid), POV-Ray's
   corner grid is regular: at equal ray counts jitter trades aliasing for noise, which this mean
-  error counts against it. A pixel flagged by contrast alone first traces its pattern's four
-  corner rays and stops there when they agree with its centre; otherwise (and for near misses)
-  it traces all N, where POV-Ray refines sub-squares recursively (ray counts below).
+  error counts against it. A flagged pixel first traces its pattern's four corner rays and
+  stops there when they agree with its centre; otherwise it traces all N (the rays of a pixel
+  share one walk of the key hierarchy), where POV-Ray refines sub-squares recursively (ray
+  counts below).
 - Wall time around each command (start-up, parse, trace, PNG), median of {REPS} runs after a
   warm-up, alternating; in brackets the renderers' own times (POV-Ray: parse + bounding + trace
   from its statistics, which excludes its ~0.7 s fixed start-up; softex: `trace` from its summary

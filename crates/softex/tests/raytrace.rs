@@ -2,7 +2,7 @@
 //! (SSIM), thread independence, shadows.
 
 use glam::{DVec3, Vec3};
-use softex::model::{Kernel, Key, Model};
+use softex::model::{Kernel, Key, KeyShape, Model};
 use softex::render::pipeline::{render_raster, render_raytrace, RenderError, RenderOptions};
 use softex::render::raytrace::{RayScratch, RayTraced, TraceOptions, Tracer, DEFAULT_AA_THRESHOLD};
 use softex::render::Image;
@@ -254,6 +254,66 @@ fn a_thin_blade_seen_at_a_grazing_angle_has_no_holes() {
         hits += 1;
     }
     assert_eq!(hits, 400);
+}
+
+#[test]
+fn rays_of_a_bundle_hit_where_they_hit_alone() {
+    // 300 keys (spheres, segments, ellipsoids) in a cloud; bundles of rays fanning out from
+    // one origin within an angle, and parallel bundles offset within a distance (the two
+    // camera kinds). Each ray traced from the bundle's recorded walk must hit at the same
+    // place as when traced alone, and miss when it misses.
+    let mut seed = 7u64;
+    let mut r = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let keys: Vec<Key> = (0..300)
+        .map(|i| {
+            let k = Key::new(DVec3::new(r(), r(), r()) * 4.0, 0.2 + 0.3 * r());
+            match i % 3 {
+                0 => k,
+                1 => k.with_axes(DVec3::new(1.0, 0.4 + r(), 0.3 + r())).with_rotation(DVec3::new(
+                    90.0 * r(),
+                    0.0,
+                    40.0,
+                )),
+                _ => k.with_shape(KeyShape::Segment { length: 0.5 * r() }),
+            }
+        })
+        .collect();
+    let model = Model::new(keys);
+    let tracer = Tracer::new(&model);
+    let mut scratch = RayScratch::default();
+    let mut bundle = Vec::new();
+    let (mut hits, mut misses) = (0, 0);
+    for b in 0..60 {
+        let o = DVec3::new(-3.0 + 0.1 * f64::from(b), 2.0 + r(), -4.0);
+        let d = (DVec3::new(2.0, 0.0, 4.0) + DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5) * 3.0).normalize();
+        let (u, v) = d.any_orthonormal_pair();
+        let fan = b % 2 == 0;
+        let (angle, offset) = if fan { (0.04, 0.0) } else { (0.0, 0.3) };
+        let grow = offset + angle * 15.0;
+        tracer.bundle(o, d, 0.0, f64::INFINITY, grow, &mut bundle);
+        for _ in 0..20 {
+            let (a, c) = (r() * 2.0 - 1.0, r() * 2.0 - 1.0);
+            let (ro, rd) = if fan {
+                (o, (d + (u * a + v * c) * (angle * 0.7)).normalize())
+            } else {
+                (o + (u * a + v * c) * (offset * 0.7), d)
+            };
+            let alone = tracer.first_hit(ro, rd, 0.0, f64::INFINITY, &mut scratch);
+            let bundled = tracer.first_hit_bundled(&bundle, ro, rd, 0.0, f64::INFINITY, &mut scratch);
+            match (alone, bundled) {
+                (Some(x), Some(y)) => {
+                    assert!((x - y).abs() < 1e-9, "bundle {b}: hit at {y} instead of {x}");
+                    hits += 1;
+                }
+                (None, None) => misses += 1,
+                other => panic!("bundle {b}: alone / bundled {other:?}"),
+            }
+        }
+    }
+    assert!(hits > 100 && misses > 100, "{hits} hits, {misses} misses: a poor test");
 }
 
 /// Mean SSIM of the luminance of two images (sRGB-encoded, 0..1), Gaussian 11×11 window

@@ -78,12 +78,22 @@ impl Bvh {
     /// `visit` gets [`Walk::Item`] for each such item and, after each leaf that had one, a
     /// [`Walk::Frontier`]`(f)`: every item not reported yet has its box entry at `s ≥ f`
     /// (frontiers never decrease; the last is `s_max`). Returning `true` stops the walk.
-    pub fn walk(
+    pub fn walk(&self, origin: DVec3, dir: DVec3, s_min: f64, s_max: f64, visit: impl FnMut(Walk) -> bool) {
+        self.walk_grown(origin, dir, s_min, s_max, 0.0, visit);
+    }
+
+    /// [`Bvh::walk`] against every box grown by `grow ≥ 0` on each side: the items whose grown
+    /// box the ray meets, and frontiers in terms of the grown boxes' entries. A ray that stays
+    /// within `grow` of this one (at equal parameters `s`) meets only listed items, and enters
+    /// an item's box no earlier than the frontier reported before it: one walk serves a bundle
+    /// of nearby rays.
+    pub fn walk_grown(
         &self,
         origin: DVec3,
         dir: DVec3,
         s_min: f64,
         s_max: f64,
+        grow: f64,
         mut visit: impl FnMut(Walk) -> bool,
     ) {
         if self.nodes.is_empty() {
@@ -92,8 +102,9 @@ impl Bvh {
         // Slab test with the near plane of each axis chosen by the direction's sign, as
         // `t = plane·inv − origin·inv`. A zero component gets `inv = 1e200`: its slab distances
         // are then huge or infinite with the right signs, 0 when the origin lies on the plane
-        // (never NaN, so plain comparisons do).
-        let slabs = Slabs::new(origin, dir, s_min, s_max);
+        // (never NaN, so plain comparisons do). Growing a box moves each plane by `grow`
+        // outwards, i.e. the ray's origin by `grow` inwards along each axis (`o` below).
+        let slabs = Slabs::new(origin, dir, s_min, s_max, grow);
         let entry = |b: &[f64; 6]| slabs.entry(b);
         let mut stack = [(0u32, 0.0f64); MAX_DEPTH];
         let mut top = 0usize;
@@ -162,8 +173,10 @@ pub enum Walk {
 /// A ray prepared for slab tests.
 struct Slabs {
     inv: [f64; 3],
-    /// `origin·inv`, per axis.
+    /// `origin·inv`, per axis, for the near planes (moved out by the growth).
     o: [f64; 3],
+    /// The same for the far planes.
+    o_far: [f64; 3],
     near_ix: [usize; 3],
     far_ix: [usize; 3],
     s_min: f64,
@@ -171,12 +184,19 @@ struct Slabs {
 }
 
 impl Slabs {
-    fn new(origin: DVec3, dir: DVec3, s_min: f64, s_max: f64) -> Slabs {
+    fn new(origin: DVec3, dir: DVec3, s_min: f64, s_max: f64, grow: f64) -> Slabs {
         let inv = [dir.x, dir.y, dir.z].map(|c| if c == 0.0 { 1e200 } else { 1.0 / c });
         let near_ix = [0, 1, 2].map(|a| if inv[a] < 0.0 { a + 3 } else { a });
+        // Near plane `b_min − grow` (positive direction) is `b_min·inv − (origin + grow)·inv`;
+        // with a negative direction the near plane is `b_max + grow`, the same shift with the
+        // sign of `inv`. Far planes shift the other way.
+        let sign = |a: usize| if inv[a] < 0.0 { -1.0 } else { 1.0 };
+        let o = [0, 1, 2].map(|a| (origin[a] + sign(a) * grow) * inv[a]);
+        let o_far = [0, 1, 2].map(|a| (origin[a] - sign(a) * grow) * inv[a]);
         Slabs {
             inv,
-            o: [origin.x * inv[0], origin.y * inv[1], origin.z * inv[2]],
+            o,
+            o_far,
             near_ix,
             far_ix: near_ix.map(|i| if i >= 3 { i - 3 } else { i + 3 }),
             s_min,
@@ -187,15 +207,15 @@ impl Slabs {
     /// The entry distance of the ray into the box, if it meets it.
     #[inline(always)]
     fn entry(&self, b: &[f64; 6]) -> Option<f64> {
-        let (inv, o) = (&self.inv, &self.o);
+        let (inv, o, of) = (&self.inv, &self.o, &self.o_far);
         let (n, f) = (&self.near_ix, &self.far_ix);
         let near = max(
             max(self.s_min, b[n[0]] * inv[0] - o[0]),
             max(b[n[1]] * inv[1] - o[1], b[n[2]] * inv[2] - o[2]),
         );
         let far = min(
-            min(self.s_max, b[f[0]] * inv[0] - o[0]),
-            min(b[f[1]] * inv[1] - o[1], b[f[2]] * inv[2] - o[2]),
+            min(self.s_max, b[f[0]] * inv[0] - of[0]),
+            min(b[f[1]] * inv[1] - of[1], b[f[2]] * inv[2] - of[2]),
         );
         (near <= far).then_some(near)
     }

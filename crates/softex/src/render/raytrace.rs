@@ -58,16 +58,19 @@
 //! background standing in for the rays that miss; its alpha is the fraction that hit.
 //!
 //! Antialiasing is adaptive, as POV-Ray's: a first pass traces every pixel's centre ray; the
-//! pixels whose 3×3 neighbourhood of centre samples differs by more than
-//! [`TraceOptions::aa_threshold`] (silhouettes, texture edges, shadow edges), and those whose
-//! centre ray missed by less than a pixel ([`Tracer::first_hit_near`]: thin parts and
-//! slivers between pixel centres), get their `n × n` rays in a second pass; elsewhere the
-//! centre sample is the pixel. A pixel flagged only by contrast first traces the four corner
-//! samples of its pattern: when they agree with its centre (all hit or all miss, within half
-//! the threshold), the contrast belongs to a neighbour and those five samples are the pixel;
-//! otherwise it gets all `n × n` (the four reused). Near misses always get all of them. A threshold of 0 supersamples every pixel. What the adaptive
-//! pass can miss: a feature smaller than a pixel whose keys' supports no centre ray enters
-//! (a whole key thinner than a pixel between two centres), which `aa_threshold = 0` renders.
+//! pixels whose centre sample differs from one of its four neighbours' by more than
+//! [`TraceOptions::aa_threshold`] (silhouettes, texture edges, shadow edges; both pixels of
+//! each such pair), and those whose centre ray missed by less than a pixel
+//! ([`Tracer::first_hit_near`]: the pixels just outside a silhouette, thin parts and slivers
+//! between pixel centres), get a second pass. It first traces the four corner samples of the
+//! pixel's pattern: when they agree with its centre (all hit or all miss, within half the
+//! threshold), the contrast belongs to a neighbour and those five samples are the pixel;
+//! otherwise it gets all `n × n` (the four reused). The rays of one pixel share one walk of
+//! the key hierarchy ([`Tracer::bundle`]: the centre ray's, against boxes grown by the
+//! pixel's footprint), so a supersample costs only its own sweep. A threshold of 0
+//! supersamples every pixel. What the adaptive pass can miss: a feature smaller than a pixel
+//! that no centre ray comes near and that falls between the five probes (a whole key thinner
+//! than a pixel between two centres), which `aa_threshold = 0` renders.
 //! Each pass depends only on the scene, the options and pixel positions, so results do not
 //! depend on the number of threads or the order of tiles.
 //!
@@ -182,6 +185,19 @@ pub struct RayScratch {
     cur: f64,
     /// Counters and the near-miss test of the ray being traced.
     solve: SolveState,
+    /// The recorded walk of the pixel being supersampled (see [`Tracer::bundle`]).
+    bundle: Vec<Walk>,
+}
+
+impl RayScratch {
+    /// Empty the sweep for a new ray starting at `s_min`.
+    fn begin(&mut self, s_min: f64) {
+        self.pieces.clear();
+        self.pending.clear();
+        self.head = 0;
+        self.active.clear();
+        self.cur = s_min;
+    }
 }
 
 /// What [`Tracer::solve`] keeps across sub-intervals and rays.
@@ -219,6 +235,8 @@ pub struct Tracer {
     scale: f64,
     /// Smallest key extent `R·min(axes)`, for offsets.
     min_extent: f64,
+    /// The union of the keys' support boxes.
+    bounds: Aabb,
 }
 
 impl Tracer {
@@ -265,6 +283,7 @@ impl Tracer {
             magic: model.magic,
             scale,
             min_extent: if min_extent.is_finite() { min_extent } else { 1.0 },
+            bounds,
         }
     }
 
@@ -285,30 +304,79 @@ impl Tracer {
         s_max: f64,
         scratch: &mut RayScratch,
     ) -> Option<f64> {
-        scratch.pieces.clear();
-        scratch.pending.clear();
-        scratch.head = 0;
-        scratch.active.clear();
-        scratch.cur = s_min;
+        scratch.begin(s_min);
         let mut hit = None;
         // Nearest subtrees first: sweep as far as the walk's frontier allows after each leaf,
         // so that a ray stops at its first hit without visiting the keys behind it.
-        self.bvh.walk(origin, dir, s_min, s_max, |event| match event {
+        self.bvh.walk(origin, dir, s_min, s_max, |event| {
+            hit = self.on_walk(event, origin, dir, s_min, s_max, scratch);
+            hit.is_some()
+        });
+        hit
+    }
+
+    /// Record in `out` the walk of a bundle of rays: every key whose support a ray staying
+    /// within `grow` of `origin + s·dir` (at equal `s`, for `s ∈ [s_min, s_max]`) may enter,
+    /// with frontiers valid for each such ray. [`Tracer::first_hit_bundled`] then traces any
+    /// of them without walking the hierarchy again.
+    pub fn bundle(&self, origin: DVec3, dir: DVec3, s_min: f64, s_max: f64, grow: f64, out: &mut Vec<Walk>) {
+        out.clear();
+        self.bvh.walk_grown(origin, dir, s_min, s_max, grow, |event| {
+            // Frontiers with no item since the last one add nothing.
+            if !(matches!(event, Walk::Frontier(_)) && matches!(out.last(), Some(Walk::Frontier(_)) | None)) {
+                out.push(event);
+            } else if let Some(last) = out.last_mut() {
+                *last = event;
+            }
+            false
+        });
+    }
+
+    /// [`Tracer::first_hit`] for a ray of the bundle `bundle` (from [`Tracer::bundle`]): the
+    /// same hit, to the same precision, from the recorded walk.
+    pub fn first_hit_bundled(
+        &self,
+        bundle: &[Walk],
+        origin: DVec3,
+        dir: DVec3,
+        s_min: f64,
+        s_max: f64,
+        scratch: &mut RayScratch,
+    ) -> Option<f64> {
+        scratch.begin(s_min);
+        for &event in bundle {
+            if let Some(s) = self.on_walk(event, origin, dir, s_min, s_max, scratch) {
+                return Some(s);
+            }
+        }
+        None
+    }
+
+    /// One step of a walk along the ray: a key's pieces, or the sweep up to a frontier.
+    #[inline]
+    fn on_walk(
+        &self,
+        event: Walk,
+        origin: DVec3,
+        dir: DVec3,
+        s_min: f64,
+        s_max: f64,
+        scratch: &mut RayScratch,
+    ) -> Option<f64> {
+        match event {
             Walk::Item(k) => {
                 let before = scratch.pieces.len();
                 self.key_pieces(&self.keys[k as usize], origin, dir, s_min, s_max, &mut scratch.pieces);
                 scratch.pending.extend(before as u32..scratch.pieces.len() as u32);
-                false
+                None
             }
             Walk::Frontier(limit) => {
                 if scratch.head == scratch.pending.len() && scratch.active.is_empty() {
-                    return false;
+                    return None;
                 }
-                hit = self.advance(scratch, limit);
-                hit.is_some()
+                self.advance(scratch, limit)
             }
-        });
-        hit
+        }
     }
 
     /// [`Tracer::first_hit`], and whether a ray that misses passed near the surface: within
@@ -416,7 +484,7 @@ impl Tracer {
     /// starting before `limit` is known): the first hit, or `None` with the sweep's state kept
     /// for the next call.
     fn advance(&self, scratch: &mut RayScratch, limit: f64) -> Option<f64> {
-        let RayScratch { pieces, pending, head, active, cur, solve } = scratch;
+        let RayScratch { pieces, pending, head, active, cur, solve, .. } = scratch;
         // Pending pieces by start. They arrive nearly in order (nearest subtrees first), which
         // the small-slice insertion sort handles in about linear time; the order depends on
         // the pieces only, so the sweep is deterministic.
@@ -456,9 +524,8 @@ impl Tracer {
 
     /// The first point of `[a, b]` where `F ≥ magic`, summing the `active` pieces.
     fn solve(&self, pieces: &[Piece], active: &[u32], a: f64, b: f64, state: &mut SolveState) -> Option<f64> {
-        // Bounds over [a, b]: F's maximum (exact per term) and |F''|'s.
+        // F's maximum over [a, b] (exact per term): most sub-intervals end here.
         let mut upper = 0.0;
-        let mut m2 = 0.0;
         for &i in active {
             let p = &pieces[i as usize];
             let (lo, hi) = p.u_range(a, b);
@@ -467,15 +534,21 @@ impl Tracer {
             } else {
                 p.strength * p.kernel.value_sq(hi)
             };
-            let du = 2.0 * p.c * (a - p.sc).abs().max((b - p.sc).abs());
-            let (k1, k2) = derivative_bounds(p.kernel, lo, hi);
-            m2 += p.strength.abs() * (k2 * du * du + k1 * 2.0 * p.c);
         }
         if upper < self.magic {
             if let (Some((r0, r1)), false) = (state.near, state.near_miss) {
                 state.near_miss = self.near_miss(pieces, active, a, b, r0 + r1 * a.abs().max(b.abs()));
             }
             return None;
+        }
+        // A bound on |F''| over [a, b], for the safe steps.
+        let mut m2 = 0.0;
+        for &i in active {
+            let p = &pieces[i as usize];
+            let (lo, hi) = p.u_range(a, b);
+            let du = 2.0 * p.c * (a - p.sc).abs().max((b - p.sc).abs());
+            let (k1, k2) = derivative_bounds(p.kernel, lo, hi);
+            m2 += p.strength.abs() * (k2 * du * du + k1 * 2.0 * p.c);
         }
         let mut s = a;
         for _ in 0..MAX_STEPS {
@@ -737,9 +810,24 @@ impl Context<'_> {
         scratch: &mut RayScratch,
         stats: &mut TraceStats,
     ) -> Result<(Vec3, HitAttributes), bool> {
+        self.sample_in(sx, sy, near, None, scratch, stats)
+    }
+
+    /// [`Context::sample`], from the pixel's recorded walk when given.
+    fn sample_in(
+        &self,
+        sx: f64,
+        sy: f64,
+        near: bool,
+        bundle: Option<&[Walk]>,
+        scratch: &mut RayScratch,
+        stats: &mut TraceStats,
+    ) -> Result<(Vec3, HitAttributes), bool> {
         let (o, d) = self.view.ray(sx, sy);
         stats.primary_rays += 1;
-        let (hit, near_miss) = if near {
+        let (hit, near_miss) = if let Some(b) = bundle {
+            (self.tracer.first_hit_bundled(b, o, d, 0.0, f64::INFINITY, scratch), false)
+        } else if near {
             self.tracer.first_hit_near(o, d, 0.0, f64::INFINITY, self.footprint, scratch)
         } else {
             (self.tracer.first_hit(o, d, 0.0, f64::INFINITY, scratch), false)
@@ -809,6 +897,36 @@ impl Context<'_> {
         DMat3::from_cols(d1 * t1.x + d2 * t2.x, d1 * t1.y + d2 * t2.y, d1 * t1.z + d2 * t2.z)
     }
 
+    /// Record in `out` the walk shared by every camera ray through pixel `(x, y)`: that of its
+    /// centre ray against boxes grown by the farthest any ray of the pixel strays from it
+    /// inside the keys' bounds (largest at a corner of the pixel: the angle to the centre
+    /// direction is quasi-convex over the image plane).
+    fn pixel_bundle(&self, x: u32, y: u32, out: &mut Vec<Walk>) {
+        let (fx, fy) = (f64::from(x), f64::from(y));
+        let (o, d) = self.view.ray(fx + 0.5, fy + 0.5);
+        let (mut g0, mut g1) = (0.0f64, 0.0f64);
+        for (cx, cy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+            let (oc, dc) = self.view.ray(fx + cx, fy + cy);
+            g0 = g0.max((oc - o).length());
+            g1 = g1.max((dc - d).length());
+        }
+        let b = &self.tracer.bounds;
+        let far = (0..8)
+            .map(|i| {
+                let c = DVec3::new(
+                    if i & 1 == 0 { b.min.x } else { b.max.x },
+                    if i & 2 == 0 { b.min.y } else { b.max.y },
+                    if i & 4 == 0 { b.min.z } else { b.max.z },
+                );
+                (c - o).length()
+            })
+            .fold(0.0, f64::max)
+            + g0;
+        // Slack far beyond the rounding of the slab tests.
+        let grow = (g0 + g1 * far) * (1.0 + 1e-6) + 1e-9 * self.tracer.scale;
+        self.tracer.bundle(o, d, 0.0, f64::INFINITY, grow, out);
+    }
+
     /// Pixel `(x, y)` from its centre sample alone (with `near`: noting a near miss).
     fn centre(&self, x: u32, y: u32, near: bool, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
         match self.sample(f64::from(x) + 0.5, f64::from(y) + 0.5, near, scratch, stats) {
@@ -822,7 +940,8 @@ impl Context<'_> {
     /// pixel). If they and the centre all hit or all miss and differ from the centre by at
     /// most half of `threshold` (the same sRGB + alpha measure), the contrast lies in a
     /// neighbour and the pixel is the mean of those five; otherwise it gets all `n²` samples
-    /// (the four reused). Near misses never come here: they always get every sample.
+    /// (the four reused). Near misses come here too: centre and probes all missing means the
+    /// surface stays outside the pixel or clips it by less than a probe spacing.
     fn refined(
         &self,
         x: u32,
@@ -836,12 +955,16 @@ impl Context<'_> {
         let (px, py) = pixel_permutations(x, y, n);
         let corners = [(0, 0), (n - 1, 0), (0, n - 1), (n - 1, n - 1)];
         let me = encoded(centre);
+        let mut bundle = std::mem::take(&mut scratch.bundle);
+        self.pixel_bundle(x, y, &mut bundle);
         let mut probes: [TracedSample; 4] = [(0.0, 0.0, None); 4];
         let mut uniform = true;
         let mut sum = centre.color;
         for (k, &(i, j)) in corners.iter().enumerate() {
             let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
-            let r = self.sample(f64::from(x) + fx, f64::from(y) + fy, false, scratch, stats).ok();
+            let r = self
+                .sample_in(f64::from(x) + fx, f64::from(y) + fy, false, Some(&bundle), scratch, stats)
+                .ok();
             let p = match &r {
                 Some((c, _)) => Pixel { color: *c, alpha: 1.0, aov: None, near_miss: false },
                 None => Pixel { color: self.scene.background, alpha: 0.0, aov: None, near_miss: false },
@@ -852,26 +975,35 @@ impl Context<'_> {
             sum += p.color;
             probes[k] = (fx, fy, r);
         }
-        if uniform {
-            return Pixel { color: sum / 5.0, alpha: centre.alpha, aov: centre.aov, near_miss: false };
-        }
-        self.supersampled_with(x, y, &probes, scratch, stats)
+        let pixel = if uniform {
+            Pixel { color: sum / 5.0, alpha: centre.alpha, aov: centre.aov, near_miss: false }
+        } else {
+            self.supersampled_with(x, y, &probes, &bundle, scratch, stats)
+        };
+        scratch.bundle = bundle;
+        pixel
     }
 
     /// Pixel `(x, y)` from its `n × n` samples (see [`sample_offset`]): the mean colour
     /// (background for the samples that miss), the fraction that hit, the attributes of the hit
     /// nearest the centre.
     fn supersampled(&self, x: u32, y: u32, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
-        self.supersampled_with(x, y, &[], scratch, stats)
+        let mut bundle = std::mem::take(&mut scratch.bundle);
+        self.pixel_bundle(x, y, &mut bundle);
+        let pixel = self.supersampled_with(x, y, &[], &bundle, scratch, stats);
+        scratch.bundle = bundle;
+        pixel
     }
 
     /// As [`Context::supersampled`], with the four corner samples already traced (`known`,
-    /// in the order (0, 0), (n − 1, 0), (0, n − 1), (n − 1, n − 1); empty: none).
+    /// in the order (0, 0), (n − 1, 0), (0, n − 1), (n − 1, n − 1); empty: none) and the
+    /// pixel's recorded walk ([`Context::pixel_bundle`]).
     fn supersampled_with(
         &self,
         x: u32,
         y: u32,
         known: &[TracedSample],
+        bundle: &[Walk],
         scratch: &mut RayScratch,
         stats: &mut TraceStats,
     ) -> Pixel {
@@ -891,7 +1023,15 @@ impl Context<'_> {
                         (
                             fx,
                             fy,
-                            self.sample(f64::from(x) + fx, f64::from(y) + fy, false, scratch, stats).ok(),
+                            self.sample_in(
+                                f64::from(x) + fx,
+                                f64::from(y) + fy,
+                                false,
+                                Some(bundle),
+                                scratch,
+                                stats,
+                            )
+                            .ok(),
                         )
                     }
                 };
@@ -998,7 +1138,7 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
     }
     drop(first);
 
-    // Pass 2: supersample where the 3×3 neighbourhood of centre samples has contrast, and
+    // Pass 2: supersample where a 4-neighbour's centre sample differs, and
     // where a centre ray missed by less than a pixel.
     if ctx.n > 1 && !all {
         let encoded: Vec<[f32; 4]> = pixels.iter().map(encoded).collect();
@@ -1007,16 +1147,15 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
                 return true;
             }
             let me = encoded[x as usize + w * y as usize];
-            for ny in y.saturating_sub(1)..=(y + 1).min(height - 1) {
-                for nx in x.saturating_sub(1)..=(x + 1).min(width - 1) {
-                    let o = encoded[nx as usize + w * ny as usize];
-                    let d: f32 = (0..4).map(|k| (me[k] - o[k]).abs()).sum();
-                    if d > opts.aa_threshold {
-                        return true;
-                    }
-                }
-            }
-            false
+            let differs = |nx: u32, ny: u32| {
+                let o = encoded[nx as usize + w * ny as usize];
+                let d: f32 = (0..4).map(|k| (me[k] - o[k]).abs()).sum();
+                d > opts.aa_threshold
+            };
+            (x > 0 && differs(x - 1, y))
+                || (x + 1 < width && differs(x + 1, y))
+                || (y > 0 && differs(x, y - 1))
+                || (y + 1 < height && differs(x, y + 1))
         };
         let second: Vec<(Vec<(usize, Pixel)>, TraceStats)> = tiles
             .par_iter()
@@ -1029,11 +1168,7 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
                         if contrast(x, y) {
                             let i = x as usize + w * y as usize;
                             let centre = &pixels[i];
-                            let p = if centre.near_miss {
-                                ctx.supersampled(x, y, scratch, &mut st)
-                            } else {
-                                ctx.refined(x, y, centre, opts.aa_threshold, scratch, &mut st)
-                            };
+                            let p = ctx.refined(x, y, centre, opts.aa_threshold, scratch, &mut st);
                             st.supersampled_pixels += 1;
                             px.push((i, p));
                         }
