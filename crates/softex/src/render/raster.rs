@@ -108,7 +108,53 @@ impl Default for RasterOptions {
 /// Sub-samples per pixel the rasterizer supports.
 pub const SUPPORTED_SAMPLES: [u32; 4] = [1, 4, 16, 64];
 
-/// A vertex after projection, with its attributes (from the mesh or made by near clipping).
+/// A vertex projected to the screen: all that coverage and depth need (kept small: there is
+/// one per mesh vertex).
+#[derive(Debug, Clone, Copy)]
+struct ScreenVertex {
+    /// Screen position, pixels.
+    sx: f64,
+    sy: f64,
+    /// Depth key: 1/z (perspective) or −z (orthographic); larger is nearer.
+    near: f64,
+    /// View depth.
+    z: f64,
+}
+
+/// The vertices triangles refer to: index `i` below the mesh's vertex count is mesh vertex `i`
+/// (attributes read from the mesh when a fragment is interpolated), the rest were made by
+/// clipping (attributes in `clipped`).
+struct Vertices<'a> {
+    screen: Vec<ScreenVertex>,
+    mesh: &'a Mesh,
+    clipped: Vec<ClipVertex>,
+    /// sRGB byte → linear, for vertex colours.
+    to_linear: [f64; 256],
+}
+
+/// A vertex's attributes: world position, normal, `<f,h,c>`, linear colour.
+type Attributes = [DVec3; 4];
+
+impl Vertices<'_> {
+    #[inline]
+    fn attributes(&self, i: u32) -> Attributes {
+        let i = i as usize;
+        let m = self.mesh;
+        if i < m.positions.len() {
+            let v = |a: [f32; 3]| DVec3::from_array(a.map(f64::from));
+            let color = m
+                .colors
+                .as_ref()
+                .map_or(DVec3::ZERO, |c| DVec3::from_array(c[i].map(|b| self.to_linear[usize::from(b)])));
+            [v(m.positions[i]), v(m.normals[i]), v(m.fhc[i]), color]
+        } else {
+            let c = &self.clipped[i - m.positions.len()];
+            [c.position, c.normal, c.fhc, c.color]
+        }
+    }
+}
+
+/// A vertex after projection, with its attributes (for near and guard-band clipping).
 #[derive(Debug, Clone, Copy)]
 struct ClipVertex {
     /// Screen position, pixels.
@@ -229,53 +275,55 @@ pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
 
 /// Project every vertex once; near-clip, cull and snap every triangle. Returns the projected
 /// vertices (the mesh's, then any made by clipping) and the triangles to rasterize.
-fn setup_triangles(mesh: &Mesh, view: &View, opts: &RasterOptions) -> (Vec<ClipVertex>, Vec<ScreenTri>) {
-    let colors = mesh.colors.as_deref();
+fn setup_triangles<'a>(mesh: &'a Mesh, view: &View, opts: &RasterOptions) -> (Vertices<'a>, Vec<ScreenTri>) {
+    let mut to_linear = [0.0; 256];
+    for (b, l) in to_linear.iter_mut().enumerate() {
+        *l = srgb_byte_to_linear(b as u8);
+    }
     // Near plane: a tiny distance in front of the eye, relative to the mesh's extent.
     let z_near = if view.ortho { f64::NEG_INFINITY } else { 1e-5 * view_scale(mesh, view) };
-    let mut verts: Vec<ClipVertex> = (0..mesh.positions.len())
-        .into_par_iter()
-        .map(|i| {
-            ClipVertex::project(
-                view,
-                DVec3::from_array(mesh.positions[i].map(f64::from)),
-                DVec3::from_array(mesh.normals[i].map(f64::from)),
-                DVec3::from_array(mesh.fhc[i].map(f64::from)),
-                colors.map_or(DVec3::ZERO, |c| DVec3::from_array(c[i].map(srgb_byte_to_linear))),
-            )
-        })
+    let mut screen: Vec<ScreenVertex> = mesh
+        .positions
+        .par_iter()
+        .map(|p| ScreenVertex::project(view, DVec3::from_array(p.map(f64::from))))
         .collect();
-    let simple = |verts: &[ClipVertex], tri: &[u32; 3]| {
-        tri.iter().all(|&i| verts[i as usize].z > z_near && !outside_guard_band(&verts[i as usize], opts))
+    let simple = |screen: &[ScreenVertex], tri: &[u32; 3]| {
+        tri.iter().all(|&i| screen[i as usize].z > z_near && !outside_guard_band(&screen[i as usize], opts))
     };
     let mut tris: Vec<ScreenTri> = mesh
         .triangles
         .par_iter()
         .enumerate()
-        .filter_map(|(n, tri)| if simple(&verts, tri) { screen_tri(&verts, *tri, n as u32) } else { None })
+        .filter_map(|(n, tri)| if simple(&screen, tri) { screen_tri(&screen, *tri, n as u32) } else { None })
         .collect();
+    let mut verts = Vertices { screen: Vec::new(), mesh, clipped: Vec::new(), to_linear };
     // The few triangles crossing the near plane or the guard band: clip, in order.
-    let mesh_verts = verts.len();
+    let mesh_verts = screen.len();
     for (n, tri) in mesh.triangles.iter().enumerate() {
-        if simple(&verts[..mesh_verts], tri) {
+        if simple(&screen[..mesh_verts], tri) {
             continue;
         }
-        let v = tri.map(|i| verts[i as usize]);
+        let v = tri.map(|i| {
+            let [position, normal, fhc, color] = verts.attributes(i);
+            ClipVertex::project(view, position, normal, fhc, color)
+        });
         let polygon: Vec<ClipVertex> =
             if v.iter().all(|v| v.z > z_near) { v.to_vec() } else { clip_near(&v, z_near, view) };
-        let polygon = if polygon.iter().any(|v| outside_guard_band(v, opts)) {
+        let polygon = if polygon.iter().any(|v| outside_guard_band(&v.screen(), opts)) {
             clip_guard_band(&polygon, opts, view)
         } else {
             polygon
         };
-        let base = verts.len() as u32;
-        verts.extend_from_slice(&polygon);
+        let base = screen.len() as u32;
+        screen.extend(polygon.iter().map(ClipVertex::screen));
+        verts.clipped.extend_from_slice(&polygon);
         for k in 1..polygon.len().saturating_sub(1) {
-            if let Some(t) = screen_tri(&verts, [base, base + k as u32, base + k as u32 + 1], n as u32) {
+            if let Some(t) = screen_tri(&screen, [base, base + k as u32, base + k as u32 + 1], n as u32) {
                 tris.push(t);
             }
         }
     }
+    verts.screen = screen;
     (verts, tris)
 }
 
@@ -288,7 +336,7 @@ fn view_scale(mesh: &Mesh, view: &View) -> f64 {
 }
 
 /// Snap, cull back faces and orient front faces to positive [`edge`] area.
-fn screen_tri(verts: &[ClipVertex], mut v: [u32; 3], source: u32) -> Option<ScreenTri> {
+fn screen_tri(verts: &[ScreenVertex], mut v: [u32; 3], source: u32) -> Option<ScreenTri> {
     let snap = |x: f64| (x * ONE as f64).round() as i64;
     let mut fx = v.map(|i| snap(verts[i as usize].sx));
     let mut fy = v.map(|i| snap(verts[i as usize].sy));
@@ -305,7 +353,22 @@ fn screen_tri(verts: &[ClipVertex], mut v: [u32; 3], source: u32) -> Option<Scre
     Some(ScreenTri { v, fx, fy, near, source })
 }
 
+impl ScreenVertex {
+    /// `position` projected through `view`.
+    #[inline]
+    fn project(view: &View, position: DVec3) -> ScreenVertex {
+        let v = view.view_from_world(position);
+        let (sx, sy) = view.screen_from_view(v);
+        ScreenVertex { sx, sy, near: if view.ortho { -v.z } else { 1.0 / v.z }, z: v.z }
+    }
+}
+
 impl ClipVertex {
+    /// Its screen part.
+    fn screen(&self) -> ScreenVertex {
+        ScreenVertex { sx: self.sx, sy: self.sy, near: self.near, z: self.z }
+    }
+
     /// A vertex with its attributes, projected through `view`.
     fn project(view: &View, position: DVec3, normal: DVec3, fhc: DVec3, color: DVec3) -> ClipVertex {
         let v = view.view_from_world(position);
@@ -349,7 +412,7 @@ fn clip_near(v: &[ClipVertex], z_near: f64, view: &View) -> Vec<ClipVertex> {
     out
 }
 
-fn outside_guard_band(v: &ClipVertex, opts: &RasterOptions) -> bool {
+fn outside_guard_band(v: &ScreenVertex, opts: &RasterOptions) -> bool {
     v.sx < -GUARD_BAND
         || v.sy < -GUARD_BAND
         || v.sx > f64::from(opts.width) + GUARD_BAND
@@ -408,6 +471,12 @@ fn edge(ax: i64, ay: i64, bx: i64, by: i64, px: i64, py: i64) -> i64 {
     (bx - ax) * (py - ay) - (by - ay) * (px - ax)
 }
 
+/// [`edge`] of edge a→b as the affine function `A·px + B·py + C` of the point: `(A, B, C)`.
+#[inline(always)]
+fn line(ax: i64, ay: i64, bx: i64, by: i64) -> (i64, i64, i64) {
+    (ay - by, bx - ax, (by - ay) * ax - (bx - ax) * ay)
+}
+
 /// Fill rule for samples exactly on an edge, as a bias subtracted from the edge function: an edge
 /// and its reverse always get opposite biases, so of two triangles sharing an edge exactly one
 /// owns the samples on it (the top-left rule, for positive-area triangles on a y-down screen).
@@ -424,7 +493,7 @@ fn top_left_bias(ax: i64, ay: i64, bx: i64, by: i64) -> i64 {
 /// Rasterize one tile and resolve its pixels into fragments `(pixel index, fragment)`.
 #[allow(clippy::too_many_arguments)]
 fn raster_tile(
-    verts: &[ClipVertex],
+    verts: &Vertices<'_>,
     tris: &[ScreenTri],
     list: &[u32],
     tile_x: usize,
@@ -461,25 +530,35 @@ fn raster_tile(
         // Depth key at a sample: near₂ + w₀·d₀ + w₁·d₁ (w from the unbiased edge functions).
         let inv_area = 1.0 / area;
         let (d0, d1) = ((t.near[0] - t.near[2]) * inv_area, (t.near[1] - t.near[2]) * inv_area);
+        // The edge functions are affine in the sample position, `A·x + B·y + C` exactly, and the
+        // samples of all pixels form one regular grid (spacing `ONE / n`): step them by adds.
+        let lines = [line(bx, by, cx, cy), line(cx, cy, ax, ay), line(ax, ay, bx, by)];
+        let step = lines.map(|(a, _, _)| a * (ONE / n));
+        let sx0 = ((px0 as i64) << SUBPIXEL_BITS) + offs[0];
+        let nu = n as usize;
         for py in py0..=py1 as usize {
-            for px in px0..=px1 as usize {
-                let pix = (px - x0) + tw * (py - y0);
-                for (j, oy) in offs.iter().enumerate() {
-                    let sy = ((py as i64) << SUBPIXEL_BITS) + oy;
-                    for (i, ox) in offs.iter().enumerate() {
-                        let sx = ((px as i64) << SUBPIXEL_BITS) + ox;
-                        let w0 = edge(bx, by, cx, cy, sx, sy) - bias[0];
-                        let w1 = edge(cx, cy, ax, ay, sx, sy) - bias[1];
-                        let w2 = edge(ax, ay, bx, by, sx, sy) - bias[2];
-                        if (w0 | w1 | w2) < 0 {
-                            continue;
+            let row = tw * (py - y0);
+            for (j, oy) in offs.iter().enumerate() {
+                let sy = ((py as i64) << SUBPIXEL_BITS) + oy;
+                let mut w = [0, 1, 2].map(|e| {
+                    let (a, b, c) = lines[e];
+                    a * sx0 + b * sy + c - bias[e]
+                });
+                for px in px0..=px1 as usize {
+                    let base = (row + px - x0) * s + j * nu;
+                    for i in 0..nu {
+                        if (w[0] | w[1] | w[2]) >= 0 {
+                            let d = (t.near[2] + (w[0] + bias[0]) as f64 * d0 + (w[1] + bias[1]) as f64 * d1)
+                                as f32;
+                            let k = base + i;
+                            if d > depth[k] {
+                                depth[k] = d;
+                                owner[k] = ti;
+                            }
                         }
-                        let d = (t.near[2] + (w0 + bias[0]) as f64 * d0 + (w1 + bias[1]) as f64 * d1) as f32;
-                        let k = pix * s + j * n as usize + i;
-                        if d > depth[k] {
-                            depth[k] = d;
-                            owner[k] = ti;
-                        }
+                        w[0] += step[0];
+                        w[1] += step[1];
+                        w[2] += step[2];
                     }
                 }
             }
@@ -539,7 +618,7 @@ fn raster_tile(
 
 /// Perspective-correct attributes of triangle `t` at screen point `(x, y)`.
 fn interpolate(
-    verts: &[ClipVertex],
+    verts: &Vertices<'_>,
     t: &ScreenTri,
     x: f64,
     y: f64,
@@ -547,7 +626,7 @@ fn interpolate(
     has_color: bool,
     ortho: bool,
 ) -> Fragment {
-    let [a, b, c] = t.v.map(|i| &verts[i as usize]);
+    let [a, b, c] = t.v.map(|i| &verts.screen[i as usize]);
     let area = (b.sx - a.sx) * (c.sy - a.sy) - (b.sy - a.sy) * (c.sx - a.sx);
     let mut l0 = ((b.sx - x) * (c.sy - y) - (b.sy - y) * (c.sx - x)) / area;
     let mut l1 = ((c.sx - x) * (a.sy - y) - (c.sy - y) * (a.sx - x)) / area;
@@ -563,14 +642,15 @@ fn interpolate(
     } else {
         (l0, l1, l2)
     };
-    let mix = |p: DVec3, q: DVec3, r: DVec3| (p * w0 + q * w1 + r * w2).as_vec3();
+    let [pa, pb, pc] = t.v.map(|i| verts.attributes(i));
+    let mix = |k: usize| (pa[k] * w0 + pb[k] * w1 + pc[k] * w2).as_vec3();
     Fragment {
         triangle: t.source,
         coverage,
         depth: (a.z * w0 + b.z * w1 + c.z * w2) as f32,
-        position: mix(a.position, b.position, c.position),
-        normal: mix(a.normal, b.normal, c.normal).normalize_or_zero(),
-        fhc: mix(a.fhc, b.fhc, c.fhc),
-        color: has_color.then(|| mix(a.color, b.color, c.color)),
+        position: mix(0),
+        normal: mix(1).normalize_or_zero(),
+        fhc: mix(2),
+        color: has_color.then(|| mix(3)),
     }
 }
