@@ -560,6 +560,9 @@ impl Field {
             if (0..3).any(|a| lo[a] > hi[a]) {
                 continue;
             }
+            if splat_block_separable(key, grid, start, dims, lo, hi, out) {
+                continue;
+            }
             // Rows (j, k) meeting the ball of radius `outer` around the centre: a conservative
             // cull (every point with u < 1 is strictly inside that ball), computed from global
             // indices like everything else.
@@ -588,6 +591,88 @@ impl Field {
             }
         }
     }
+}
+
+/// Most points per axis of a block [`splat_block_separable`] handles.
+const SEPARABLE_MAX: usize = 64;
+
+/// One axis-aligned point key's share of the block `lo..=hi` (global indices, inside the block
+/// `start .. start + dims` that `out` holds): there `u = X(i) + Y(j) + Z(k)` separates, so each
+/// axis' squared offsets are computed once and a row costs one add per point, with no
+/// per-row span. Every term comes from global indices (offsets from the lattice point nearest
+/// the centre, as [`RowSetup`]), so a point's value does not depend on the block. Returns
+/// `false`, doing nothing, for keys this does not cover (rotated, segments, blocks longer
+/// than [`SEPARABLE_MAX`]).
+fn splat_block_separable(
+    key: &CompiledKey,
+    grid: &GridSpec,
+    start: [usize; 3],
+    dims: [usize; 3],
+    lo: [usize; 3],
+    hi: [usize; 3],
+    out: &mut [f64],
+) -> bool {
+    let m = &key.m;
+    let diagonal = m.x_axis.y == 0.0
+        && m.x_axis.z == 0.0
+        && m.y_axis.x == 0.0
+        && m.y_axis.z == 0.0
+        && m.z_axis.x == 0.0
+        && m.z_axis.y == 0.0;
+    if key.half != 0.0 || !diagonal || dims.iter().any(|&d| d > SEPARABLE_MAX) {
+        return false;
+    }
+    let inv = [m.x_axis.x, m.y_axis.y, m.z_axis.z];
+    let mut sq = [[0.0f64; SEPARABLE_MAX]; 3];
+    for a in 0..3 {
+        let c = ((key.center[a] - grid.origin[a]) / grid.spacing[a]).round();
+        let qc = inv[a] * (grid.origin[a] + c * grid.spacing[a] - key.center[a]);
+        let step = inv[a] * grid.spacing[a];
+        for g in lo[a]..=hi[a] {
+            let q = qc + step * (g as f64 - c);
+            sq[a][g - lo[a]] = q * q;
+        }
+    }
+    let [xs, ys, zs] = &sq;
+    let xs = &xs[..=hi[0] - lo[0]];
+    let s = key.strength;
+    let (dx, dy) = (dims[0], dims[1]);
+    macro_rules! splat {
+        ($k:expr) => {
+            for k in lo[2]..=hi[2] {
+                let z = zs[k - lo[2]];
+                if z >= 1.0 {
+                    continue;
+                }
+                for j in lo[1]..=hi[1] {
+                    let yz = ys[j - lo[1]] + z;
+                    if yz >= 1.0 {
+                        continue;
+                    }
+                    let base = dx * ((j - start[1]) + dy * (k - start[2])) + (lo[0] - start[0]);
+                    let row = &mut out[base..base + xs.len()];
+                    for (o, &x) in row.iter_mut().zip(xs) {
+                        let u = x + yz;
+                        let v = $k(u);
+                        *o += if u < 1.0 { s * v } else { 0.0 };
+                    }
+                }
+            }
+        };
+    }
+    match key.kernel {
+        Kernel::Wyvill => splat!(|u: f64| 1.0 + u * (-22.0 / 9.0 + u * (17.0 / 9.0 - u * (4.0 / 9.0)))),
+        Kernel::Soft => splat!(|u: f64| {
+            let w = 1.0 - u;
+            w * w * w
+        }),
+        Kernel::Povray => splat!(|u: f64| {
+            let w = 1.0 - u;
+            w * w
+        }),
+        other => splat!(|u: f64| other.value_sq(u.min(1.0))),
+    }
+    true
 }
 
 /// `x.floor()` without a libm call (exact; falls back to `floor` for huge or NaN `x`).
