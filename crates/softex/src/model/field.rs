@@ -67,18 +67,26 @@ enum KeyFhc {
 
 /// A key prepared for evaluation: its support is the unit ball of `q = m·(P − center)`
 /// (less the clamped segment part along x).
+///
+/// Laid out for point queries, which visit keys in no particular order: what locating and
+/// weighting an unrotated key needs fills its first 64-byte line.
 #[derive(Debug, Clone)]
+#[repr(C, align(64))]
 struct CompiledKey {
+    kernel: Kernel,
+    /// `m` is diagonal (an unrotated key): `q = diag ⊙ (P − centre)`.
+    aligned: bool,
+    strength: f64,
     center: DVec3,
-    /// `diag(1/(R·axes)) · key_from_world`.
-    m: DMat3,
-    /// `R·axes`: recovers local coordinates as `scale ⊙ q`.
-    scale: DVec3,
+    /// The diagonal of `m`.
+    diag: DVec3,
     /// Half segment length in `q` units (0 for a point key).
     half: f64,
-    strength: f64,
-    kernel: Kernel,
+    /// `diag(1/(R·axes)) · key_from_world`.
+    m: DMat3,
     fhc: KeyFhc,
+    /// `R·axes`: recovers local coordinates as `scale ⊙ q`.
+    scale: DVec3,
     bounds: Aabb,
 }
 
@@ -86,9 +94,26 @@ impl CompiledKey {
     /// `(u, q_clamped)` at `p`: `u = |q_clamped|²` is `(d/R)²`.
     #[inline(always)]
     fn locate(&self, p: DVec3) -> (f64, DVec3) {
-        let q = self.m * (p - self.center);
+        let d = p - self.center;
+        // The diagonal product is the full one less its exact zero terms.
+        let q = if self.aligned { self.diagonal() * d } else { self.m * d };
         let qc = DVec3::new(q.x - q.x.clamp(-self.half, self.half), q.y, q.z);
         (qc.length_squared(), qc)
+    }
+
+    #[inline(always)]
+    fn diagonal(&self) -> DVec3 {
+        self.diag
+    }
+
+    /// `∂u/∂P / 2 = mᵀ·q_clamped`.
+    #[inline(always)]
+    fn half_du(&self, qc: DVec3) -> DVec3 {
+        if self.aligned {
+            self.diagonal() * qc
+        } else {
+            self.m.transpose() * qc
+        }
     }
 
     #[inline(always)]
@@ -136,7 +161,15 @@ impl Field {
                     KeyShape::Point => 0.0,
                     KeyShape::Segment { length } => 0.5 * length / scale.x,
                 };
+                let aligned = m.x_axis.y == 0.0
+                    && m.x_axis.z == 0.0
+                    && m.y_axis.x == 0.0
+                    && m.y_axis.z == 0.0
+                    && m.z_axis.x == 0.0
+                    && m.z_axis.y == 0.0;
                 CompiledKey {
+                    aligned,
+                    diag: DVec3::new(m.x_axis.x, m.y_axis.y, m.z_axis.z),
                     center: k.position,
                     m,
                     scale,
@@ -472,23 +505,30 @@ impl Field {
         let mut contributors = 0u32;
         let mut single = DVec3::ZERO;
         let keys_mode = self.mode == TextureSpaceMode::Keys;
+        // Branch-free over the keys (most listed keys do not reach `p`, unpredictably): a key
+        // outside its support gets strength 0, so it adds exact zeros, and the sums are those
+        // of `Field::sample` bit for bit.
         for &i in keys {
             let k = &self.keys[i as usize];
             let (u, qc) = k.locate(p);
-            if u < 1.0 {
-                let (kv, ku) = k.kernel.value_deriv_sq(u);
-                let contribution = k.strength * kv;
-                sum += contribution;
-                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
-                if keys_mode && contribution > 0.0 {
-                    let v = k.fhc(p);
-                    if contributors == 0 {
-                        single = v;
-                    }
-                    fhc += contribution * v;
-                    weight += contribution;
-                    contributors += 1;
-                }
+            let (kv, ku) = k.kernel.value_deriv_sq_unchecked(u.min(1.0));
+            let s = if u < 1.0 { k.strength } else { 0.0 };
+            let contribution = s * kv;
+            sum += contribution;
+            grad += (2.0 * s * ku) * k.half_du(qc);
+            if keys_mode {
+                let positive = contribution > 0.0;
+                let v = match &k.fhc {
+                    // Cheap enough to compute for every key; weighted by 0 where it does not count.
+                    KeyFhc::World(m, b) => *m * (p - k.center) + *b,
+                    KeyFhc::Local(..) if positive => k.fhc(p),
+                    KeyFhc::Local(..) => DVec3::ZERO,
+                };
+                let w = if positive { contribution } else { 0.0 };
+                single = if positive && contributors == 0 { v } else { single };
+                fhc += w * v;
+                weight += w;
+                contributors += u32::from(positive);
             }
         }
         let fhc = match self.mode {
@@ -512,15 +552,15 @@ impl Field {
     pub fn value_slope_with(&self, keys: &[u32], p: DVec3, axis: usize) -> (f64, f64) {
         let mut sum = 0.0;
         let mut slope = 0.0;
+        // Branch-free, as in `sample_with`.
         for &i in keys {
             let k = &self.keys[i as usize];
             let (u, qc) = k.locate(p);
-            if u < 1.0 {
-                let (kv, ku) = k.kernel.value_deriv_sq(u);
-                sum += k.strength * kv;
-                // ∂u/∂p_axis = 2·q_clamped·(m·e_axis)
-                slope += (2.0 * k.strength * ku) * qc.dot(k.m.col(axis));
-            }
+            let (kv, ku) = k.kernel.value_deriv_sq_unchecked(u.min(1.0));
+            let s = if u < 1.0 { k.strength } else { 0.0 };
+            sum += s * kv;
+            // ∂u/∂p_axis = 2·q_clamped·(m·e_axis)
+            slope += (2.0 * s * ku) * qc.dot(k.m.col(axis));
         }
         (sum, slope)
     }

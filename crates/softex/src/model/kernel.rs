@@ -83,6 +83,14 @@ impl Kernel {
         if u >= 1.0 {
             return (0.0, 0.0);
         }
+        self.value_deriv_sq_unchecked(u)
+    }
+
+    /// [`Kernel::value_deriv_sq`] for `0 ≤ u ≤ 1` without the test for `u ≥ 1` (finite there,
+    /// not necessarily zero at `u = 1`): for branch-free sums that weight it by 0 outside.
+    #[inline]
+    #[must_use]
+    pub fn value_deriv_sq_unchecked(self, u: f64) -> (f64, f64) {
         match self {
             Kernel::Wyvill => (wyvill(u), -22.0 / 9.0 + u * (34.0 / 9.0 - u * (12.0 / 9.0))),
             Kernel::Blinn => {
