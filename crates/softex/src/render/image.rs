@@ -29,13 +29,10 @@ impl Image {
         self.pixels[(x + self.width * y) as usize]
     }
 
-    /// 8-bit sRGB, 3 bytes a pixel.
+    /// 8-bit sRGB, 3 bytes a pixel: [`linear_to_srgb8`] of each channel.
     #[must_use]
     pub fn to_srgb8(&self) -> Vec<u8> {
-        self.pixels
-            .iter()
-            .flat_map(|p| p.to_array().map(|c| (linear_to_srgb(c) * 255.0 + 0.5) as u8))
-            .collect()
+        self.pixels.iter().flat_map(|p| p.to_array().map(linear_to_srgb8)).collect()
     }
 
     /// 16-bit sRGB, 3 samples a pixel.
@@ -59,6 +56,52 @@ pub fn linear_to_srgb(c: f32) -> f32 {
     }
 }
 
+/// `linear_to_srgb(c)` as an 8-bit value, `(linear_to_srgb(c)·255 + 0.5)` truncated, without
+/// a `powf`: the count of the 255 thresholds at or below `c` (each the least `f32` at which
+/// that formula reaches the next byte, found once by bisection on it), which is the formula's
+/// value because the formula does not decrease.
+#[must_use]
+#[inline]
+pub fn linear_to_srgb8(c: f32) -> u8 {
+    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+    let t = srgb8_thresholds();
+    // Branch-free binary search over 256 entries (t[255] = +inf): 8 halvings.
+    let mut lo = 0usize;
+    for half in [128, 64, 32, 16, 8, 4, 2, 1] {
+        if t[lo + half - 1] <= c {
+            lo += half;
+        }
+    }
+    lo as u8
+}
+
+/// `t[k]`: the least `f32` in `[0, 1]` where the 8-bit formula gives more than `k`; `t[255]`
+/// is infinite.
+fn srgb8_thresholds() -> &'static [f32; 256] {
+    static TABLE: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let byte = |c: f32| (linear_to_srgb(c) * 255.0 + 0.5) as u8;
+        let mut t = [f32::INFINITY; 256];
+        for (k, slot) in t.iter_mut().enumerate().take(255) {
+            // Bisect on the bit patterns of non-negative floats (ordered like the values).
+            let (mut lo, mut hi) = (0u32, 1.0f32.to_bits());
+            if byte(f32::from_bits(hi)) as usize <= k {
+                continue;
+            }
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if byte(f32::from_bits(mid)) as usize > k {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            *slot = f32::from_bits(if byte(f32::from_bits(lo)) as usize > k { lo } else { hi });
+        }
+        t
+    })
+}
+
 /// Inverse of [`linear_to_srgb`].
 #[must_use]
 pub fn srgb_to_linear(c: f32) -> f32 {
@@ -72,6 +115,27 @@ pub fn srgb_to_linear(c: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn eight_bit_encoding_matches_the_formula() {
+        let formula = |c: f32| {
+            let c = if c.is_nan() { 0.0 } else { c };
+            (linear_to_srgb(c) * 255.0 + 0.5) as u8
+        };
+        // Every threshold and its neighbours, then a dense sweep and values out of range.
+        for &t in srgb8_thresholds().iter().take(255) {
+            for c in [f32::from_bits(t.to_bits() - 1), t, f32::from_bits(t.to_bits() + 1)] {
+                assert_eq!(linear_to_srgb8(c), formula(c), "at {c:e}");
+            }
+        }
+        for i in 0..=1_000_000u32 {
+            let c = i as f32 / 1e6;
+            assert_eq!(linear_to_srgb8(c), formula(c), "at {c:e}");
+        }
+        for c in [-1.0, -0.0, 1.5, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, 1e-40] {
+            assert_eq!(linear_to_srgb8(c), formula(c), "at {c:e}");
+        }
+    }
 
     #[test]
     fn srgb_round_trips() {

@@ -127,7 +127,7 @@ pub fn render_raster(
     let t0 = Instant::now();
     let vertex_color = |fhc: DVec3, _p: DVec3| -> [u8; 3] {
         let c = surface.textures.color(surface.color, fhc);
-        c.to_array().map(|v| (super::image::linear_to_srgb(v) * 255.0 + 0.5) as u8)
+        c.to_array().map(super::image::linear_to_srgb8)
     };
     let camera = scene.camera_for(opts.width, opts.height);
     let view = camera.view(opts.width, opts.height);

@@ -234,41 +234,36 @@ pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
         }
     }
     let has_color = mesh.colors.is_some();
-    let tiles: Vec<Vec<(u32, Fragment)>> = (0..tx * ty)
+    let tiles: Vec<TileFragments> = (0..tx * ty)
         .into_par_iter()
-        .map(|tile| {
+        .map_init(TileBuffers::default, |buffers, tile| {
             let list = &bins[starts[tile] as usize..starts[tile + 1] as usize];
-            raster_tile(&verts, &tris, list, tile % tx, tile / tx, opts, has_color, view.ortho)
+            if list.is_empty() {
+                return TileFragments::default();
+            }
+            raster_tile(&verts, &tris, list, tile % tx, tile / tx, opts, has_color, view.ortho, buffers)
         })
         .collect();
-    // Assemble per-pixel lists in raster order.
+    // Assemble per-pixel lists in raster order: image row `y` is the concatenation of its
+    // piece from each tile of its tile row, left to right (each tile's fragments are in raster
+    // order within the tile).
     let mut start = vec![0u32; w * h + 1];
-    for frags in &tiles {
-        for (p, _) in frags {
-            start[*p as usize + 1] += 1;
+    let mut fragments = Vec::with_capacity(tiles.iter().map(|t| t.fragments.len()).sum());
+    for y in 0..h {
+        let (row, ly) = (y / TILE, y % TILE);
+        for tile in &tiles[row * tx..(row + 1) * tx] {
+            if tile.fragments.is_empty() {
+                continue;
+            }
+            let piece = &tile.fragments[tile.rows[ly] as usize..tile.rows[ly + 1] as usize];
+            for (p, _) in piece {
+                start[*p as usize + 1] += 1;
+            }
+            fragments.extend(piece.iter().map(|(_, f)| *f));
         }
     }
     for p in 0..w * h {
         start[p + 1] += start[p];
-    }
-    let mut cursor = start.clone();
-    let mut fragments = vec![
-        Fragment {
-            triangle: 0,
-            coverage: 0.0,
-            depth: 0.0,
-            position: Vec3::ZERO,
-            normal: Vec3::ZERO,
-            fhc: Vec3::ZERO,
-            color: None
-        };
-        start[w * h] as usize
-    ];
-    for frags in tiles {
-        for (p, f) in frags {
-            fragments[cursor[p as usize] as usize] = f;
-            cursor[p as usize] += 1;
-        }
     }
     GBuffer { width: opts.width, height: opts.height, samples: opts.samples, start, fragments }
 }
@@ -298,11 +293,14 @@ fn setup_triangles<'a>(mesh: &'a Mesh, view: &View, opts: &RasterOptions) -> (Ve
         .collect();
     let mut verts = Vertices { screen: Vec::new(), mesh, clipped: Vec::new(), to_linear };
     // The few triangles crossing the near plane or the guard band: clip, in order.
-    let mesh_verts = screen.len();
-    for (n, tri) in mesh.triangles.iter().enumerate() {
-        if simple(&screen[..mesh_verts], tri) {
-            continue;
-        }
+    let to_clip: Vec<usize> = mesh
+        .triangles
+        .par_iter()
+        .enumerate()
+        .filter_map(|(n, tri)| (!simple(&screen, tri)).then_some(n))
+        .collect();
+    for n in to_clip {
+        let tri = &mesh.triangles[n];
         let v = tri.map(|i| {
             let [position, normal, fhc, color] = verts.attributes(i);
             ClipVertex::project(view, position, normal, fhc, color)
@@ -490,7 +488,22 @@ fn top_left_bias(ax: i64, ay: i64, bx: i64, by: i64) -> i64 {
     }
 }
 
-/// Rasterize one tile and resolve its pixels into fragments `(pixel index, fragment)`.
+/// One tile's fragments `(pixel index, fragment)` in raster order; those of the tile's local
+/// row `r` are `fragments[rows[r]..rows[r + 1]]`.
+#[derive(Default)]
+struct TileFragments {
+    fragments: Vec<(u32, Fragment)>,
+    rows: [u32; TILE + 1],
+}
+
+/// Per-thread sub-sample buffers, reused from tile to tile.
+#[derive(Default)]
+struct TileBuffers {
+    depth: Vec<f32>,
+    owner: Vec<u32>,
+}
+
+/// Rasterize one tile and resolve its pixels into fragments.
 #[allow(clippy::too_many_arguments)]
 fn raster_tile(
     verts: &Vertices<'_>,
@@ -501,7 +514,8 @@ fn raster_tile(
     opts: &RasterOptions,
     has_color: bool,
     ortho: bool,
-) -> Vec<(u32, Fragment)> {
+    buffers: &mut TileBuffers,
+) -> TileFragments {
     let s = opts.samples as usize;
     let n = (s as f64).sqrt() as i64;
     let (w, h) = (opts.width as usize, opts.height as usize);
@@ -509,8 +523,11 @@ fn raster_tile(
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
     let tw = x1 - x0;
     let npix = tw * (y1 - y0);
-    let mut depth = vec![f32::NEG_INFINITY; npix * s];
-    let mut owner = vec![u32::MAX; npix * s];
+    let TileBuffers { depth, owner } = buffers;
+    depth.clear();
+    depth.resize(npix * s, f32::NEG_INFINITY);
+    owner.clear();
+    owner.resize(npix * s, u32::MAX);
     // Sub-sample offsets inside a pixel, in 1/256 pixel: a regular n×n grid.
     let offs: Vec<i64> = (0..n).map(|i| (2 * i + 1) * ONE / (2 * n)).collect();
     for &ti in list {
@@ -566,11 +583,14 @@ fn raster_tile(
     }
     // Resolve: group each pixel's sub-samples by owning triangle.
     let mut out = Vec::with_capacity(npix);
-    let mut groups: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(8); // (tri, count, sum x, sum y)
-                                                                       // Sub-sample offsets in pixels, and the centroid of a fully covered pixel.
+    let mut rows = [0u32; TILE + 1];
+    // (tri, count, sum x, sum y)
+    let mut groups: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(8);
+    // Sub-sample offsets in pixels, and the centroid of a fully covered pixel.
     let offs_px: Vec<f64> = offs.iter().map(|&o| o as f64 / ONE as f64).collect();
     let mean_off = offs_px.iter().sum::<f64>() / n as f64;
     for py in y0..y1 {
+        rows[py - y0] = out.len() as u32;
         for px in x0..x1 {
             let pix = (px - x0) + tw * (py - y0);
             let samples = &owner[pix * s..(pix + 1) * s];
@@ -613,7 +633,10 @@ fn raster_tile(
                 .sort_by(|a, b| a.1.depth.total_cmp(&b.1.depth).then(a.1.triangle.cmp(&b.1.triangle)));
         }
     }
-    out
+    for r in &mut rows[y1 - y0..] {
+        *r = out.len() as u32;
+    }
+    TileFragments { fragments: out, rows }
 }
 
 /// Perspective-correct attributes of triangle `t` at screen point `(x, y)`.
