@@ -108,6 +108,9 @@ pub const TILE: u32 = 16;
 struct RayKey {
     center: DVec3,
     m: DMat3,
+    /// `m` is diagonal (an unrotated key), with this diagonal: products with it are the
+    /// full ones less their exact zero terms.
+    diag: Option<DVec3>,
     half: f64,
     strength: f64,
     kernel: Kernel,
@@ -254,9 +257,14 @@ impl Tracer {
                     KeyShape::Point => 0.0,
                     KeyShape::Segment { length } => 0.5 * length / scale.x,
                 };
+                let off = [m.x_axis.y, m.x_axis.z, m.y_axis.x, m.y_axis.z, m.z_axis.x, m.z_axis.y];
                 RayKey {
                     center: k.position,
                     m,
+                    diag: off
+                        .iter()
+                        .all(|&v| v == 0.0)
+                        .then(|| DVec3::new(m.x_axis.x, m.y_axis.y, m.z_axis.z)),
                     half,
                     strength: k.strength,
                     kernel: k.kernel,
@@ -408,8 +416,10 @@ impl Tracer {
 
     /// Append the pieces of key `k` along the ray, clipped to `[s_min, s_max]`.
     fn key_pieces(&self, k: &RayKey, o: DVec3, d: DVec3, s_min: f64, s_max: f64, out: &mut Vec<Piece>) {
-        let a = k.m * (o - k.center);
-        let b = k.m * d;
+        let (a, b) = match k.diag {
+            Some(g) => (g * (o - k.center), g * d),
+            None => (k.m * (o - k.center), k.m * d),
+        };
         let mut push = |lo: f64, hi: f64, uc: f64, c: f64, sc: f64| {
             let (lo, hi) = (lo.max(s_min), hi.min(s_max));
             if lo < hi {
