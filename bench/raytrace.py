@@ -50,7 +50,7 @@ import render as R  # noqa: E402
 from field import SCENES, cpu_seconds, machine_facts, other_cpu_seconds  # noqa: E402
 
 OUT = HERE / "out" / "raytrace"
-REPS = int(os.environ.get("RAYTRACE_BENCH_REPS", "3"))
+REPS = int(os.environ.get("RAYTRACE_BENCH_REPS", "7"))
 SIZE = (R.WIDTH, R.HEIGHT)
 AA_CANDIDATES = [9, 16, 25, 36]
 AA_THRESHOLD = 0.3

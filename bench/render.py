@@ -73,7 +73,7 @@ BIN = ROOT / "target" / "release" / "softex"
 BENCHMARKS = ROOT / "BENCHMARKS.md"
 IMAGES = ROOT / "docs" / "images" / "bench"
 
-REPS = int(os.environ.get("RENDER_BENCH_REPS", "3"))
+REPS = int(os.environ.get("RENDER_BENCH_REPS", "7"))
 THREADS = 2
 WIDTH, HEIGHT = 640, 480
 SAMPLES = 16
