@@ -115,6 +115,10 @@ struct ScreenVertex {
     /// Screen position, pixels.
     sx: f64,
     sy: f64,
+    /// The same snapped to 1/256 pixel (meaningful inside the guard band; triangles reaching
+    /// outside it are clipped first).
+    fx: i64,
+    fy: i64,
     /// Depth key: 1/z (perspective) or −z (orthographic); larger is nearer.
     near: f64,
     /// View depth.
@@ -335,9 +339,8 @@ fn view_scale(mesh: &Mesh, view: &View) -> f64 {
 
 /// Snap, cull back faces and orient front faces to positive [`edge`] area.
 fn screen_tri(verts: &[ScreenVertex], mut v: [u32; 3], source: u32) -> Option<ScreenTri> {
-    let snap = |x: f64| (x * ONE as f64).round() as i64;
-    let mut fx = v.map(|i| snap(verts[i as usize].sx));
-    let mut fy = v.map(|i| snap(verts[i as usize].sy));
+    let mut fx = v.map(|i| verts[i as usize].fx);
+    let mut fy = v.map(|i| verts[i as usize].fy);
     // Seen from outside a triangle is counter-clockwise; on a y-down screen that gives a
     // negative area in this formula. Back faces (and degenerate ones) are dropped.
     let area = edge(fx[0], fy[0], fx[1], fy[1], fx[2], fy[2]);
@@ -357,14 +360,21 @@ impl ScreenVertex {
     fn project(view: &View, position: DVec3) -> ScreenVertex {
         let v = view.view_from_world(position);
         let (sx, sy) = view.screen_from_view(v);
-        ScreenVertex { sx, sy, near: if view.ortho { -v.z } else { 1.0 / v.z }, z: v.z }
+        ScreenVertex::new(sx, sy, if view.ortho { -v.z } else { 1.0 / v.z }, v.z)
+    }
+
+    /// A screen vertex, snapped once here for every triangle that uses it.
+    #[inline]
+    fn new(sx: f64, sy: f64, near: f64, z: f64) -> ScreenVertex {
+        let snap = |x: f64| (x * ONE as f64).round() as i64;
+        ScreenVertex { sx, sy, fx: snap(sx), fy: snap(sy), near, z }
     }
 }
 
 impl ClipVertex {
     /// Its screen part.
     fn screen(&self) -> ScreenVertex {
-        ScreenVertex { sx: self.sx, sy: self.sy, near: self.near, z: self.z }
+        ScreenVertex::new(self.sx, self.sy, self.near, self.z)
     }
 
     /// A vertex with its attributes, projected through `view`.
