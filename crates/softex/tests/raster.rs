@@ -87,7 +87,7 @@ fn a_sphere_covers_a_disc_of_the_known_area() {
     assert_eq!(g.coverage(100, 100), 1.0);
     assert_eq!(g.coverage(2, 2), 0.0);
     // Every visible fragment's normal faces the camera (back faces are culled).
-    assert!(g.fragments().iter().all(|f| f.normal.z > -1e-3));
+    assert!(g.fragments().all(|f| f.normal.z > -1e-3));
 }
 
 #[test]
@@ -231,5 +231,5 @@ fn near_plane_clipping_keeps_what_is_in_front() {
     // The lower half of the image looks down at the plane (part of it behind the eye).
     assert_eq!(g.coverage(32, 63), 1.0);
     assert_eq!(g.coverage(32, 2), 0.0);
-    assert!(g.fragments().iter().all(|f| f.depth > 0.0));
+    assert!(g.fragments().all(|f| f.depth > 0.0));
 }

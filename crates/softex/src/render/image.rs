@@ -1,6 +1,7 @@
 //! Images: linear RGB float pixels, and their sRGB encodings.
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// A linear-RGB image with coverage alpha, row-major from the top-left.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,7 +33,13 @@ impl Image {
     /// 8-bit sRGB, 3 bytes a pixel: [`linear_to_srgb8`] of each channel.
     #[must_use]
     pub fn to_srgb8(&self) -> Vec<u8> {
-        self.pixels.iter().flat_map(|p| p.to_array().map(linear_to_srgb8)).collect()
+        let mut out = vec![0u8; 3 * self.pixels.len()];
+        out.par_chunks_mut(3 * 4096).zip(self.pixels.par_chunks(4096)).for_each(|(out, px)| {
+            for (o, p) in out.chunks_exact_mut(3).zip(px) {
+                o.copy_from_slice(&p.to_array().map(linear_to_srgb8));
+            }
+        });
+        out
     }
 
     /// 16-bit sRGB, 3 samples a pixel.
@@ -64,15 +71,34 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 #[inline]
 pub fn linear_to_srgb8(c: f32) -> u8 {
     let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
-    let t = srgb8_thresholds();
-    // Branch-free binary search over 256 entries (t[255] = +inf): 8 halvings.
-    let mut lo = 0usize;
-    for half in [128, 64, 32, 16, 8, 4, 2, 1] {
-        if t[lo + half - 1] <= c {
-            lo += half;
-        }
+    let (t, start) = srgb8_tables();
+    // Start from the count at the bottom of `c`'s 1/4096 bucket; a bucket holds at most one
+    // threshold (the formula's slope is at most 12.92·255 < 4096 bytes per unit), so this
+    // loop runs at most once, and its result is the count whatever the slope.
+    let mut b = usize::from(start[(c * BUCKETS as f32) as usize]);
+    while t[b] <= c {
+        b += 1;
     }
-    lo as u8
+    b as u8
+}
+
+/// Buckets of the [`linear_to_srgb8`] start table over `[0, 1]` (one more for `c = 1`).
+const BUCKETS: usize = 4096;
+
+/// The thresholds ([`srgb8_thresholds`]) and, per bucket `i`, the count of thresholds at or
+/// below `i / BUCKETS`.
+fn srgb8_tables() -> (&'static [f32; 256], &'static [u8; BUCKETS + 1]) {
+    static START: std::sync::OnceLock<[u8; BUCKETS + 1]> = std::sync::OnceLock::new();
+    let t = srgb8_thresholds();
+    let start = START.get_or_init(|| {
+        let mut start = [0u8; BUCKETS + 1];
+        for (i, s) in start.iter_mut().enumerate() {
+            let lo = i as f32 / BUCKETS as f32;
+            *s = t.iter().take(255).filter(|&&x| x <= lo).count() as u8;
+        }
+        start
+    });
+    (t, start)
 }
 
 /// `t[k]`: the least `f32` in `[0, 1]` where the 8-bit formula gives more than `k`; `t[255]`

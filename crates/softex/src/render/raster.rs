@@ -53,7 +53,11 @@ pub struct Fragment {
     pub color: Option<Vec3>,
 }
 
-/// Per-pixel fragment lists, front to back, in raster order (the A-buffer / G-buffer).
+/// Per-pixel fragment lists, front to back (the A-buffer / G-buffer).
+///
+/// Stored as the rasterizer made them, one block per [`TILE`]×[`TILE`] tile: each tile's
+/// fragments in raster order within the tile, exactly sized, so the buffer is written once and
+/// never copied or regrown.
 #[derive(Debug, Clone, Default)]
 pub struct GBuffer {
     /// Image width in pixels.
@@ -62,23 +66,44 @@ pub struct GBuffer {
     pub height: u32,
     /// Sub-samples per pixel.
     pub samples: u32,
-    /// `start[p]..start[p + 1]` are pixel `p`'s fragments (`p = x + width·y`).
-    start: Vec<u32>,
-    fragments: Vec<Fragment>,
+    /// Tiles per image row.
+    tiles_x: usize,
+    /// Row-major over tiles.
+    tiles: Vec<TileFragments>,
+}
+
+/// One tile's fragments: local pixel `l` (row-major within the tile) owns
+/// `fragments[start[l]..start[l + 1]]`; an empty tile has no `start`.
+#[derive(Debug, Clone, Default)]
+struct TileFragments {
+    start: Box<[u32]>,
+    fragments: Box<[Fragment]>,
 }
 
 impl GBuffer {
     /// The fragments of pixel `(x, y)`, nearest first.
+    ///
+    /// # Panics
+    /// If `(x, y)` is outside the image.
     #[must_use]
+    #[inline]
     pub fn pixel(&self, x: u32, y: u32) -> &[Fragment] {
-        let p = (x + self.width * y) as usize;
-        &self.fragments[self.start[p] as usize..self.start[p + 1] as usize]
+        assert!(x < self.width && y < self.height, "pixel ({x}, {y}) outside {}×{}", self.width, self.height);
+        let (x, y) = (x as usize, y as usize);
+        let tile = &self.tiles[x / TILE + self.tiles_x * (y / TILE)];
+        if tile.start.is_empty() {
+            return &[];
+        }
+        let x0 = x - x % TILE;
+        let tw = TILE.min(self.width as usize - x0);
+        let l = (x - x0) + tw * (y % TILE);
+        &tile.fragments[tile.start[l] as usize..tile.start[l + 1] as usize]
     }
 
-    /// Every fragment, in raster order.
-    #[must_use]
-    pub fn fragments(&self) -> &[Fragment] {
-        &self.fragments
+    /// Every fragment, tile by tile (row-major over [`TILE`]-pixel tiles, raster order within
+    /// each).
+    pub fn fragments(&self) -> impl Iterator<Item = &Fragment> + '_ {
+        self.tiles.iter().flat_map(|t| t.fragments.iter())
     }
 
     /// Fraction of pixel `(x, y)` covered by the surface.
@@ -117,8 +142,8 @@ struct ScreenVertex {
     sy: f64,
     /// The same snapped to 1/256 pixel (meaningful inside the guard band; triangles reaching
     /// outside it are clipped first).
-    fx: i64,
-    fy: i64,
+    fx: i32,
+    fy: i32,
     /// Depth key: 1/z (perspective) or −z (orthographic); larger is nearer.
     near: f64,
     /// View depth.
@@ -175,16 +200,33 @@ struct ClipVertex {
 }
 
 /// A front-facing triangle ready to rasterize: its vertices (indices into the projected vertex
-/// array, ordered for positive integer [`edge`] area) and the mesh triangle it came from.
+/// array, ordered for positive integer [`edge`] area) and the mesh triangle it came from. Kept
+/// to 16 bytes, as there is one per front face: positions and depths are read from the
+/// vertices.
 #[derive(Debug, Clone, Copy)]
 struct ScreenTri {
     v: [u32; 3],
-    /// Snapped screen positions.
-    fx: [i64; 3],
-    fy: [i64; 3],
-    /// Depth keys of the vertices (see [`ClipVertex::near`]).
-    near: [f64; 3],
     source: u32,
+}
+
+impl ScreenTri {
+    /// Snapped screen positions `(x, y)` of the three vertices.
+    #[inline]
+    fn snapped(&self, verts: &[ScreenVertex]) -> ([i64; 3], [i64; 3]) {
+        let [a, b, c] = self.v.map(|i| &verts[i as usize]);
+        ([a.fx, b.fx, c.fx].map(i64::from), [a.fy, b.fy, c.fy].map(i64::from))
+    }
+}
+
+/// Triangles per chunk of the parallel set-up and binning passes: large enough that the
+/// per-chunk tile tables stay a small overhead.
+const CHUNK: usize = 1 << 15;
+
+/// One chunk's triangles binned into tiles (CSR): tile `t` lists `tris[starts[t]..starts[t + 1]]`
+/// (indices into all triangles, increasing).
+struct ChunkBins {
+    starts: Vec<u32>,
+    tris: Vec<u32>,
 }
 
 /// Rasterize `mesh` as seen through `view` into a G-buffer.
@@ -199,77 +241,69 @@ pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
     let (verts, tris) = setup_triangles(mesh, view, opts);
     let (w, h) = (opts.width as usize, opts.height as usize);
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
-    // Bin triangles into tiles (CSR), in triangle order so tiles see a deterministic sequence.
+    // Bin triangles into the tiles their screen boxes touch, chunk by chunk in parallel; a
+    // tile's list is its lists from every chunk in chunk order, so tiles see the triangles in
+    // triangle order whatever the thread count.
+    let screen = &verts.screen;
     let tile_range = |t: &ScreenTri| {
-        let min_x = t.fx.iter().min().unwrap() >> SUBPIXEL_BITS;
-        let max_x = t.fx.iter().max().unwrap() >> SUBPIXEL_BITS;
-        let min_y = t.fy.iter().min().unwrap() >> SUBPIXEL_BITS;
-        let max_y = t.fy.iter().max().unwrap() >> SUBPIXEL_BITS;
-        let cx = |v: i64| (v.clamp(0, w as i64 - 1) as usize) / TILE;
-        let cy = |v: i64| (v.clamp(0, h as i64 - 1) as usize) / TILE;
-        (cx(min_x), cx(max_x), cy(min_y), cy(max_y))
+        let (fx, fy) = t.snapped(screen);
+        let cx = |v: i64| ((v >> SUBPIXEL_BITS).clamp(0, w as i64 - 1) as usize) / TILE;
+        let cy = |v: i64| ((v >> SUBPIXEL_BITS).clamp(0, h as i64 - 1) as usize) / TILE;
+        (
+            cx(fx[0].min(fx[1]).min(fx[2])),
+            cx(fx[0].max(fx[1]).max(fx[2])),
+            cy(fy[0].min(fy[1]).min(fy[2])),
+            cy(fy[0].max(fy[1]).max(fy[2])),
+        )
     };
-    let mut counts = vec![0u32; tx * ty + 1];
-    for t in &tris {
-        let (x0, x1, y0, y1) = tile_range(t);
-        for j in y0..=y1 {
-            for i in x0..=x1 {
-                counts[i + tx * j] += 1;
+    let bins: Vec<ChunkBins> = tris
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let ranges: Vec<_> = chunk.iter().map(tile_range).collect();
+            let mut starts = vec![0u32; tx * ty + 1];
+            for &(x0, x1, y0, y1) in &ranges {
+                for j in y0..=y1 {
+                    for i in x0..=x1 {
+                        starts[i + tx * j + 1] += 1;
+                    }
+                }
             }
-        }
-    }
-    let mut starts = Vec::with_capacity(tx * ty + 1);
-    let mut acc = 0u32;
-    for c in &counts[..tx * ty] {
-        starts.push(acc);
-        acc += c;
-    }
-    starts.push(acc);
-    let mut fill = starts.clone();
-    let mut bins = vec![0u32; acc as usize];
-    for (n, t) in tris.iter().enumerate() {
-        let (x0, x1, y0, y1) = tile_range(t);
-        for j in y0..=y1 {
-            for i in x0..=x1 {
-                let c = i + tx * j;
-                bins[fill[c] as usize] = n as u32;
-                fill[c] += 1;
+            for k in 0..tx * ty {
+                starts[k + 1] += starts[k];
             }
-        }
-    }
+            let mut fill = starts.clone();
+            let mut list = vec![0u32; starts[tx * ty] as usize];
+            for (n, &(x0, x1, y0, y1)) in ranges.iter().enumerate() {
+                for j in y0..=y1 {
+                    for i in x0..=x1 {
+                        let f = &mut fill[i + tx * j];
+                        list[*f as usize] = (c * CHUNK + n) as u32;
+                        *f += 1;
+                    }
+                }
+            }
+            ChunkBins { starts, tris: list }
+        })
+        .collect();
     let has_color = mesh.colors.is_some();
     let tiles: Vec<TileFragments> = (0..tx * ty)
         .into_par_iter()
-        .map_init(TileBuffers::default, |buffers, tile| {
-            let list = &bins[starts[tile] as usize..starts[tile + 1] as usize];
-            if list.is_empty() {
-                return TileFragments::default();
-            }
-            raster_tile(&verts, &tris, list, tile % tx, tile / tx, opts, has_color, view.ortho, buffers)
-        })
+        .map_init(
+            || (TileBuffers::default(), Vec::new()),
+            |(buffers, list), tile| {
+                list.clear();
+                for b in &bins {
+                    list.extend_from_slice(&b.tris[b.starts[tile] as usize..b.starts[tile + 1] as usize]);
+                }
+                if list.is_empty() {
+                    return TileFragments::default();
+                }
+                raster_tile(&verts, &tris, list, tile % tx, tile / tx, opts, has_color, view.ortho, buffers)
+            },
+        )
         .collect();
-    // Assemble per-pixel lists in raster order: image row `y` is the concatenation of its
-    // piece from each tile of its tile row, left to right (each tile's fragments are in raster
-    // order within the tile).
-    let mut start = vec![0u32; w * h + 1];
-    let mut fragments = Vec::with_capacity(tiles.iter().map(|t| t.fragments.len()).sum());
-    for y in 0..h {
-        let (row, ly) = (y / TILE, y % TILE);
-        for tile in &tiles[row * tx..(row + 1) * tx] {
-            if tile.fragments.is_empty() {
-                continue;
-            }
-            let piece = &tile.fragments[tile.rows[ly] as usize..tile.rows[ly + 1] as usize];
-            for (p, _) in piece {
-                start[*p as usize + 1] += 1;
-            }
-            fragments.extend(piece.iter().map(|(_, f)| *f));
-        }
-    }
-    for p in 0..w * h {
-        start[p + 1] += start[p];
-    }
-    GBuffer { width: opts.width, height: opts.height, samples: opts.samples, start, fragments }
+    GBuffer { width: opts.width, height: opts.height, samples: opts.samples, tiles_x: tx, tiles }
 }
 
 /// Project every vertex once; near-clip, cull and snap every triangle. Returns the projected
@@ -289,20 +323,33 @@ fn setup_triangles<'a>(mesh: &'a Mesh, view: &View, opts: &RasterOptions) -> (Ve
     let simple = |screen: &[ScreenVertex], tri: &[u32; 3]| {
         tri.iter().all(|&i| screen[i as usize].z > z_near && !outside_guard_band(&screen[i as usize], opts))
     };
-    let mut tris: Vec<ScreenTri> = mesh
+    // Front faces inside the near plane and the guard band, in mesh order, and the triangles
+    // that need clipping: one parallel pass by chunks.
+    let parts: Vec<(Vec<ScreenTri>, Vec<usize>)> = mesh
         .triangles
-        .par_iter()
+        .par_chunks(CHUNK)
         .enumerate()
-        .filter_map(|(n, tri)| if simple(&screen, tri) { screen_tri(&screen, *tri, n as u32) } else { None })
+        .map(|(c, chunk)| {
+            let (mut tris, mut clip) = (Vec::with_capacity(chunk.len() / 2 + 16), Vec::new());
+            for (k, tri) in chunk.iter().enumerate() {
+                let n = c * CHUNK + k;
+                if !simple(&screen, tri) {
+                    clip.push(n);
+                } else if let Some(t) = screen_tri(&screen, *tri, n as u32) {
+                    tris.push(t);
+                }
+            }
+            (tris, clip)
+        })
         .collect();
+    let mut tris = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum::<usize>());
+    let mut to_clip = Vec::new();
+    for (t, c) in &parts {
+        tris.extend_from_slice(t);
+        to_clip.extend_from_slice(c);
+    }
+    drop(parts);
     let mut verts = Vertices { screen: Vec::new(), mesh, clipped: Vec::new(), to_linear };
-    // The few triangles crossing the near plane or the guard band: clip, in order.
-    let to_clip: Vec<usize> = mesh
-        .triangles
-        .par_iter()
-        .enumerate()
-        .filter_map(|(n, tri)| (!simple(&screen, tri)).then_some(n))
-        .collect();
     for n in to_clip {
         let tri = &mesh.triangles[n];
         let v = tri.map(|i| {
@@ -339,19 +386,15 @@ fn view_scale(mesh: &Mesh, view: &View) -> f64 {
 
 /// Snap, cull back faces and orient front faces to positive [`edge`] area.
 fn screen_tri(verts: &[ScreenVertex], mut v: [u32; 3], source: u32) -> Option<ScreenTri> {
-    let mut fx = v.map(|i| verts[i as usize].fx);
-    let mut fy = v.map(|i| verts[i as usize].fy);
+    let t = ScreenTri { v, source };
+    let (fx, fy) = t.snapped(verts);
     // Seen from outside a triangle is counter-clockwise; on a y-down screen that gives a
     // negative area in this formula. Back faces (and degenerate ones) are dropped.
-    let area = edge(fx[0], fy[0], fx[1], fy[1], fx[2], fy[2]);
-    if area >= 0 {
+    if edge(fx[0], fy[0], fx[1], fy[1], fx[2], fy[2]) >= 0 {
         return None;
     }
     v.swap(1, 2);
-    fx.swap(1, 2);
-    fy.swap(1, 2);
-    let near = v.map(|i| verts[i as usize].near);
-    Some(ScreenTri { v, fx, fy, near, source })
+    Some(ScreenTri { v, source })
 }
 
 impl ScreenVertex {
@@ -366,7 +409,9 @@ impl ScreenVertex {
     /// A screen vertex, snapped once here for every triangle that uses it.
     #[inline]
     fn new(sx: f64, sy: f64, near: f64, z: f64) -> ScreenVertex {
-        let snap = |x: f64| (x * ONE as f64).round() as i64;
+        // In range for every vertex inside the guard band of the largest image (the cast
+        // saturates outside it, where triangles are clipped first).
+        let snap = |x: f64| (x * ONE as f64).round() as i32;
         ScreenVertex { sx, sy, fx: snap(sx), fy: snap(sy), near, z }
     }
 }
@@ -498,19 +543,13 @@ fn top_left_bias(ax: i64, ay: i64, bx: i64, by: i64) -> i64 {
     }
 }
 
-/// One tile's fragments `(pixel index, fragment)` in raster order; those of the tile's local
-/// row `r` are `fragments[rows[r]..rows[r + 1]]`.
-#[derive(Default)]
-struct TileFragments {
-    fragments: Vec<(u32, Fragment)>,
-    rows: [u32; TILE + 1],
-}
-
 /// Per-thread sub-sample buffers, reused from tile to tile.
 #[derive(Default)]
 struct TileBuffers {
     depth: Vec<f32>,
     owner: Vec<u32>,
+    /// The tile's fragments as they are resolved (copied out, exactly sized, at the end).
+    out: Vec<Fragment>,
 }
 
 /// Rasterize one tile and resolve its pixels into fragments.
@@ -533,7 +572,7 @@ fn raster_tile(
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
     let tw = x1 - x0;
     let npix = tw * (y1 - y0);
-    let TileBuffers { depth, owner } = buffers;
+    let TileBuffers { depth, owner, out } = buffers;
     depth.clear();
     depth.resize(npix * s, f32::NEG_INFINITY);
     owner.clear();
@@ -542,21 +581,21 @@ fn raster_tile(
     let offs: Vec<i64> = (0..n).map(|i| (2 * i + 1) * ONE / (2 * n)).collect();
     for &ti in list {
         let t = &tris[ti as usize];
-        let [ax, bx, cx] = t.fx;
-        let [ay, by, cy] = t.fy;
+        let ([ax, bx, cx], [ay, by, cy]) = t.snapped(&verts.screen);
+        let near = t.v.map(|i| verts.screen[i as usize].near);
         let area = edge(ax, ay, bx, by, cx, cy) as f64;
         let bias =
             [top_left_bias(bx, by, cx, cy), top_left_bias(cx, cy, ax, ay), top_left_bias(ax, ay, bx, by)];
-        let px0 = ((*t.fx.iter().min().unwrap() >> SUBPIXEL_BITS).max(x0 as i64)) as usize;
-        let px1 = ((*t.fx.iter().max().unwrap() >> SUBPIXEL_BITS).min(x1 as i64 - 1)).max(-1);
-        let py0 = ((*t.fy.iter().min().unwrap() >> SUBPIXEL_BITS).max(y0 as i64)) as usize;
-        let py1 = ((*t.fy.iter().max().unwrap() >> SUBPIXEL_BITS).min(y1 as i64 - 1)).max(-1);
+        let px0 = ((ax.min(bx).min(cx) >> SUBPIXEL_BITS).max(x0 as i64)) as usize;
+        let px1 = ((ax.max(bx).max(cx) >> SUBPIXEL_BITS).min(x1 as i64 - 1)).max(-1);
+        let py0 = ((ay.min(by).min(cy) >> SUBPIXEL_BITS).max(y0 as i64)) as usize;
+        let py1 = ((ay.max(by).max(cy) >> SUBPIXEL_BITS).min(y1 as i64 - 1)).max(-1);
         if px1 < px0 as i64 || py1 < py0 as i64 {
             continue;
         }
         // Depth key at a sample: near₂ + w₀·d₀ + w₁·d₁ (w from the unbiased edge functions).
         let inv_area = 1.0 / area;
-        let (d0, d1) = ((t.near[0] - t.near[2]) * inv_area, (t.near[1] - t.near[2]) * inv_area);
+        let (d0, d1) = ((near[0] - near[2]) * inv_area, (near[1] - near[2]) * inv_area);
         // The edge functions are affine in the sample position, `A·x + B·y + C` exactly, and the
         // samples of all pixels form one regular grid (spacing `ONE / n`): step them by adds.
         let lines = [line(bx, by, cx, cy), line(cx, cy, ax, ay), line(ax, ay, bx, by)];
@@ -575,7 +614,7 @@ fn raster_tile(
                     let base = (row + px - x0) * s + j * nu;
                     for i in 0..nu {
                         if (w[0] | w[1] | w[2]) >= 0 {
-                            let d = (t.near[2] + (w[0] + bias[0]) as f64 * d0 + (w[1] + bias[1]) as f64 * d1)
+                            let d = (near[2] + (w[0] + bias[0]) as f64 * d0 + (w[1] + bias[1]) as f64 * d1)
                                 as f32;
                             let k = base + i;
                             if d > depth[k] {
@@ -592,17 +631,17 @@ fn raster_tile(
         }
     }
     // Resolve: group each pixel's sub-samples by owning triangle.
-    let mut out = Vec::with_capacity(npix);
-    let mut rows = [0u32; TILE + 1];
+    out.clear();
+    let mut start = Vec::with_capacity(npix + 1);
     // (tri, count, sum x, sum y)
     let mut groups: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(8);
     // Sub-sample offsets in pixels, and the centroid of a fully covered pixel.
     let offs_px: Vec<f64> = offs.iter().map(|&o| o as f64 / ONE as f64).collect();
     let mean_off = offs_px.iter().sum::<f64>() / n as f64;
     for py in y0..y1 {
-        rows[py - y0] = out.len() as u32;
         for px in x0..x1 {
             let pix = (px - x0) + tw * (py - y0);
+            start.push(out.len() as u32);
             let samples = &owner[pix * s..(pix + 1) * s];
             let o0 = samples[0];
             let first = out.len();
@@ -611,7 +650,7 @@ fn raster_tile(
                 if o0 != u32::MAX {
                     let (cx, cy) = (px as f64 + mean_off, py as f64 + mean_off);
                     let f = interpolate(verts, &tris[o0 as usize], cx, cy, 1.0, has_color, ortho);
-                    out.push(((px + w * py) as u32, f));
+                    out.push(f);
                 }
                 continue;
             }
@@ -633,20 +672,14 @@ fn raster_tile(
             for &(o, count, sum_x, sum_y) in &groups {
                 let t = &tris[o as usize];
                 let (cx, cy) = (sum_x / f64::from(count), sum_y / f64::from(count));
-                out.push((
-                    (px + w * py) as u32,
-                    interpolate(verts, t, cx, cy, count as f32 / s as f32, has_color, ortho),
-                ));
+                out.push(interpolate(verts, t, cx, cy, count as f32 / s as f32, has_color, ortho));
             }
             // Nearest first; ties broken by triangle index, so the order is deterministic.
-            out[first..]
-                .sort_by(|a, b| a.1.depth.total_cmp(&b.1.depth).then(a.1.triangle.cmp(&b.1.triangle)));
+            out[first..].sort_by(|a, b| a.depth.total_cmp(&b.depth).then(a.triangle.cmp(&b.triangle)));
         }
     }
-    for r in &mut rows[y1 - y0..] {
-        *r = out.len() as u32;
-    }
-    TileFragments { fragments: out, rows }
+    start.push(out.len() as u32);
+    TileFragments { start: start.into_boxed_slice(), fragments: out.as_slice().into() }
 }
 
 /// Perspective-correct attributes of triangle `t` at screen point `(x, y)`.
