@@ -540,3 +540,41 @@ fn sample_counts_are_validated() {
     raster_opts.samples = 9;
     assert_eq!(raster_opts.validate(), Err(RenderError::Samples(9)));
 }
+
+#[test]
+fn centre_rays_sharing_a_walk_hit_where_each_ray_hits_alone() {
+    // 600 keys, a few pixels across, seen in perspective at one sample per pixel: pixel centre
+    // rays are traced in blocks that share one walk of the key hierarchy, so a block's walk
+    // must list keys its centre ray misses by pixels. Every pixel must be covered exactly when
+    // its centre ray, traced alone, hits.
+    let mut seed = 11u64;
+    let mut r = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut src = String::from(
+        "kernel = \"povray\"\nmagic = 0.5\n[camera]\nposition = [1.4, 1.2, 2.6]\nlook_at = [0.5, 0.5, 0.5]\nfov = 30.0\n",
+    );
+    for _ in 0..600 {
+        let (x, y, z) = (0.2 + 0.6 * r(), 0.2 + 0.6 * r(), 0.2 + 0.6 * r());
+        src += &format!("[[key]]\nposition = [{x}, {y}, {z}]\nradius = {}\n", 0.01 + 0.03 * r());
+    }
+    let s = scene(&src);
+    let (w, h) = (64, 48);
+    let traced = trace(&s, w, h, 1, false);
+    let view = s.camera_for(w, h).view(w, h);
+    let tracer = Tracer::new(&s.model);
+    let mut scratch = RayScratch::default();
+    let mut hits = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let (o, d) = view.ray(f64::from(x) + 0.5, f64::from(y) + 0.5);
+            let alone = tracer.first_hit(o, d, 0.0, f64::INFINITY, &mut scratch).is_some();
+            let alpha = traced.image.alpha[(x + w * y) as usize];
+            assert_eq!(alpha, if alone { 1.0 } else { 0.0 }, "pixel ({x}, {y})");
+            hits += usize::from(alone);
+        }
+    }
+    let n = (w * h) as usize;
+    assert!(hits > n / 10 && hits < n * 9 / 10, "{hits} of {n} pixels hit: a poor test");
+}

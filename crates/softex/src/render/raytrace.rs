@@ -102,6 +102,10 @@ pub const MAX_STEPS: u32 = 10_000;
 /// Side of the square tiles the image is traced in, pixels.
 pub const TILE: u32 = 16;
 
+/// Side of the square blocks of pixels whose centre rays share one walk of the key hierarchy
+/// (a divisor of [`TILE`]).
+const CENTRE_BLOCK: u32 = 4;
+
 /// A key prepared for ray intersection: its support is `u(q) < 1` for `q = m·(P − centre)`,
 /// `u = |q less the clamped segment part along x|²` (as the field's own compiled keys).
 #[derive(Debug, Clone, Copy)]
@@ -405,6 +409,25 @@ impl Tracer {
         scratch.solve.near = Some(footprint);
         scratch.solve.near_miss = false;
         let hit = self.first_hit(origin, dir, s_min, s_max, scratch);
+        scratch.solve.near = None;
+        (hit, hit.is_none() && scratch.solve.near_miss)
+    }
+
+    /// [`Tracer::first_hit_near`] for a ray of the bundle `bundle` (from [`Tracer::bundle`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn first_hit_bundled_near(
+        &self,
+        bundle: &[Walk],
+        origin: DVec3,
+        dir: DVec3,
+        s_min: f64,
+        s_max: f64,
+        footprint: (f64, f64),
+        scratch: &mut RayScratch,
+    ) -> (Option<f64>, bool) {
+        scratch.solve.near = Some(footprint);
+        scratch.solve.near_miss = false;
+        let hit = self.first_hit_bundled(bundle, origin, dir, s_min, s_max, scratch);
         scratch.solve.near = None;
         (hit, hit.is_none() && scratch.solve.near_miss)
     }
@@ -810,20 +833,9 @@ fn tiles(width: u32, height: u32) -> Vec<(u32, u32, u32, u32)> {
 }
 
 impl Context<'_> {
-    /// Trace and shade the camera ray through screen point `(sx, sy)`; with `near`, a miss
-    /// also says whether the ray passed within a pixel of the surface.
-    fn sample(
-        &self,
-        sx: f64,
-        sy: f64,
-        near: bool,
-        scratch: &mut RayScratch,
-        stats: &mut TraceStats,
-    ) -> Result<(Vec3, HitAttributes), bool> {
-        self.sample_in(sx, sy, near, None, scratch, stats)
-    }
-
-    /// [`Context::sample`], from the pixel's recorded walk when given.
+    /// Trace and shade the camera ray through screen point `(sx, sy)`, from a recorded walk
+    /// when given; with `near`, a miss also says whether the ray passed within a pixel of the
+    /// surface.
     fn sample_in(
         &self,
         sx: f64,
@@ -836,7 +848,11 @@ impl Context<'_> {
         let (o, d) = self.view.ray(sx, sy);
         stats.primary_rays += 1;
         let (hit, near_miss) = if let Some(b) = bundle {
-            (self.tracer.first_hit_bundled(b, o, d, 0.0, f64::INFINITY, scratch), false)
+            if near {
+                self.tracer.first_hit_bundled_near(b, o, d, 0.0, f64::INFINITY, self.footprint, scratch)
+            } else {
+                (self.tracer.first_hit_bundled(b, o, d, 0.0, f64::INFINITY, scratch), false)
+            }
         } else if near {
             self.tracer.first_hit_near(o, d, 0.0, f64::INFINITY, self.footprint, scratch)
         } else {
@@ -907,16 +923,22 @@ impl Context<'_> {
         DMat3::from_cols(d1 * t1.x + d2 * t2.x, d1 * t1.y + d2 * t2.y, d1 * t1.z + d2 * t2.z)
     }
 
-    /// Record in `out` the walk shared by every camera ray through pixel `(x, y)`: that of its
-    /// centre ray against boxes grown by the farthest any ray of the pixel strays from it
-    /// inside the keys' bounds (largest at a corner of the pixel: the angle to the centre
-    /// direction is quasi-convex over the image plane).
+    /// Record in `out` the walk shared by every camera ray through pixel `(x, y)` (see
+    /// [`Context::rect_bundle`]).
     fn pixel_bundle(&self, x: u32, y: u32, out: &mut Vec<Walk>) {
         let (fx, fy) = (f64::from(x), f64::from(y));
-        let (o, d) = self.view.ray(fx + 0.5, fy + 0.5);
+        self.rect_bundle((fx, fy), (fx + 1.0, fy + 1.0), out);
+    }
+
+    /// Record in `out` the walk shared by every camera ray through the screen rectangle
+    /// `lo..=hi`: that of the ray through its centre against boxes grown by the farthest any
+    /// ray through it strays from that one inside the keys' bounds (largest at a corner of the
+    /// rectangle: the angle to the centre direction is quasi-convex over the image plane).
+    fn rect_bundle(&self, lo: (f64, f64), hi: (f64, f64), out: &mut Vec<Walk>) {
+        let (o, d) = self.view.ray(0.5 * (lo.0 + hi.0), 0.5 * (lo.1 + hi.1));
         let (mut g0, mut g1) = (0.0f64, 0.0f64);
-        for (cx, cy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-            let (oc, dc) = self.view.ray(fx + cx, fy + cy);
+        for (cx, cy) in [(lo.0, lo.1), (hi.0, lo.1), (lo.0, hi.1), (hi.0, hi.1)] {
+            let (oc, dc) = self.view.ray(cx, cy);
             g0 = g0.max((oc - o).length());
             g1 = g1.max((dc - d).length());
         }
@@ -937,12 +959,38 @@ impl Context<'_> {
         self.tracer.bundle(o, d, 0.0, f64::INFINITY, grow, out);
     }
 
-    /// Pixel `(x, y)` from its centre sample alone (with `near`: noting a near miss).
-    fn centre(&self, x: u32, y: u32, near: bool, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
-        match self.sample(f64::from(x) + 0.5, f64::from(y) + 0.5, near, scratch, stats) {
-            Ok((color, aov)) => Pixel { color, alpha: 1.0, aov: Some(aov), near_miss: false },
-            Err(near_miss) => Pixel { color: self.scene.background, alpha: 0.0, aov: None, near_miss },
+    /// The centre samples of the `w × h` pixels from `(x0, y0)` (`CENTRE_BLOCK` at most on a
+    /// side), in raster order, from one recorded walk (with `near`: noting near misses).
+    #[allow(clippy::too_many_arguments)]
+    fn centre_block(
+        &self,
+        (x0, y0): (u32, u32),
+        (w, h): (u32, u32),
+        near: bool,
+        scratch: &mut RayScratch,
+        stats: &mut TraceStats,
+        out: &mut [Pixel],
+    ) {
+        let mut bundle = std::mem::take(&mut scratch.bundle);
+        let (fx, fy) = (f64::from(x0), f64::from(y0));
+        self.rect_bundle(
+            (fx + 0.5, fy + 0.5),
+            (fx + f64::from(w) - 0.5, fy + f64::from(h) - 0.5),
+            &mut bundle,
+        );
+        for j in 0..h {
+            for i in 0..w {
+                let (sx, sy) = (f64::from(x0 + i) + 0.5, f64::from(y0 + j) + 0.5);
+                out[(i + w * j) as usize] = match self.sample_in(sx, sy, near, Some(&bundle), scratch, stats)
+                {
+                    Ok((color, aov)) => Pixel { color, alpha: 1.0, aov: Some(aov), near_miss: false },
+                    Err(near_miss) => {
+                        Pixel { color: self.scene.background, alpha: 0.0, aov: None, near_miss }
+                    }
+                };
+            }
         }
+        scratch.bundle = bundle;
     }
 
     /// Pixel `(x, y)` flagged by its neighbourhood's contrast, whose centre sample is `centre`:
@@ -1079,8 +1127,8 @@ fn encoded(p: &Pixel) -> [f32; 4] {
 /// Ray-trace `scene` (assumes `opts` is valid, see [`TraceOptions::validate`]; `field` is the
 /// scene model's field, used for shading).
 ///
-/// Two passes over 16×16 tiles in parallel: every pixel's centre sample, then (with more than
-/// one sample) the `n × n` jittered samples of the pixels picked by
+/// Two passes over 16×16 tiles in parallel: every pixel's centre sample (4×4 blocks of pixels
+/// sharing one recorded walk of the key hierarchy), then (with more than one sample) the `n × n` jittered samples of the pixels picked by
 /// [`TraceOptions::aa_threshold`] from the first pass. Each pixel depends only on the scene,
 /// the options and its position, never on threads or the order of tiles.
 #[must_use]
@@ -1121,14 +1169,35 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
             let (steps, limit) = (scratch.steps(), scratch.step_limit_hits());
             let mut st = TraceStats::default();
             let mut px = Vec::with_capacity((tw * th) as usize);
-            for y in y0..y0 + th {
-                for x in x0..x0 + tw {
-                    px.push(if all {
+            if all {
+                for y in y0..y0 + th {
+                    for x in x0..x0 + tw {
                         st.supersampled_pixels += 1;
-                        ctx.supersampled(x, y, scratch, &mut st)
-                    } else {
-                        ctx.centre(x, y, ctx.n > 1, scratch, &mut st)
-                    });
+                        px.push(ctx.supersampled(x, y, scratch, &mut st));
+                    }
+                }
+            } else {
+                // Blocks of pixels share one walk of the hierarchy.
+                let blank = Pixel { color: scene.background, alpha: 0.0, aov: None, near_miss: false };
+                px.resize((tw * th) as usize, blank);
+                let mut block = [blank; (CENTRE_BLOCK * CENTRE_BLOCK) as usize];
+                for by in (0..th).step_by(CENTRE_BLOCK as usize) {
+                    for bx in (0..tw).step_by(CENTRE_BLOCK as usize) {
+                        let (bw, bh) = (CENTRE_BLOCK.min(tw - bx), CENTRE_BLOCK.min(th - by));
+                        ctx.centre_block(
+                            (x0 + bx, y0 + by),
+                            (bw, bh),
+                            ctx.n > 1,
+                            scratch,
+                            &mut st,
+                            &mut block,
+                        );
+                        for j in 0..bh {
+                            for i in 0..bw {
+                                px[(bx + i + tw * (by + j)) as usize] = block[(i + bw * j) as usize];
+                            }
+                        }
+                    }
                 }
             }
             st.steps = scratch.steps() - steps;
