@@ -3,7 +3,6 @@
 //! A thin layer over the `softex` library: argument parsing, files, standard streams and exit
 //! codes live here; all the maths lives in the library.
 
-mod alloc;
 mod animate;
 mod atomic;
 mod eval;
@@ -17,10 +16,6 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use softex::anim::Animation;
 use softex::scene::{Format, Scene, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
-
-/// Large blocks on transparent huge pages (see [`alloc`]).
-#[global_allocator]
-static ALLOCATOR: alloc::HugePageAlloc = alloc::HugePageAlloc;
 
 /// Largest scene file read (scene files are text; anything bigger is a mistake).
 const MAX_SCENE_BYTES: u64 = 64 << 20;
