@@ -1156,45 +1156,44 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
             }
         },
     };
-    let tiles = tiles(width, height);
     let w = width as usize;
-    let mut stats = TraceStats::default();
     let all = ctx.n > 1 && opts.aa_threshold == 0.0;
+    let blank = Pixel { color: scene.background, alpha: 0.0, aov: None, near_miss: false };
 
     // Pass 1: the centre sample of every pixel (or, with a zero threshold, straight to the
-    // full grid).
-    let first: Vec<(Vec<Pixel>, TraceStats)> = tiles
-        .par_iter()
-        .map_init(RayScratch::default, |scratch, &(x0, y0, tw, th)| {
+    // full grid), a row of tiles per task, written in place.
+    let mut pixels = vec![blank; w * height as usize];
+    let band = w * TILE as usize;
+    let mut stats = pixels
+        .par_chunks_mut(band)
+        .enumerate()
+        .map_init(RayScratch::default, |scratch, (row, out)| {
             let (steps, limit) = (scratch.steps(), scratch.step_limit_hits());
             let mut st = TraceStats::default();
-            let mut px = Vec::with_capacity((tw * th) as usize);
-            if all {
-                for y in y0..y0 + th {
-                    for x in x0..x0 + tw {
-                        st.supersampled_pixels += 1;
-                        px.push(ctx.supersampled(x, y, scratch, &mut st));
+            let y0 = row as u32 * TILE;
+            let th = (out.len() / w) as u32;
+            let mut block = [blank; (CENTRE_BLOCK * CENTRE_BLOCK) as usize];
+            for x0 in (0..width).step_by(TILE as usize) {
+                let tw = TILE.min(width - x0);
+                if all {
+                    for y in y0..y0 + th {
+                        for x in x0..x0 + tw {
+                            st.supersampled_pixels += 1;
+                            out[x as usize + w * (y - y0) as usize] =
+                                ctx.supersampled(x, y, scratch, &mut st);
+                        }
                     }
+                    continue;
                 }
-            } else {
                 // Blocks of pixels share one walk of the hierarchy.
-                let blank = Pixel { color: scene.background, alpha: 0.0, aov: None, near_miss: false };
-                px.resize((tw * th) as usize, blank);
-                let mut block = [blank; (CENTRE_BLOCK * CENTRE_BLOCK) as usize];
-                for by in (0..th).step_by(CENTRE_BLOCK as usize) {
-                    for bx in (0..tw).step_by(CENTRE_BLOCK as usize) {
-                        let (bw, bh) = (CENTRE_BLOCK.min(tw - bx), CENTRE_BLOCK.min(th - by));
-                        ctx.centre_block(
-                            (x0 + bx, y0 + by),
-                            (bw, bh),
-                            ctx.n > 1,
-                            scratch,
-                            &mut st,
-                            &mut block,
-                        );
+                for by in (y0..y0 + th).step_by(CENTRE_BLOCK as usize) {
+                    for bx in (x0..x0 + tw).step_by(CENTRE_BLOCK as usize) {
+                        let (bw, bh) = (CENTRE_BLOCK.min(x0 + tw - bx), CENTRE_BLOCK.min(y0 + th - by));
+                        ctx.centre_block((bx, by), (bw, bh), ctx.n > 1, scratch, &mut st, &mut block);
                         for j in 0..bh {
                             for i in 0..bw {
-                                px[(bx + i + tw * (by + j)) as usize] = block[(i + bw * j) as usize];
+                                out[(bx + i) as usize + w * (by - y0 + j) as usize] =
+                                    block[(i + bw * j) as usize];
                             }
                         }
                     }
@@ -1202,25 +1201,21 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
             }
             st.steps = scratch.steps() - steps;
             st.step_limit_hits = scratch.step_limit_hits() - limit;
-            (px, st)
+            st
         })
-        .collect();
-    let blank = Pixel { color: scene.background, alpha: 0.0, aov: None, near_miss: false };
-    let mut pixels = vec![blank; w * height as usize];
-    for (&(x0, y0, tw, th), (px, st)) in tiles.iter().zip(&first) {
-        stats.add(st);
-        for ly in 0..th {
-            for lx in 0..tw {
-                pixels[(x0 + lx) as usize + w * (y0 + ly) as usize] = px[(lx + tw * ly) as usize];
-            }
-        }
-    }
-    drop(first);
+        .reduce(TraceStats::default, |mut a, b| {
+            a.add(&b);
+            a
+        });
 
     // Pass 2: supersample where a 4-neighbour's centre sample differs, and
     // where a centre ray missed by less than a pixel.
     if ctx.n > 1 && !all {
-        let encoded: Vec<[f32; 4]> = pixels.iter().map(encoded).collect();
+        let background = encoded(&blank);
+        let encoded: Vec<[f32; 4]> = pixels
+            .par_iter()
+            .map(|p| if p.alpha == 0.0 && p.color == blank.color { background } else { encoded(p) })
+            .collect();
         let contrast = |x: u32, y: u32| -> bool {
             if pixels[x as usize + w * y as usize].near_miss {
                 return true;
@@ -1236,7 +1231,7 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
                 || (y > 0 && differs(x, y - 1))
                 || (y + 1 < height && differs(x, y + 1))
         };
-        let second: Vec<(Vec<(usize, Pixel)>, TraceStats)> = tiles
+        let second: Vec<(Vec<(usize, Pixel)>, TraceStats)> = tiles(width, height)
             .par_iter()
             .map_init(RayScratch::default, |scratch, &(x0, y0, tw, th)| {
                 let (steps, limit) = (scratch.steps(), scratch.step_limit_hits());
@@ -1266,24 +1261,18 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
         }
     }
 
-    let mut image = Image::new(width, height, scene.background);
-    let n = pixels.len();
-    let mut aov = AovPlanes {
-        fhc: vec![[0.0; 3]; n],
-        normal: vec![[0.0; 3]; n],
-        depth: vec![f32::INFINITY; n],
-        coverage: vec![0.0; n],
+    let image = Image {
+        width,
+        height,
+        pixels: pixels.par_iter().map(|p| p.color).collect(),
+        alpha: pixels.par_iter().map(|p| p.alpha).collect(),
     };
-    for (i, p) in pixels.iter().enumerate() {
-        image.pixels[i] = p.color;
-        image.alpha[i] = p.alpha;
-        aov.coverage[i] = p.alpha;
-        if let Some(a) = p.aov {
-            aov.fhc[i] = a.fhc;
-            aov.normal[i] = a.normal;
-            aov.depth[i] = a.depth;
-        }
-    }
+    let aov = AovPlanes {
+        fhc: pixels.par_iter().map(|p| p.aov.map_or([0.0; 3], |a| a.fhc)).collect(),
+        normal: pixels.par_iter().map(|p| p.aov.map_or([0.0; 3], |a| a.normal)).collect(),
+        depth: pixels.par_iter().map(|p| p.aov.map_or(f32::INFINITY, |a| a.depth)).collect(),
+        coverage: image.alpha.clone(),
+    };
     RayTraced { image, aov, stats, trace_time: started.elapsed() }
 }
 
