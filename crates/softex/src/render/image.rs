@@ -33,12 +33,26 @@ impl Image {
     /// 8-bit sRGB, 3 bytes a pixel: [`linear_to_srgb8`] of each channel.
     #[must_use]
     pub fn to_srgb8(&self) -> Vec<u8> {
-        let mut out = vec![0u8; 3 * self.pixels.len()];
-        out.par_chunks_mut(3 * 4096).zip(self.pixels.par_chunks(4096)).for_each(|(out, px)| {
-            for (o, p) in out.chunks_exact_mut(3).zip(px) {
-                o.copy_from_slice(&p.to_array().map(linear_to_srgb8));
-            }
-        });
+        self.to_srgb8_with_alpha(false)
+    }
+
+    /// 8-bit sRGB, 3 bytes a pixel, or 4 with `alpha` (coverage, `round(255·a)`).
+    #[must_use]
+    pub fn to_srgb8_with_alpha(&self, alpha: bool) -> Vec<u8> {
+        const ROWS: usize = 4096;
+        let c = if alpha { 4 } else { 3 };
+        let mut out = vec![0u8; c * self.pixels.len()];
+        out.par_chunks_mut(c * ROWS)
+            .zip(self.pixels.par_chunks(ROWS))
+            .zip(self.alpha.par_chunks(ROWS))
+            .for_each(|((out, px), a)| {
+                for ((o, p), a) in out.chunks_exact_mut(c).zip(px).zip(a) {
+                    o[..3].copy_from_slice(&p.to_array().map(linear_to_srgb8));
+                    if alpha {
+                        o[3] = (a.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                    }
+                }
+            });
         out
     }
 
@@ -70,31 +84,35 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 #[must_use]
 #[inline]
 pub fn linear_to_srgb8(c: f32) -> u8 {
-    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+    // NaN, −0 and below to +0; above 1 to 1.
+    let c = if c > 0.0 { c.min(1.0) } else { 0.0 };
     let (t, start) = srgb8_tables();
-    // Start from the count at the bottom of `c`'s 1/4096 bucket; a bucket holds at most one
-    // threshold (the formula's slope is at most 12.92·255 < 4096 bytes per unit), so this
-    // loop runs at most once, and its result is the count whatever the slope.
-    let mut b = usize::from(start[(c * BUCKETS as f32) as usize]);
+    // Start from the count at the bottom of `c`'s bucket (its `f32` bit pattern less the low
+    // BUCKET_BITS bits: a relative width under 1/512, over which the formula rises by less than
+    // a quarter of a byte); this loop then runs at most once, and its result is the count
+    // whatever the bucket holds.
+    let mut b = usize::from(start[(c.to_bits() >> BUCKET_BITS) as usize]);
     while t[b] <= c {
         b += 1;
     }
     b as u8
 }
 
-/// Buckets of the [`linear_to_srgb8`] start table over `[0, 1]` (one more for `c = 1`).
-const BUCKETS: usize = 4096;
+/// Low bits of an `f32` dropped to find its [`linear_to_srgb8`] bucket.
+const BUCKET_BITS: u32 = 14;
+/// Buckets of `[0, 1]` (the bit patterns of `0.0..=1.0`, shifted).
+const BUCKETS: usize = (0x3F80_0000 >> BUCKET_BITS) + 1;
 
-/// The thresholds ([`srgb8_thresholds`]) and, per bucket `i`, the count of thresholds at or
-/// below `i / BUCKETS`.
-fn srgb8_tables() -> (&'static [f32; 256], &'static [u8; BUCKETS + 1]) {
-    static START: std::sync::OnceLock<[u8; BUCKETS + 1]> = std::sync::OnceLock::new();
+/// The thresholds ([`srgb8_thresholds`]) and, per bucket, the count of thresholds at or below
+/// its least value.
+fn srgb8_tables() -> (&'static [f32; 256], &'static [u8; BUCKETS]) {
+    static START: std::sync::OnceLock<Box<[u8; BUCKETS]>> = std::sync::OnceLock::new();
     let t = srgb8_thresholds();
     let start = START.get_or_init(|| {
-        let mut start = [0u8; BUCKETS + 1];
+        let mut start = Box::new([0u8; BUCKETS]);
         for (i, s) in start.iter_mut().enumerate() {
-            let lo = i as f32 / BUCKETS as f32;
-            *s = t.iter().take(255).filter(|&&x| x <= lo).count() as u8;
+            let lo = f32::from_bits((i as u32) << BUCKET_BITS);
+            *s = t[..255].partition_point(|&x| x <= lo) as u8;
         }
         start
     });
@@ -205,17 +223,7 @@ pub fn write_png(
         PngDepth::Eight => {
             enc.set_depth(png::BitDepth::Eight);
             writer = enc.write_header()?;
-            let rgb = img.to_srgb8();
-            if with_alpha {
-                let mut data = Vec::with_capacity(n * 4);
-                for (i, a) in img.alpha.iter().enumerate() {
-                    data.extend_from_slice(&rgb[3 * i..3 * i + 3]);
-                    data.push((a.clamp(0.0, 1.0) * 255.0 + 0.5) as u8);
-                }
-                writer.write_image_data(&data)?;
-            } else {
-                writer.write_image_data(&rgb)?;
-            }
+            writer.write_image_data(&img.to_srgb8_with_alpha(with_alpha))?;
         }
         PngDepth::Sixteen => {
             enc.set_depth(png::BitDepth::Sixteen);
