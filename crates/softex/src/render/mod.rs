@@ -32,9 +32,18 @@ pub struct ShadePoint<'a> {
     pub fragment: &'a Fragment,
     /// Unit direction from the point to the eye.
     pub to_eye: DVec3,
+    /// The mesh the fragment's triangle belongs to.
+    pub mesh: &'a Mesh,
+}
+
+impl ShadePoint<'_> {
     /// `∂<f,h,c>/∂P` along the surface (the tangential part; zero along the normal), from the
-    /// fragment's triangle. Bump mapping pulls texture gradients back to world space with it.
-    pub jacobian: DMat3,
+    /// fragment's triangle. Bump mapping pulls texture gradients back to world space with it;
+    /// computed on request, as only bumps need it.
+    #[must_use]
+    pub fn jacobian(&self) -> DMat3 {
+        mesh_triangle(self.mesh, self.fragment.triangle)
+    }
 }
 
 /// Turns a fragment into a colour (linear RGB): textures, bumps and lighting.
@@ -92,7 +101,7 @@ pub fn shade_gbuffer(
                 for f in frags {
                     let p = f.position.as_dvec3();
                     let to_eye = if view.ortho { -view.forward } else { (view.eye - p).normalize_or_zero() };
-                    let sp = ShadePoint { fragment: f, to_eye, jacobian: mesh_triangle(mesh, f.triangle) };
+                    let sp = ShadePoint { fragment: f, to_eye, mesh };
                     c += shader.shade(&sp) * f.coverage;
                     covered += f.coverage;
                 }

@@ -2,9 +2,9 @@
 
 use std::time::{Duration, Instant};
 
-use glam::{DVec3, Vec3};
+use glam::{DMat3, DVec3, Vec3};
 
-use super::surface::{SurfacePoint, TextureAt};
+use super::surface::{Bump, SurfacePoint, TextureAt};
 use super::{rasterize, shade_gbuffer, GBuffer, Image, RasterOptions, ShadePoint, SUPPORTED_SAMPLES};
 use crate::mesh::{polygonize, Mesh, PolygonizeError, PolygonizeOptions, PolygonizeStats};
 use crate::model::Field;
@@ -153,13 +153,14 @@ pub fn render_raster(
 
     progress(Stage::Shade);
     let t2 = Instant::now();
+    let bumps = surface.bump != Bump::None;
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
         let p = SurfacePoint {
             position: f.position.as_dvec3(),
             normal: f.normal.as_dvec3(),
             fhc: f.fhc.as_dvec3(),
-            jacobian: sp.jacobian,
+            jacobian: if bumps { sp.jacobian() } else { DMat3::ZERO },
             to_eye: sp.to_eye,
             vertex_color: f.color.filter(|_| surface.texture_at == TextureAt::Vertex),
         };
