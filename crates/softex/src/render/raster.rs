@@ -655,18 +655,22 @@ fn raster_tile(
                 continue;
             }
             groups.clear();
-            for (k, &o) in samples.iter().enumerate() {
-                if o == u32::MAX {
-                    continue;
-                }
-                let (sx, sy) = (px as f64 + offs_px[k % n as usize], py as f64 + offs_px[k / n as usize]);
-                match groups.iter_mut().rev().find(|g| g.0 == o) {
-                    Some(g) => {
-                        g.1 += 1;
-                        g.2 += sx;
-                        g.3 += sy;
+            // Sample `i + n·j` lies at offset `(offs_px[i], offs_px[j])`.
+            for (row, oy) in samples.chunks_exact(n as usize).zip(&offs_px) {
+                let sy = py as f64 + oy;
+                for (&o, ox) in row.iter().zip(&offs_px) {
+                    if o == u32::MAX {
+                        continue;
                     }
-                    None => groups.push((o, 1, sx, sy)),
+                    let sx = px as f64 + ox;
+                    match groups.iter_mut().rev().find(|g| g.0 == o) {
+                        Some(g) => {
+                            g.1 += 1;
+                            g.2 += sx;
+                            g.3 += sy;
+                        }
+                        None => groups.push((o, 1, sx, sy)),
+                    }
                 }
             }
             for &(o, count, sum_x, sum_y) in &groups {
