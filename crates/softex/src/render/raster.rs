@@ -548,6 +548,8 @@ fn top_left_bias(ax: i64, ay: i64, bx: i64, by: i64) -> i64 {
 struct TileBuffers {
     depth: Vec<f32>,
     owner: Vec<u32>,
+    /// The tile's triangles as `(nearest vertex depth key, index)`, front to back.
+    order: Vec<(f64, u32)>,
     /// The tile's fragments as they are resolved (copied out, exactly sized, at the end).
     out: Vec<Fragment>,
 }
@@ -572,14 +574,38 @@ fn raster_tile(
     let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
     let tw = x1 - x0;
     let npix = tw * (y1 - y0);
-    let TileBuffers { depth, owner, out } = buffers;
+    let TileBuffers { depth, owner, order, out } = buffers;
     depth.clear();
     depth.resize(npix * s, f32::NEG_INFINITY);
     owner.clear();
     owner.resize(npix * s, u32::MAX);
     // Sub-sample offsets inside a pixel, in 1/256 pixel: a regular n×n grid.
     let offs: Vec<i64> = (0..n).map(|i| (2 * i + 1) * ONE / (2 * n)).collect();
-    for &ti in list {
+    // Front to back by each triangle's nearest vertex: once every sub-sample of the tile is
+    // covered, the triangles wholly behind the farthest covered depth would lose every depth
+    // test, and so would all after them. Depth ties go to the lower triangle index, so the
+    // winners do not depend on this order.
+    order.clear();
+    order.extend(list.iter().map(|&ti| {
+        let m = tris[ti as usize].v.map(|i| verts.screen[i as usize].near);
+        (m[0].max(m[1]).max(m[2]), ti)
+    }));
+    order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let total = npix * s;
+    let mut covered = 0usize;
+    // The least depth key over the tile, once it is covered (refreshed every `REFRESH`).
+    const REFRESH: usize = 64;
+    let mut far: Option<f64> = None;
+    for (done, &(nearest, ti)) in order.iter().enumerate() {
+        if covered == total {
+            if far.is_none() || done % REFRESH == 0 {
+                far = Some(f64::from(depth.iter().fold(f32::INFINITY, |m, &d| m.min(d))));
+            }
+            // The margin covers the rounding of a sample's key (f64, then f32) above `nearest`.
+            if far.is_some_and(|f| nearest + 1e-6 * nearest.abs() < f) {
+                break;
+            }
+        }
         let t = &tris[ti as usize];
         let ([ax, bx, cx], [ay, by, cy]) = t.snapped(&verts.screen);
         let near = t.v.map(|i| verts.screen[i as usize].near);
@@ -617,7 +643,8 @@ fn raster_tile(
                             let d = (near[2] + (w[0] + bias[0]) as f64 * d0 + (w[1] + bias[1]) as f64 * d1)
                                 as f32;
                             let k = base + i;
-                            if d > depth[k] {
+                            if d > depth[k] || (d == depth[k] && ti < owner[k]) {
+                                covered += usize::from(owner[k] == u32::MAX);
                                 depth[k] = d;
                                 owner[k] = ti;
                             }
