@@ -10,7 +10,10 @@
 //!    (`samples = n²`, default 16 = 4×4). Screen positions are snapped to 1/256 pixel and edge
 //!    functions are evaluated in exact integer arithmetic with the top-left fill rule, so triangles
 //!    sharing an edge cover every sample on it exactly once: no cracks, no double coverage.
-//!    Depth (1/z for perspective, which is affine in screen space) is resolved per sub-sample.
+//!    Depth (1/z for perspective, which is affine in screen space) is resolved per sub-sample,
+//!    ties to the lower triangle index. A tile takes its triangles front to back, and once all
+//!    its sub-samples are covered it stops at the first triangle wholly behind them (that one
+//!    and all after it would lose every depth test).
 //! 4. **Resolve to fragments.** For each pixel, the sub-samples won by the same triangle form one
 //!    fragment with a coverage mask (Carpenter's A-buffer, Abram's bit masks). Its attributes —
 //!    position, normal, `<f,h,c>`, colour — are interpolated perspective-correctly at the centroid
