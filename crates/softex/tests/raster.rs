@@ -233,3 +233,77 @@ fn near_plane_clipping_keeps_what_is_in_front() {
     assert_eq!(g.coverage(32, 2), 0.0);
     assert!(g.fragments().all(|f| f.depth > 0.0));
 }
+
+#[test]
+fn hidden_layers_stay_hidden_whatever_the_triangle_order() {
+    // Four grids seen from +z, each a height field z(x, y): a flat one far behind (z = −0.8,
+    // listed first), two tilted ones crossing along x = 0.1 (z = 0.3x and z = 0.06 − 0.3x),
+    // both overfilling the view, and a small flat one in front (z = 0.5 over [−0.3, 0.3]²).
+    // Every tile is soon covered, and tiles skip the triangles behind their farthest covered
+    // depth: each fragment must still be of the highest layer where it lies, and reversing the
+    // triangle list (indices mapped) must change no fragment.
+    type Height = fn(f32, f32) -> f32;
+    let layers: [(f32, u32, Height); 4] = [
+        (1.1, 24, |_, _| -0.8),
+        (1.1, 17, |x, _| 0.3 * x),
+        (1.1, 19, |x, _| 0.06 - 0.3 * x),
+        (0.3, 9, |_, _| 0.5),
+    ];
+    let top = |x: f32, y: f32| {
+        layers
+            .iter()
+            .filter(|l| x.abs() <= l.0 && y.abs() <= l.0)
+            .map(|l| (l.2)(x, y))
+            .fold(f32::MIN, f32::max)
+    };
+    let mut mesh = Mesh::default();
+    for &(scale, n, z) in &layers {
+        let g = grid(n);
+        let base = mesh.positions.len() as u32;
+        for p in &g.positions {
+            let (x, y) = (p[0] * scale, p[1] * scale);
+            let q = [x, y, z(x, y)];
+            mesh.positions.push(q);
+            mesh.normals.push([0.0, 0.0, 1.0]);
+            mesh.fhc.push(q);
+        }
+        mesh.triangles.extend(g.triangles.iter().map(|t| t.map(|i| i + base)));
+    }
+    let (w, h) = (80u32, 80u32);
+    let view = ortho_camera(2.0).view(w, h);
+    let opts = RasterOptions { width: w, height: h, samples: 16 };
+    let g = rasterize(&mesh, &view, &opts);
+    let mut reversed = mesh.clone();
+    reversed.triangles.reverse();
+    let nt = mesh.triangles.len() as u32;
+    let r = rasterize(&reversed, &view, &opts);
+    let mut near = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let (a, b) = (g.pixel(x, y), r.pixel(x, y));
+            // The same fragments; those at equal depth are listed by triangle index.
+            let key = |f: &softex::render::Fragment, t: u32| {
+                (t, f.coverage.to_bits(), f.depth.to_bits(), f.fhc.to_array())
+            };
+            let mut fa: Vec<_> = a.iter().map(|f| key(f, f.triangle)).collect();
+            let mut fb: Vec<_> = b.iter().map(|f| key(f, nt - 1 - f.triangle)).collect();
+            fa.sort_by(|p, q| p.partial_cmp(q).unwrap());
+            fb.sort_by(|p, q| p.partial_cmp(q).unwrap());
+            assert_eq!(fa, fb, "pixel ({x}, {y})");
+            let covered: f32 = a.iter().map(|f| f.coverage).sum();
+            assert!((covered - 1.0).abs() < 1e-6, "pixel ({x}, {y}) covered {covered}");
+            for f in a {
+                // A fragment is the mean of its samples: where the top layer changes inside
+                // the pixel, it may lie up to a slope difference times a pixel below the top.
+                let want = top(f.fhc.x, f.fhc.y);
+                assert!(
+                    f.fhc.z > want - 0.02,
+                    "pixel ({x}, {y}): a hidden layer shows ({} < {want})",
+                    f.fhc.z
+                );
+            }
+            near += usize::from(a.iter().all(|f| f.fhc.z == 0.5));
+        }
+    }
+    assert!(near > 300, "{near} pixels of the near layer: a poor test");
+}
