@@ -1036,7 +1036,7 @@ impl Context<'_> {
         let pixel = if uniform {
             Pixel { color: sum / 5.0, alpha: centre.alpha, aov: centre.aov, near_miss: false }
         } else {
-            self.supersampled_with(x, y, &probes, &bundle, scratch, stats)
+            self.supersampled_with(x, y, &probes, &bundle, Some(threshold), scratch, stats)
         };
         scratch.bundle = bundle;
         pixel
@@ -1048,7 +1048,7 @@ impl Context<'_> {
     fn supersampled(&self, x: u32, y: u32, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
         let mut bundle = std::mem::take(&mut scratch.bundle);
         self.pixel_bundle(x, y, &mut bundle);
-        let pixel = self.supersampled_with(x, y, &[], &bundle, scratch, stats);
+        let pixel = self.supersampled_with(x, y, &[], &bundle, None, scratch, stats);
         scratch.bundle = bundle;
         pixel
     }
@@ -1056,52 +1056,110 @@ impl Context<'_> {
     /// As [`Context::supersampled`], with the four corner samples already traced (`known`,
     /// in the order (0, 0), (n − 1, 0), (0, n − 1), (n − 1, n − 1); empty: none) and the
     /// pixel's recorded walk ([`Context::pixel_bundle`]).
+    ///
+    /// With `refine = Some(threshold)` (and `n ≥ 3`), adaptively, as POV-Ray's method 2 does
+    /// on its corner grid: the samples of the strata on rows and columns 0, n/2 and n − 1 are
+    /// traced first; each of the four quadrants they bound whose four corner samples all hit
+    /// or all miss and differ from the first by at most half of `threshold` (sRGB + alpha) is
+    /// uniform, and its other strata take the mean of those corners; the rest are traced.
+    #[allow(clippy::too_many_arguments)]
     fn supersampled_with(
         &self,
         x: u32,
         y: u32,
         known: &[TracedSample],
         bundle: &[Walk],
+        refine: Option<f32>,
         scratch: &mut RayScratch,
         stats: &mut TraceStats,
     ) -> Pixel {
-        let n = self.n;
+        let n = self.n as usize;
+        let (px, py) = pixel_permutations(x, y, self.n);
+        // Per stratum `i + n·j`: its traced sample, or the colour it takes from a uniform quadrant.
+        let mut traced: [Option<TracedSample>; 64] = [None; 64];
+        let mut filled: [Option<Option<Vec3>>; 64] = [None; 64];
+        for (k, &(i, j)) in [(0, 0), (n - 1, 0), (0, n - 1), (n - 1, n - 1)].iter().enumerate() {
+            if let Some(&t) = known.get(k) {
+                traced[i + n * j] = Some(t);
+            }
+        }
+        let trace = |i: usize, j: usize, scratch: &mut RayScratch, stats: &mut TraceStats| -> TracedSample {
+            let (fx, fy) = sample_offset(x, y, self.n, i as u32, j as u32, &px, &py);
+            let r = self.sample_in(f64::from(x) + fx, f64::from(y) + fy, false, Some(bundle), scratch, stats).ok();
+            (fx, fy, r)
+        };
+        if let (Some(threshold), true) = (refine, n >= 3) {
+            let m = n / 2;
+            let lines = [0, m, n - 1];
+            for &j in &lines {
+                for &i in &lines {
+                    if traced[i + n * j].is_none() {
+                        traced[i + n * j] = Some(trace(i, j, scratch, stats));
+                    }
+                }
+            }
+            let mut must = [false; 64];
+            for (i0, i1) in [(0, m), (m, n - 1)] {
+                for (j0, j1) in [(0, m), (m, n - 1)] {
+                    let corners = [(i0, j0), (i1, j0), (i0, j1), (i1, j1)]
+                        .map(|(i, j)| traced[i + n * j].expect("lines traced").2.map(|h| h.0));
+                    let pixel = |c: Option<Vec3>| Pixel {
+                        color: c.unwrap_or(self.scene.background),
+                        alpha: if c.is_some() { 1.0 } else { 0.0 },
+                        aov: None,
+                        near_miss: false,
+                    };
+                    let first = encoded(&pixel(corners[0]));
+                    let uniform = corners.iter().all(|&c| {
+                        let e = encoded(&pixel(c));
+                        c.is_some() == corners[0].is_some()
+                            && (0..4).map(|k| (first[k] - e[k]).abs()).sum::<f32>() <= 0.5 * threshold
+                    });
+                    let mean = corners[0].map(|_| corners.iter().map(|c| c.unwrap_or(Vec3::ZERO)).sum::<Vec3>() / 4.0);
+                    for j in j0..=j1 {
+                        for i in i0..=i1 {
+                            if uniform {
+                                filled[i + n * j].get_or_insert(mean);
+                            } else {
+                                must[i + n * j] = true;
+                            }
+                        }
+                    }
+                }
+            }
+            for k in 0..n * n {
+                if traced[k].is_none() && must[k] {
+                    traced[k] = Some(trace(k % n, k / n, scratch, stats));
+                }
+            }
+        } else {
+            for j in 0..n {
+                for i in 0..n {
+                    if traced[i + n * j].is_none() {
+                        traced[i + n * j] = Some(trace(i, j, scratch, stats));
+                    }
+                }
+            }
+        }
         let mut sum = Vec3::ZERO;
         let mut hits = 0u32;
         let mut best: Option<(f64, HitAttributes)> = None;
-        let (px, py) = pixel_permutations(x, y, n);
-        for j in 0..n {
-            for i in 0..n {
-                let corner =
-                    [(0, 0), (n - 1, 0), (0, n - 1), (n - 1, n - 1)].iter().position(|&c| c == (i, j));
-                let (fx, fy, r) = match corner.and_then(|k| known.get(k)) {
-                    Some(&(fx, fy, r)) => (fx, fy, r),
-                    None => {
-                        let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
-                        (
-                            fx,
-                            fy,
-                            self.sample_in(
-                                f64::from(x) + fx,
-                                f64::from(y) + fy,
-                                false,
-                                Some(bundle),
-                                scratch,
-                                stats,
-                            )
-                            .ok(),
-                        )
+        for k in 0..n * n {
+            match (traced[k], filled[k]) {
+                (Some((fx, fy, Some((c, attrs)))), _) => {
+                    sum += c;
+                    hits += 1;
+                    let r2 = (fx - 0.5).powi(2) + (fy - 0.5).powi(2);
+                    if best.is_none_or(|(b, _)| r2 < b) {
+                        best = Some((r2, attrs));
                     }
-                };
-                let Some((c, attrs)) = r else {
-                    continue;
-                };
-                sum += c;
-                hits += 1;
-                let r2 = (fx - 0.5).powi(2) + (fy - 0.5).powi(2);
-                if best.is_none_or(|(b, _)| r2 < b) {
-                    best = Some((r2, attrs));
                 }
+                (Some((_, _, None)), _) | (None, Some(None)) => {}
+                (None, Some(Some(c))) => {
+                    sum += c;
+                    hits += 1;
+                }
+                (None, None) => unreachable!("every stratum is traced or filled"),
             }
         }
         let total = (n * n) as f32;
