@@ -997,15 +997,18 @@ impl Context<'_> {
     /// first the four corner samples of its `n × n` pattern (one near each corner of the
     /// pixel). If they and the centre all hit or all miss and differ from the centre by at
     /// most half of `threshold` (the same sRGB + alpha measure), the contrast lies in a
-    /// neighbour and the pixel is the mean of those five; otherwise it gets all `n²` samples
-    /// (the four reused). Near misses come here too: centre and probes all missing means the
-    /// surface stays outside the pixel or clips it by less than a probe spacing.
+    /// neighbour and the pixel is the mean of those five; otherwise it is supersampled
+    /// adaptively (see [`Context::supersampled_with`]; the four reused). Near misses come here
+    /// too: centre and probes all missing means the surface stays outside the pixel or clips it
+    /// by less than a probe spacing. `bundle` is a recorded walk covering the pixel.
+    #[allow(clippy::too_many_arguments)]
     fn refined(
         &self,
         x: u32,
         y: u32,
         centre: &Pixel,
         threshold: f32,
+        bundle: &[Walk],
         scratch: &mut RayScratch,
         stats: &mut TraceStats,
     ) -> Pixel {
@@ -1013,15 +1016,13 @@ impl Context<'_> {
         let (px, py) = pixel_permutations(x, y, n);
         let corners = [(0, 0), (n - 1, 0), (0, n - 1), (n - 1, n - 1)];
         let me = encoded(centre);
-        let mut bundle = std::mem::take(&mut scratch.bundle);
-        self.pixel_bundle(x, y, &mut bundle);
         let mut probes: [TracedSample; 4] = [(0.0, 0.0, None); 4];
         let mut uniform = true;
         let mut sum = centre.color;
         for (k, &(i, j)) in corners.iter().enumerate() {
             let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
             let r = self
-                .sample_in(f64::from(x) + fx, f64::from(y) + fy, false, Some(&bundle), scratch, stats)
+                .sample_in(f64::from(x) + fx, f64::from(y) + fy, false, Some(bundle), scratch, stats)
                 .ok();
             let p = match &r {
                 Some((c, _)) => Pixel { color: *c, alpha: 1.0, aov: None, near_miss: false },
@@ -1036,9 +1037,8 @@ impl Context<'_> {
         let pixel = if uniform {
             Pixel { color: sum / 5.0, alpha: centre.alpha, aov: centre.aov, near_miss: false }
         } else {
-            self.supersampled_with(x, y, &probes, &bundle, Some(threshold), scratch, stats)
+            self.supersampled_with(x, y, &probes, bundle, Some(threshold), scratch, stats)
         };
-        scratch.bundle = bundle;
         pixel
     }
 
@@ -1085,7 +1085,9 @@ impl Context<'_> {
         }
         let trace = |i: usize, j: usize, scratch: &mut RayScratch, stats: &mut TraceStats| -> TracedSample {
             let (fx, fy) = sample_offset(x, y, self.n, i as u32, j as u32, &px, &py);
-            let r = self.sample_in(f64::from(x) + fx, f64::from(y) + fy, false, Some(bundle), scratch, stats).ok();
+            let r = self
+                .sample_in(f64::from(x) + fx, f64::from(y) + fy, false, Some(bundle), scratch, stats)
+                .ok();
             (fx, fy, r)
         };
         if let (Some(threshold), true) = (refine, n >= 3) {
@@ -1115,7 +1117,8 @@ impl Context<'_> {
                         c.is_some() == corners[0].is_some()
                             && (0..4).map(|k| (first[k] - e[k]).abs()).sum::<f32>() <= 0.5 * threshold
                     });
-                    let mean = corners[0].map(|_| corners.iter().map(|c| c.unwrap_or(Vec3::ZERO)).sum::<Vec3>() / 4.0);
+                    let mean = corners[0]
+                        .map(|_| corners.iter().map(|c| c.unwrap_or(Vec3::ZERO)).sum::<Vec3>() / 4.0);
                     for j in j0..=j1 {
                         for i in i0..=i1 {
                             if uniform {
@@ -1295,17 +1298,43 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
                 let (steps, limit) = (scratch.steps(), scratch.step_limit_hits());
                 let mut st = TraceStats::default();
                 let mut px = Vec::new();
-                for y in y0..y0 + th {
-                    for x in x0..x0 + tw {
-                        if contrast(x, y) {
-                            let i = x as usize + w * y as usize;
-                            let centre = &pixels[i];
-                            let p = ctx.refined(x, y, centre, opts.aa_threshold, scratch, &mut st);
-                            st.supersampled_pixels += 1;
-                            px.push((i, p));
+                // The flagged pixels of each block share one walk (over the whole block).
+                let mut bundle = std::mem::take(&mut scratch.bundle);
+                for by in (y0..y0 + th).step_by(CENTRE_BLOCK as usize) {
+                    for bx in (x0..x0 + tw).step_by(CENTRE_BLOCK as usize) {
+                        let (bw, bh) = (CENTRE_BLOCK.min(x0 + tw - bx), CENTRE_BLOCK.min(y0 + th - by));
+                        let mut walked = false;
+                        for y in by..by + bh {
+                            for x in bx..bx + bw {
+                                if !contrast(x, y) {
+                                    continue;
+                                }
+                                if !walked {
+                                    let (fx, fy) = (f64::from(bx), f64::from(by));
+                                    ctx.rect_bundle(
+                                        (fx, fy),
+                                        (fx + f64::from(bw), fy + f64::from(bh)),
+                                        &mut bundle,
+                                    );
+                                    walked = true;
+                                }
+                                let i = x as usize + w * y as usize;
+                                let p = ctx.refined(
+                                    x,
+                                    y,
+                                    &pixels[i],
+                                    opts.aa_threshold,
+                                    &bundle,
+                                    scratch,
+                                    &mut st,
+                                );
+                                st.supersampled_pixels += 1;
+                                px.push((i, p));
+                            }
                         }
                     }
                 }
+                scratch.bundle = bundle;
                 st.steps = scratch.steps() - steps;
                 st.step_limit_hits = scratch.step_limit_hits() - limit;
                 (px, st)
