@@ -1034,12 +1034,11 @@ impl Context<'_> {
             sum += p.color;
             probes[k] = (fx, fy, r);
         }
-        let pixel = if uniform {
+        if uniform {
             Pixel { color: sum / 5.0, alpha: centre.alpha, aov: centre.aov, near_miss: false }
         } else {
             self.supersampled_with(x, y, &probes, bundle, Some(threshold), scratch, stats)
-        };
-        pixel
+        }
     }
 
     /// Pixel `(x, y)` from its `n × n` samples (see [`sample_offset`]): the mean colour
