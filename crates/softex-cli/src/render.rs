@@ -77,11 +77,12 @@ pub struct ImageArgs {
     /// shadows`, else off).
     #[arg(long)]
     pub shadows: bool,
-    /// Ray tracer's adaptive antialiasing: a pixel gets its N samples where its centre sample
-    /// and a 4-neighbour's differ by more than T (sum of |difference| over sRGB R, G, B and
-    /// alpha), or its centre ray passes within a pixel of the surface (four corner samples
-    /// first, the rest where those disagree); 0 supersamples every pixel. Default 0.1
-    /// (POV-Ray's +A default is 0.3).
+    /// Ray tracer's adaptive antialiasing: a pixel is supersampled where its centre sample and
+    /// a 4-neighbour's differ by more than T (sum of |difference| over sRGB R, G, B and
+    /// alpha), or its centre ray passes within a pixel of the surface: four corner samples
+    /// first; where those disagree, the samples on the middle row and column, then the rest of
+    /// each quarter of the pixel whose corners still disagree. 0 gives every pixel all N
+    /// samples. Default 0.1 (POV-Ray's +A default is 0.3).
     #[arg(long, value_name = "T", value_parser = parse_threshold, allow_hyphen_values = true)]
     pub aa_threshold: Option<f32>,
 }

@@ -654,10 +654,12 @@ pub struct TraceOptions {
     pub samples: u32,
     /// Hard shadows: a shadow ray from every shaded point to every light.
     pub shadows: bool,
-    /// Adaptive antialiasing (with `samples > 1`): a pixel gets its `n × n` samples where the
-    /// centre samples of it and its 8 neighbours differ by more than this (the largest sum of
-    /// `|Δ|` over sRGB-encoded R, G, B and alpha, 0 to 4); elsewhere its centre sample is
-    /// the pixel. `0` supersamples every pixel.
+    /// Adaptive antialiasing (with `samples > 1`): a pixel is supersampled where its centre
+    /// sample and a 4-neighbour's differ by more than this (the sum of `|Δ|` over sRGB-encoded
+    /// R, G, B and alpha, 0 to 4) or its centre ray passes near the surface, adaptively within
+    /// the pixel (four corners, then the middle row and column, then the quarters whose
+    /// corners disagree); elsewhere its centre sample is the pixel. `0` gives every pixel all
+    /// `n × n` samples.
     pub aa_threshold: f32,
 }
 
