@@ -1039,7 +1039,7 @@ impl Context<'_> {
         if uniform {
             Pixel { color: sum / 5.0, alpha: centre.alpha, aov: centre.aov, near_miss: false }
         } else {
-            self.supersampled_with(x, y, &probes, bundle, Some(threshold), scratch, stats)
+            self.supersampled_with(x, y, &probes, Some(centre), bundle, Some(threshold), scratch, stats)
         }
     }
 
@@ -1049,14 +1049,15 @@ impl Context<'_> {
     fn supersampled(&self, x: u32, y: u32, scratch: &mut RayScratch, stats: &mut TraceStats) -> Pixel {
         let mut bundle = std::mem::take(&mut scratch.bundle);
         self.pixel_bundle(x, y, &mut bundle);
-        let pixel = self.supersampled_with(x, y, &[], &bundle, None, scratch, stats);
+        let pixel = self.supersampled_with(x, y, &[], None, &bundle, None, scratch, stats);
         scratch.bundle = bundle;
         pixel
     }
 
     /// As [`Context::supersampled`], with the four corner samples already traced (`known`,
-    /// in the order (0, 0), (n − 1, 0), (0, n − 1), (n − 1, n − 1); empty: none) and the
-    /// pixel's recorded walk ([`Context::pixel_bundle`]).
+    /// in the order (0, 0), (n − 1, 0), (0, n − 1), (n − 1, n − 1); empty: none), the centre
+    /// sample if traced (for odd `n`, the sample of the middle stratum) and a recorded walk
+    /// covering the pixel ([`Context::pixel_bundle`]).
     ///
     /// With `refine = Some(threshold)` (and `n ≥ 3`), adaptively, as POV-Ray's method 2 does
     /// on its corner grid: the samples of the strata on rows and columns 0, n/2 and n − 1 are
@@ -1069,6 +1070,7 @@ impl Context<'_> {
         x: u32,
         y: u32,
         known: &[TracedSample],
+        centre: Option<&Pixel>,
         bundle: &[Walk],
         refine: Option<f32>,
         scratch: &mut RayScratch,
@@ -1083,6 +1085,11 @@ impl Context<'_> {
             if let Some(&t) = known.get(k) {
                 traced[i + n * j] = Some(t);
             }
+        }
+        // For odd n the pixel's centre lies in the middle stratum: its centre sample serves.
+        if let (Some(c), 1) = (centre, n % 2) {
+            let m = n / 2;
+            traced[m + n * m] = Some((0.5, 0.5, c.aov.filter(|_| c.alpha == 1.0).map(|a| (c.color, a))));
         }
         let trace = |i: usize, j: usize, scratch: &mut RayScratch, stats: &mut TraceStats| -> TracedSample {
             let (fx, fy) = sample_offset(x, y, self.n, i as u32, j as u32, &px, &py);
