@@ -17,7 +17,9 @@ Two comparisons, both without shadows (POV-Ray `no_shadow`, softex's default):
   N --aa-threshold 0.3` (a pixel gets N jittered rays on an n x n grid where its centre ray and
   a 4-neighbour's differ by > 0.3, summed over sRGB R, G, B and alpha, the same measure
   as POV-Ray's, or where its centre ray passes within a pixel of the surface; four corner rays
-  first, the rest only if those disagree with the centre). Matching edge
+  first; if those disagree with the centre, the rays on the pattern's middle row and column
+  (the centre ray serving for the middle cell when n is odd), then the rest of each quarter
+  whose corner rays still disagree, as POV-Ray refines sub-squares). Matching edge
   quality: the edge error (mean |alpha - alpha_ref| over the pixels partly covered in any image)
   against a reference, softex with 64 rays in every pixel (`--samples 64 --aa-threshold 0`), is
   measured for POV-Ray and for softex at N = 9 and 16; the ratio is taken at the smallest N
@@ -264,9 +266,11 @@ def write_benchmarks(table, facts, results, total_s, busy_frac):
   rays are jittered (one per cell of the n×n grid and of each axis' n²-cell grid), POV-Ray's
   corner grid is regular: at equal ray counts jitter trades aliasing for noise, which this mean
   error counts against it. A flagged pixel first traces its pattern's four corner rays and
-  stops there when they agree with its centre; otherwise it traces all N (the rays of a pixel
-  share one walk of the key hierarchy), where POV-Ray refines sub-squares recursively (ray
-  counts below).
+  stops there when they agree with its centre; otherwise it traces the rays on the pattern's
+  middle row and column (for odd n the centre ray serves for the middle cell), then the
+  remaining rays of each quarter whose four corner rays disagree (a quarter whose corners agree
+  takes their mean), much as POV-Ray refines sub-squares recursively (ray counts below); the
+  rays of the flagged pixels of a 4×4 block share one walk of the key hierarchy.
 - Wall time around each command (start-up, parse, trace, PNG), median of {REPS} runs after a
   warm-up, alternating; in brackets the renderers' own times (POV-Ray: parse + bounding + trace
   from its statistics, which excludes its ~0.7 s fixed start-up; softex: `trace` from its summary
