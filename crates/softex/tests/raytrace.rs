@@ -426,15 +426,16 @@ fn rasterizer_and_ray_tracer_agree_on_the_gallery_and_better_with_finer_meshes()
 
 #[test]
 fn adaptive_antialiasing_agrees_with_full_supersampling() {
+    // 16 (n = 4) and 25 (n = 5: the centre sample serves as the middle stratum's) samples.
     let (w, h) = (200, 150);
-    for (name, s) in gallery() {
-        let full = trace_with(&s, w, h, 16, false, 0.0);
-        let adaptive = trace(&s, w, h, 16, false);
+    for ((name, s), samples) in gallery().into_iter().flat_map(|g| [(g.clone(), 16), (g, 25)]) {
+        let full = trace_with(&s, w, h, samples, false, 0.0);
+        let adaptive = trace(&s, w, h, samples, false);
         let score = ssim(&full.image, &adaptive.image);
         let area = |r: &RayTraced| r.image.alpha.iter().map(|&a| f64::from(a)).sum::<f64>();
         let (fa, aa) = (area(&full), area(&adaptive));
         eprintln!(
-            "{name}: SSIM adaptive vs full {score:.4}; coverage {aa:.1} vs {fa:.1} px; rays {} vs {}",
+            "{name}, {samples} samples: SSIM adaptive vs full {score:.4}; coverage {aa:.1} vs {fa:.1} px; rays {} vs {}",
             adaptive.stats.primary_rays, full.stats.primary_rays
         );
         assert!(score > 0.99, "{name}: SSIM {score}");
