@@ -6,8 +6,8 @@ use proptest::prelude::*;
 use softex::mesh::{
     polygonize, try_polygonize, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions, PolygonizeStats,
 };
-use softex::model::{Aabb, Field, GridSpec, Kernel, Key, KeyShape, Model, SegmentField};
-use softex::texspace::FhcMap;
+use softex::model::{Aabb, Field, GridSpec, Kernel, Key, KeyShape, Model, Sample, SegmentField};
+use softex::texspace::{FhcMap, TextureSpaceMode};
 
 fn opts(cell: f64) -> PolygonizeOptions<'static> {
     PolygonizeOptions { cell: Some(cell), ..Default::default() }
@@ -657,4 +657,47 @@ fn cpu_seconds() -> f64 {
     let f: Vec<&str> = after.split_whitespace().collect();
     let ticks = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
     (ticks(11) + ticks(12)) / 100.0
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    /// The batched queries give bit for bit the one-point ones (and, over every key, `sample`),
+    /// for any number of points (full and partial batches), any key subset, every kernel, key
+    /// shape, rotation, texture map and texture-space mode.
+    #[test]
+    fn batched_queries_are_bitwise_the_one_point_ones(
+        m in scene(1..7, true),
+        pts in prop::collection::vec((-1.2f64..1.2, -1.2f64..1.2, -1.2f64..1.2, 0u8..3), 1..21),
+        subset in prop::collection::vec(any::<bool>(), 7),
+        mode in prop::sample::select(vec![TextureSpaceMode::Keys, TextureSpaceMode::World, TextureSpaceMode::Centroid]),
+    ) {
+        let mut m = m;
+        m.texture_space = mode;
+        let f = m.field();
+        let all: Vec<u32> = (0..f.key_count() as u32).collect();
+        let some: Vec<u32> = all.iter().copied().filter(|&i| subset[i as usize]).collect();
+        let points: Vec<DVec3> = pts.iter().map(|p| DVec3::new(p.0, p.1, p.2)).collect();
+        let axes: Vec<u8> = pts.iter().map(|p| p.3).collect();
+        let bits = |s: &Sample| {
+            let mut b = vec![s.value.to_bits()];
+            b.extend(s.gradient.to_array().map(f64::to_bits));
+            b.extend(s.fhc.map_or([u64::MAX; 3], |v| v.to_array().map(f64::to_bits)));
+            b
+        };
+        for keys in [&all, &some] {
+            let mut samples = vec![Sample { value: f64::NAN, gradient: DVec3::NAN, fhc: None }; points.len()];
+            f.sample_many_with(keys, &points, &mut samples);
+            let mut slopes = vec![(f64::NAN, f64::NAN); points.len()];
+            f.value_slope_many_with(keys, &points, &axes, &mut slopes);
+            for (i, &p) in points.iter().enumerate() {
+                prop_assert_eq!(bits(&samples[i]), bits(&f.sample_with(keys, p)), "point {} of {}", i, points.len());
+                let (v, s) = f.value_slope_with(keys, p, usize::from(axes[i]));
+                prop_assert_eq!((slopes[i].0.to_bits(), slopes[i].1.to_bits()), (v.to_bits(), s.to_bits()));
+                if keys.len() == all.len() {
+                    prop_assert_eq!(bits(&samples[i]), bits(&f.sample(p)));
+                }
+            }
+        }
+    }
 }

@@ -118,7 +118,10 @@ impl Animation {
         let at = |path: &str, message: String| Scene::error_at(src, origin, format, path, &message);
         // A first, lenient read for the parameter names, which `fhc` expressions need while
         // the strict read runs. If it fails, the strict read reports why.
-        let pre = to_document(src, format);
+        // Only a source that spells `params` (or escapes a quoted key) can declare any, so the
+        // others skip that read, a whole second parse (a tenth of a 2000-key render's time),
+        // until animation tracks need the document.
+        let pre = (src.contains("params") || src.contains('\\')).then(|| to_document(src, format)).flatten();
         let params = pre.as_ref().map(read_params).unwrap_or_default();
         for (name, _) in &params {
             check_param_name(name).map_err(|m| at(&format!("params.{name}"), m))?;
@@ -144,7 +147,9 @@ impl Animation {
             });
         }
         let duration = file.duration.map_or(DEFAULT_DURATION, |d| d.0);
-        let doc = pre.expect("a scene that parsed strictly also parses leniently");
+        let doc = pre
+            .or_else(|| to_document(src, format))
+            .expect("a scene that parsed strictly also parses leniently");
         let mut tracks = Vec::with_capacity(file.tracks.len());
         for (i, spec) in file.tracks.iter().enumerate() {
             let here = format!("track[{i}]");

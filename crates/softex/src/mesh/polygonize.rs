@@ -86,6 +86,9 @@
 //!   square of their distance (about an `f32` ulp), and the vertex is accepted only if that
 //!   estimate rounds to the *same* `f32` position. Otherwise the estimate is sampled in turn (once more at most), and if
 //!   that fails too, or a step leaves the bracket the first evaluation left, the safe way runs.
+//!   Each evaluation is made for all the crossed edges of a 4³-cell key bin at once
+//!   ([`Field::value_slope_many_with`], [`Field::sample_many_with`]: bitwise the one-point
+//!   queries, several points per SIMD instruction).
 //! - **Safe (edges the clip box cuts, and the rare fallbacks).** The field is restricted to the
 //!   edge ([`Field::restrict_to_segment`]: the few keys whose support meets it, each as
 //!   `q(t) = q0 + t·dq`, so evaluating `F` and `dF/dt` costs no matrix product), then
@@ -562,6 +565,19 @@ struct BrickData {
 }
 
 impl BrickData {
+    /// Store vertex `v` as the brick's vertex `i`.
+    #[inline]
+    fn store(&mut self, i: u32, v: Vertex) {
+        let i = i as usize;
+        self.positions[i] = v.position;
+        self.normals[i] = v.normal;
+        self.fhc[i] = v.fhc;
+        if let Some(c) = v.color {
+            self.colors[i] = c;
+        }
+        self.vertex_evals += u64::from(v.evals);
+    }
+
     /// Index of the vertex on the owned edge along `a` from local corner `(i, j, k)`.
     #[inline]
     fn vertex(&self, i: usize, j: usize, k: usize, a: usize) -> u32 {
@@ -577,16 +593,49 @@ struct Scratch {
     vals: Vec<f64>,
     bits: Vec<u64>,
     bin_keys: Vec<u32>,
-    bin_range: Vec<(u32, u32)>,
+    jobs: Vec<EdgeJob>,
+    sorted: Vec<u32>,
+    batch: Batch,
     seg: SegmentField,
 }
 
-const UNSET: (u32, u32) = (u32::MAX, 0);
+/// One owned crossed edge waiting for its vertex.
+#[derive(Debug, Clone, Copy)]
+struct EdgeJob {
+    /// Global lattice corner the edge starts from.
+    g: [usize; 3],
+    /// Its axis.
+    a: u8,
+    /// Its key bin in the brick.
+    bin: u8,
+    /// Index of its vertex in the brick.
+    vertex: u32,
+    /// The field at `t = −1, 0, 1, 2` along the edge's line (the two ends always present).
+    line: [Option<f64>; 4],
+}
+
+/// Buffers of [`Ctx::place_batch`].
+#[derive(Default)]
+struct Batch {
+    /// The edges of the batch's jobs, in batch order.
+    edges: Vec<Edge>,
+    /// Jobs on the fast way: (place in the batch, bracket low, bracket high, next parameter,
+    /// evaluations).
+    fast: Vec<(u32, f64, f64, f64, u32)>,
+    polys: Vec<EdgePoly>,
+    points: Vec<DVec3>,
+    axes: Vec<u8>,
+    slopes: Vec<(f64, f64)>,
+    samples: Vec<Sample>,
+    rounded: Vec<glam::Vec3>,
+    /// Jobs for the safe way, with the evaluations the fast way spent on them.
+    safe: Vec<(u32, u32)>,
+}
 
 impl Ctx<'_> {
     /// Process brick `b`: sample, classify, place owned vertices.
     fn process_brick(&self, b: [usize; 3], s: &mut Scratch) -> BrickData {
-        let Scratch { keys, vals, bits, bin_keys, bin_range, seg } = s;
+        let Scratch { keys, vals, bits, bin_keys, jobs, sorted, batch, seg } = s;
         let (start, dims) = self.brick_block(b);
         let [cx, cy, cz] = dims;
         let hi = [0, 1, 2].map(|a| start[a] + dims[a] - 1);
@@ -710,13 +759,14 @@ impl Ctx<'_> {
 
         // Vertices.
         let nverts = count as usize;
+        let with_color = self.opts.color.is_some();
         let mut data = BrickData {
             coord: b,
             rows,
-            positions: Vec::with_capacity(nverts),
-            normals: Vec::with_capacity(nverts),
-            fhc: Vec::with_capacity(nverts),
-            colors: Vec::with_capacity(if self.opts.color.is_some() { nverts } else { 0 }),
+            positions: vec![[0.0; 3]; nverts],
+            normals: vec![[0.0; 3]; nverts],
+            fhc: vec![[0.0; 3]; nverts],
+            colors: if with_color { vec![[0; 3]; nverts] } else { Vec::new() },
             cells,
             triangles,
             neighbours,
@@ -724,10 +774,11 @@ impl Ctx<'_> {
             vertex_evals: 0,
             cells_visited: (nx * ny * nz) as u64,
         };
-        bin_range.clear();
-        bin_range.resize(SUB * SUB * SUB, UNSET);
-        bin_keys.clear();
+        // The owned crossed edges, numbered in row order, grouped by key bin (counting sort).
         let strides = [1, cx, cx * cy];
+        jobs.clear();
+        let mut per_bin = [0u32; SUB * SUB * SUB + 1];
+        let mut vertex = 0u32;
         for k in 0..own[2] {
             for j in 0..own[1] {
                 let e = data.rows[j + B * k];
@@ -746,54 +797,65 @@ impl Ctx<'_> {
                             Some(vals[l + st]),
                             (la + 2 < dims[a]).then(|| vals[l + 2 * st]),
                         ];
-                        let g = [0, 1, 2].map(|x| start[x] + local[x]);
-                        let (r0, r1) = self.bin_keys_for(start, local, bin_keys, bin_range, keys);
-                        let bk = &bin_keys[r0 as usize..r1 as usize];
-                        let v = self.place_vertex(g, a, line, bk, seg);
-                        data.vertex_evals += u64::from(v.evals);
-                        data.positions.push(v.position);
-                        data.normals.push(v.normal);
-                        data.fhc.push(v.fhc);
-                        if let Some(c) = v.color {
-                            data.colors.push(c);
-                        }
+                        let bin = bin_of(local);
+                        per_bin[bin + 1] += 1;
+                        jobs.push(EdgeJob {
+                            g: [0, 1, 2].map(|x| start[x] + local[x]),
+                            a: a as u8,
+                            bin: bin as u8,
+                            vertex,
+                            line,
+                        });
+                        vertex += 1;
                     }
                 }
             }
         }
+        for i in 1..per_bin.len() {
+            per_bin[i] += per_bin[i - 1];
+        }
+        sorted.clear();
+        sorted.resize(jobs.len(), 0);
+        let mut fill = per_bin;
+        for (n, job) in jobs.iter().enumerate() {
+            let slot = &mut fill[job.bin as usize];
+            sorted[*slot as usize] = n as u32;
+            *slot += 1;
+        }
+        bin_keys.clear();
+        for bin in 0..SUB * SUB * SUB {
+            let (r0, r1) = (per_bin[bin] as usize, per_bin[bin + 1] as usize);
+            if r0 == r1 {
+                continue;
+            }
+            let sb = [bin % SUB, (bin / SUB) % SUB, bin / (SUB * SUB)];
+            bin_keys.clear();
+            self.bin_keys(start, sb, bin_keys, keys);
+            self.place_batch(&sorted[r0..r1], jobs, bin_keys, batch, seg, &mut data);
+        }
         data
     }
 
-    /// The keys of the 4³-cell bin holding local corner `local` of the brick starting at
-    /// `start` (those of `brick_keys` whose support comes within `margin` of the bin; computed on
-    /// first use), as a range of `bin_keys`.
-    fn bin_keys_for(
-        &self,
-        start: [usize; 3],
-        local: [usize; 3],
-        bin_keys: &mut Vec<u32>,
-        bin_range: &mut [(u32, u32)],
-        brick_keys: &[u32],
-    ) -> (u32, u32) {
-        let sb = local.map(|x| (x / LEAF).min(SUB - 1));
-        let idx = sb[0] + SUB * (sb[1] + SUB * sb[2]);
-        if bin_range[idx] != UNSET {
-            return bin_range[idx];
-        }
+    /// The keys of the 4³-cell bin `sb` of the brick starting at `start`: those of `brick_keys`
+    /// whose support comes within `margin` of the bin, appended to `out`.
+    fn bin_keys(&self, start: [usize; 3], sb: [usize; 3], out: &mut Vec<u32>, brick_keys: &[u32]) {
         let lo = [0, 1, 2].map(|a| start[a] + sb[a] * LEAF);
         let hi = [0, 1, 2].map(|a| (lo[a] + LEAF).min(self.n[a] - 1));
         let bx = self.corner_box(lo, hi).expanded(self.margin);
-        let r0 = bin_keys.len() as u32;
         for &k in brick_keys {
             let r = &self.reaches[k as usize];
             if boxes_meet(&r.support, &bx) && box_distances(&bx, r.center).0 < r.outer + self.margin {
-                bin_keys.push(k);
+                out.push(k);
             }
         }
-        let range = (r0, bin_keys.len() as u32);
-        bin_range[idx] = range;
-        range
     }
+}
+
+/// The key bin (of [`SUB`]³ per brick) holding local corner `local`.
+#[inline]
+fn bin_of(local: [usize; 3]) -> usize {
+    let sb = local.map(|x| (x / LEAF).min(SUB - 1));
+    sb[0] + SUB * (sb[1] + SUB * sb[2])
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -809,6 +871,7 @@ struct Vertex {
 
 /// A crossed lattice edge: from `p0` along axis `a`, length `len`; `forced*`: its ends lie
 /// outside the clip box; `f*`: the lattice values at its ends.
+#[derive(Debug, Clone, Copy)]
 struct Edge {
     p0: DVec3,
     a: usize,
@@ -894,71 +957,133 @@ impl EdgePoly {
 }
 
 impl Ctx<'_> {
-    /// The vertex on the crossed edge along axis `a` from global corner `g`. `line` holds the
-    /// field at `t = −1, 0, 1, 2` along the edge (the two ends always present); `keys` holds
-    /// (ascending) every key whose support comes near the edge.
-    fn place_vertex(
-        &self,
-        g: [usize; 3],
-        a: usize,
-        line: [Option<f64>; 4],
-        keys: &[u32],
-        seg: &mut SegmentField,
-    ) -> Vertex {
+    /// The crossed edge of `job`.
+    fn edge(&self, job: &EdgeJob) -> Edge {
+        let (g, a) = (job.g, job.a as usize);
         let mut g1 = g;
         g1[a] += 1;
-        let edge = Edge {
+        Edge {
             p0: self.point(g),
             a,
             len: self.point(g1)[a] - self.point(g)[a],
             forced0: self.forced(g),
             forced1: self.forced(g1),
-            f0: line[1].expect("edge start"),
-            f1: line[2].expect("edge end"),
-        };
-        if !(edge.forced0 || edge.forced1) {
-            let magic = self.magic;
-            let poly = EdgePoly::new(line.map(|v| v.map(|v| v - magic)), edge.f0 - magic, edge.f1 - magic);
-            if let Some(v) = self.place_fast(&edge, &poly, keys) {
-                return v;
-            }
+            f0: job.line[1].expect("edge start"),
+            f1: job.line[2].expect("edge end"),
         }
-        self.place_safe(&edge, line, keys, seg)
     }
 
-    /// The common case, in two point evaluations: value and slope at the lattice polynomial's
-    /// root, one Newton step (corrected by the polynomial's curvature) from there, then the final
-    /// sample at the `f32`-rounded position, which also verifies the root: a Newton step from the
-    /// sampled point must land within [`ACCEPT`] of the parameter used (else the step is taken and
-    /// sampled again, at most [`FAST_TRIES`] times). `None` when any of this fails; the caller
-    /// then runs [`Ctx::place_safe`].
-    fn place_fast(&self, e: &Edge, poly: &EdgePoly, keys: &[u32]) -> Option<Vertex> {
+    /// The vertices of `jobs[order]`, edges of one key bin whose keys (ascending, every key
+    /// whose support comes near the bin) are `keys`, into `data`.
+    ///
+    /// The common case, in two point evaluations per vertex, each made for the whole bin at once
+    /// ([`Field::value_slope_many_with`], [`Field::sample_many_with`]: bitwise the one-point
+    /// queries): value and slope at the lattice polynomial's root, one Newton step (corrected
+    /// by the polynomial's curvature) from there, then the final sample at the `f32`-rounded
+    /// position, which also verifies the root: a Newton step from the sampled point must land
+    /// on the same `f32` position (else the step is taken and sampled again, at most
+    /// [`FAST_TRIES`] times). An edge where any of this fails, or whose step leaves the bracket
+    /// the first evaluation left, goes the safe way ([`Ctx::place_safe`]), as do edges the clip
+    /// box cuts.
+    fn place_batch(
+        &self,
+        order: &[u32],
+        jobs: &[EdgeJob],
+        keys: &[u32],
+        bt: &mut Batch,
+        seg: &mut SegmentField,
+        data: &mut BrickData,
+    ) {
         let magic = self.magic;
-        let in0 = e.f0 > magic;
-        let t0 = poly.root(e.f1 - magic);
-        let (v, slope) = self.field.value_slope_with(keys, e.at(t0), e.a);
-        let (gv, sl) = (v - magic, slope * e.len);
-        // The bracket left by the first evaluation.
-        let (lo, hi) = if (gv > 0.0) == in0 { (t0, 1.0) } else { (0.0, t0) };
-        let mut next = t0 + poly.step(t0, gv, sl);
-        let mut evals = 1u32;
-        for _ in 0..FAST_TRIES {
-            if !(next > lo && next < hi) {
-                return None;
+        let delta = self.delta;
+        bt.edges.clear();
+        bt.fast.clear();
+        bt.polys.clear();
+        bt.points.clear();
+        bt.axes.clear();
+        bt.safe.clear();
+        for (n, &j) in order.iter().enumerate() {
+            let n = n as u32;
+            let job = &jobs[j as usize];
+            let e = self.edge(job);
+            bt.edges.push(e);
+            if e.forced0 || e.forced1 {
+                bt.safe.push((n, 0));
+                continue;
             }
-            let t = next.clamp(self.delta, 1.0 - self.delta);
-            let p32 = e.at(t).as_vec3();
-            let pr = p32.as_dvec3();
-            let sample = self.field.sample_with(keys, pr);
-            evals += 1;
-            let tr = (pr[e.a] - e.p0[e.a]) / e.len;
-            let root = tr + poly.step(tr, sample.value - magic, sample.gradient[e.a] * e.len);
-            if e.at(root.clamp(self.delta, 1.0 - self.delta)).as_vec3() == p32 {
-                return Some(self.vertex(e, p32, &sample, in0, false, evals));
-            }
-            next = root;
+            let poly = EdgePoly::new(job.line.map(|v| v.map(|v| v - magic)), e.f0 - magic, e.f1 - magic);
+            let t0 = poly.root(e.f1 - magic);
+            bt.points.push(e.at(t0));
+            bt.axes.push(job.a);
+            bt.polys.push(poly);
+            bt.fast.push((n, 0.0, 0.0, t0, 0));
         }
-        None
+        bt.slopes.resize(bt.points.len(), (0.0, 0.0));
+        self.field.value_slope_many_with(keys, &bt.points, &bt.axes, &mut bt.slopes);
+        let mut kept = 0;
+        for i in 0..bt.fast.len() {
+            let (j, _, _, t0, _) = bt.fast[i];
+            let e = &bt.edges[j as usize];
+            let poly = bt.polys[i];
+            let (v, slope) = bt.slopes[i];
+            let (gv, sl) = (v - magic, slope * e.len);
+            // The bracket left by the first evaluation.
+            let in0 = e.f0 > magic;
+            let (lo, hi) = if (gv > 0.0) == in0 { (t0, 1.0) } else { (0.0, t0) };
+            let next = t0 + poly.step(t0, gv, sl);
+            if next > lo && next < hi {
+                bt.fast[kept] = (j, lo, hi, next, 1);
+                bt.polys[kept] = poly;
+                kept += 1;
+            } else {
+                bt.safe.push((j, 1));
+            }
+        }
+        bt.fast.truncate(kept);
+        bt.polys.truncate(kept);
+        for attempt in 0..FAST_TRIES {
+            if bt.fast.is_empty() {
+                break;
+            }
+            bt.points.clear();
+            bt.rounded.clear();
+            for &(j, _, _, next, _) in &bt.fast {
+                let e = &bt.edges[j as usize];
+                let p32 = e.at(next.clamp(delta, 1.0 - delta)).as_vec3();
+                bt.rounded.push(p32);
+                bt.points.push(p32.as_dvec3());
+            }
+            bt.samples.resize(bt.points.len(), Sample { value: 0.0, gradient: DVec3::ZERO, fhc: None });
+            self.field.sample_many_with(keys, &bt.points, &mut bt.samples);
+            let mut kept = 0;
+            for i in 0..bt.fast.len() {
+                let (j, lo, hi, _, evals) = bt.fast[i];
+                let evals = evals + 1;
+                let e = &bt.edges[j as usize];
+                let poly = bt.polys[i];
+                let (sample, pr, p32) = (&bt.samples[i], bt.points[i], bt.rounded[i]);
+                let tr = (pr[e.a] - e.p0[e.a]) / e.len;
+                let root = tr + poly.step(tr, sample.value - magic, sample.gradient[e.a] * e.len);
+                if e.at(root.clamp(delta, 1.0 - delta)).as_vec3() == p32 {
+                    let v = self.vertex(e, p32, sample, e.f0 > magic, false, evals);
+                    data.store(jobs[order[j as usize] as usize].vertex, v);
+                } else if attempt + 1 < FAST_TRIES && root > lo && root < hi {
+                    bt.fast[kept] = (j, lo, hi, root, evals);
+                    bt.polys[kept] = poly;
+                    kept += 1;
+                } else {
+                    bt.safe.push((j, evals));
+                }
+            }
+            bt.fast.truncate(kept);
+            bt.polys.truncate(kept);
+        }
+        for &(j, spent) in &bt.safe {
+            let job = &jobs[order[j as usize] as usize];
+            let mut v = self.place_safe(&bt.edges[j as usize], job.line, keys, seg);
+            v.evals += spent;
+            data.store(job.vertex, v);
+        }
     }
 
     /// The general case (also edges the clip box cuts): the field restricted to the edge,
@@ -1555,6 +1680,7 @@ impl Ctx<'_> {
             debug_assert_eq!(n, dst.len());
         });
         stats.components = count_components(nv, &out.triangles);
+
         Ok(())
     }
 }

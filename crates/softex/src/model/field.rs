@@ -6,6 +6,8 @@ use rayon::prelude::*;
 use super::{Aabb, Kernel, KeyIndex, KeyShape, Model};
 use crate::texspace::{FhcMap, TextureSpaceMode};
 
+mod batch;
+
 /// Everything known about the field at one point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
@@ -586,6 +588,39 @@ impl Field {
         keys: &[u32],
         out: &mut [f64],
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, the only feature the function enables.
+            unsafe { self.sample_lattice_avx2(grid, start, dims, keys, out) };
+            return;
+        }
+        self.sample_lattice_impl(grid, start, dims, keys, out);
+    }
+
+    /// [`Field::sample_lattice`] compiled for AVX2: four `f64` lanes per instruction in the
+    /// row loops. Bitwise the same values (no fused multiply-add is enabled).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sample_lattice_avx2(
+        &self,
+        grid: &GridSpec,
+        start: [usize; 3],
+        dims: [usize; 3],
+        keys: &[u32],
+        out: &mut [f64],
+    ) {
+        self.sample_lattice_impl(grid, start, dims, keys, out);
+    }
+
+    #[inline(always)]
+    fn sample_lattice_impl(
+        &self,
+        grid: &GridSpec,
+        start: [usize; 3],
+        dims: [usize; 3],
+        keys: &[u32],
+        out: &mut [f64],
+    ) {
         let [dx, dy, dz] = dims;
         assert_eq!(out.len(), dx * dy * dz, "one output per block point");
         out.fill(0.0);
@@ -643,6 +678,7 @@ const SEPARABLE_MAX: usize = 64;
 /// the centre, as [`RowSetup`]), so a point's value does not depend on the block. Returns
 /// `false`, doing nothing, for keys this does not cover (rotated, segments, blocks longer
 /// than [`SEPARABLE_MAX`]).
+#[inline(always)]
 fn splat_block_separable(
     key: &CompiledKey,
     grid: &GridSpec,
@@ -801,7 +837,7 @@ impl RowSetup {
 /// Add one key's contribution to the points `span` of lattice row `(j, k)`, into a slice holding
 /// points `i0 ..` of the row. Every quantity comes from the global indices, so each point's value
 /// does not depend on `i0` or on the block.
-#[inline]
+#[inline(always)]
 fn splat_row_block(
     key: &CompiledKey,
     rs: &RowSetup,
