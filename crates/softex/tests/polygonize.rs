@@ -190,6 +190,36 @@ fn small_droplets_far_away_are_found() {
     assert!(vols[2] > 0.4, "{vols:?}");
 }
 
+/// Key-centre walks skip a key whose walk would start in a brick already processed with a
+/// crossed cell. Six small blobs just off a big sphere, each a separate object starting in a
+/// brick the sphere's surface crosses, are still all found (surface following meshes every
+/// crossed cell of a processed brick), with or without the bound search, in the same mesh; a
+/// droplet far away, whose brick is not processed, is still walked.
+#[test]
+fn separate_objects_starting_in_processed_bricks_are_found() {
+    let mut keys = vec![Key::new(DVec3::ZERO, 1.0)];
+    for a in 0..3 {
+        for sign in [-1.0, 1.0] {
+            let mut c = DVec3::ZERO;
+            c[a] = 0.6 * sign;
+            keys.push(Key::new(c, 0.1));
+        }
+    }
+    keys.push(Key::new(DVec3::new(2.0, 0.3, -0.2), 0.2));
+    let f = Model::new(keys).field();
+    let (m, s, t) = mesh(&f, 0.02);
+    assert_clean(&m, &s, &t);
+    assert_eq!(t.components, 8, "{t:?}");
+    let centres_only = PolygonizeOptions { complete_search: false, ..opts(0.02) };
+    let (mc, sc) = try_polygonize(&f, &centres_only).unwrap();
+    // Some walks were skipped (else this would not test the skip)...
+    assert!(sc.seeds < 8, "{sc:?}");
+    // ...and nothing was lost.
+    assert_eq!(MeshTopology::analyze(&mc).components, 8);
+    assert_eq!(mc.positions, m.positions);
+    assert_eq!(mc.triangles, m.triangles);
+}
+
 /// Random keys: any kernel, rotation, axes; sometimes segments, sometimes negative; some with
 /// non-affine texture maps.
 fn scene(n: std::ops::Range<usize>, negative: bool) -> impl Strategy<Value = Model> {

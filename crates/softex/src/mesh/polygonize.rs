@@ -29,7 +29,11 @@
 //! Two sources of seed bricks, then surface following from them:
 //!
 //! 1. **Key centres**: from the lattice corner nearest each positive key's centre, if it is
-//!    inside, walk along +x to the first outside corner; the cell on that edge is crossed.
+//!    inside, walk along +x to the first outside corner; the cell on that edge is crossed. The
+//!    walks run in rounds of doubling size, each followed before the next, and a key whose
+//!    corner lies in a brick already processed with a crossed cell is not walked: its inside
+//!    component (if any) crosses that brick, so it is already being followed (see `Ctx::run`).
+//!    A blob of many overlapping keys costs a few walks, not one per key.
 //! 2. **Exhaustive bound search** (when [`PolygonizeOptions::complete_search`], the default): an
 //!    octree over the lattice, pruned by conservative bounds. For a box, each key's contribution
 //!    is bounded using only its centre, strength and reach ([`Field::key_reach`]): kernels
@@ -1218,19 +1222,14 @@ impl Ctx<'_> {
         c.map(|x| x / B)
     }
 
-    /// Key-centre walks: one seed brick per positive key whose nearest corner is inside.
-    fn centre_seeds(&self, stats: &mut PolygonizeStats) -> Vec<[usize; 3]> {
-        let results: Vec<(Option<[usize; 3]>, u64)> = self
-            .reaches
+    /// Key-centre walks from the listed keys (positive ones): one seed brick per key whose
+    /// nearest corner is inside.
+    fn centre_seeds(&self, keys: &[usize], stats: &mut PolygonizeStats) -> Vec<[usize; 3]> {
+        let results: Vec<(Option<[usize; 3]>, u64)> = keys
             .par_iter()
             .map_init(
                 || (Vec::new(), Vec::new()),
-                |(keys, vals), r| {
-                    if r.strength <= 0.0 {
-                        return (None, 0);
-                    }
-                    self.walk(r.center, keys, vals)
-                },
+                |(list, vals), &k| self.walk(self.reaches[k].center, list, vals),
             )
             .collect();
         let mut seeds: Vec<[usize; 3]> = Vec::new();
@@ -1245,12 +1244,19 @@ impl Ctx<'_> {
         seeds
     }
 
-    fn walk(&self, c: DVec3, keys: &mut Vec<u32>, vals: &mut Vec<f64>) -> (Option<[usize; 3]>, u64) {
+    /// Where the walk from centre `c` starts: the nearest lattice corner inside the clip box,
+    /// and the brick whose cells hold it as their lowest corner.
+    fn walk_start(&self, c: DVec3) -> ([usize; 3], [usize; 3]) {
         let mut g = [0usize; 3];
         for a in 0..3 {
             let x = ((c[a] - self.grid.origin[a]) / self.h).round();
             g[a] = x.clamp(1.0, (self.n[a] - 2) as f64) as usize;
         }
+        (g, [0, 1, 2].map(|a| (g[a] / B).min(self.nb[a] - 1)))
+    }
+
+    fn walk(&self, c: DVec3, keys: &mut Vec<u32>, vals: &mut Vec<f64>) -> (Option<[usize; 3]>, u64) {
+        let (g, _) = self.walk_start(c);
         let mut evals = 0u64;
         let mut first = true;
         let (j, k) = (g[1], g[2]);
@@ -1450,12 +1456,31 @@ impl Ctx<'_> {
     }
 
     /// Seed, follow the surface, and return the processed bricks sorted by lattice coordinates.
+    ///
+    /// Key-centre walks run in rounds of doubling size (1, 2, 4, … keys, in key order), each
+    /// followed before the next; a key whose walk would start in a processed brick with a
+    /// crossed cell is dropped unwalked. That loses nothing: if its start corner is outside,
+    /// its walk seeds nothing; if inside, a lattice path inside that brick from it to an outside
+    /// corner crosses the boundary of its inside component there, so that component is already
+    /// being followed, and the walk's brick is in the closure anyway. The processed set, hence
+    /// the mesh, is the one every walk would give.
     fn run(&self, stats: &mut PolygonizeStats) -> Result<Vec<BrickData>, PolygonizeError> {
         let mut done: FxMap<u64, usize> = FxMap::default();
         let mut bricks: Vec<BrickData> = Vec::new();
-        let seeds = self.centre_seeds(stats);
-        stats.seeds = seeds.len();
-        self.follow(seeds, &mut done, &mut bricks, stats)?;
+        let mut rest: Vec<usize> =
+            (0..self.reaches.len()).filter(|&k| self.reaches[k].strength > 0.0).collect();
+        let mut round = 1;
+        while !rest.is_empty() {
+            let take: Vec<usize> = rest.drain(..round.min(rest.len())).collect();
+            let seeds = self.centre_seeds(&take, stats);
+            stats.seeds += seeds.len();
+            self.follow(seeds, &mut done, &mut bricks, stats)?;
+            rest.retain(|&k| {
+                let b = self.walk_start(self.reaches[k].center).1;
+                done.get(&brick_id(b)).is_none_or(|&i| bricks[i].cells.is_empty())
+            });
+            round *= 2;
+        }
         if self.opts.complete_search {
             let more = self.search_seeds(&done, stats);
             stats.search_seeds = more.len();
@@ -1685,28 +1710,48 @@ impl Ctx<'_> {
     }
 }
 
-/// Connected components of the mesh (union-find over vertices).
+/// Connected components of the triangles' vertex graph, by a concurrent union-find (in
+/// parallel over chunks of triangles): a union links the larger root under the smaller by
+/// compare-and-swap, retrying if either root moved, and finds halve paths the same way. The
+/// count does not depend on the order the unions run in.
 fn count_components(nv: usize, tris: &[[u32; 3]]) -> usize {
-    let mut parent: Vec<u32> = (0..nv as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            let g = p[p[x as usize] as usize];
-            p[x as usize] = g;
+    use std::sync::atomic::{AtomicU32, Ordering};
+    let parent: Vec<AtomicU32> = (0..nv as u32).map(AtomicU32::new).collect();
+    let find = |mut x: u32| -> u32 {
+        loop {
+            let p = parent[x as usize].load(Ordering::Acquire);
+            if p == x {
+                return x;
+            }
+            let g = parent[p as usize].load(Ordering::Acquire);
+            if g != p {
+                // Path halving; losing the race only leaves the longer path.
+                let _ = parent[x as usize].compare_exchange(p, g, Ordering::AcqRel, Ordering::Relaxed);
+            }
             x = g;
         }
-        x
-    }
-    let mut comps = nv;
-    for t in tris {
-        for s in 1..3 {
-            let (a, b) = (find(&mut parent, t[0]), find(&mut parent, t[s]));
-            if a != b {
-                parent[a.max(b) as usize] = a.min(b);
-                comps -= 1;
+    };
+    let union = |a: u32, b: u32| {
+        let (mut a, mut b) = (a, b);
+        loop {
+            a = find(a);
+            b = find(b);
+            if a == b {
+                return;
+            }
+            let (hi, lo) = (a.max(b), a.min(b));
+            if parent[hi as usize].compare_exchange(hi, lo, Ordering::AcqRel, Ordering::Relaxed).is_ok() {
+                return;
             }
         }
-    }
-    comps
+    };
+    tris.par_chunks(1 << 15).for_each(|chunk| {
+        for t in chunk {
+            union(t[0], t[1]);
+            union(t[0], t[2]);
+        }
+    });
+    parent.par_iter().enumerate().filter(|(i, p)| p.load(Ordering::Relaxed) == *i as u32).count()
 }
 
 #[cfg(test)]

@@ -105,6 +105,14 @@ fn locate<const ALIGNED: bool>(
     (u, qc, d)
 }
 
+/// Does the key reach any lane (`u < 1`)? A key that reaches none would only add zeros, and
+/// adding a zero never changes a running sum (which starts at +0 and so is never −0), so it is
+/// skipped: the results stay bitwise the one-point queries'.
+#[inline(always)]
+fn reaches(u: &[f64; LANES]) -> bool {
+    u.iter().fold(false, |any, &u| any | (u < 1.0))
+}
+
 impl SampleSums {
     /// Add key `k` to every lane, as one iteration of [`Field::sample_with`]'s loop.
     #[inline(always)]
@@ -116,6 +124,9 @@ impl SampleSums {
         kernel: impl Fn(f64) -> (f64, f64),
     ) {
         let (u, qc, d) = locate::<ALIGNED>(k, p);
+        if !reaches(&u) {
+            return;
+        }
         let m = &k.m;
         let mut contribution = [0.0; LANES];
         for l in 0..LANES {
@@ -336,6 +347,9 @@ impl Field {
             for &i in keys {
                 let k = &self.keys[i as usize];
                 let (u, qc, _) = if k.aligned { locate::<true>(k, &p) } else { locate::<false>(k, &p) };
+                if !reaches(&u) {
+                    continue;
+                }
                 with_kernel!(k, |kernel| add_slope(k, &select, u, &qc, kernel, &mut sum, &mut slope));
             }
             for (l, o) in out.iter_mut().enumerate() {
