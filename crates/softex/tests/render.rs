@@ -105,7 +105,9 @@ fn the_default_scene_renders() {
     let r = render_raster(&scene, &field, &opts, &|_| {}).unwrap();
     let covered = r.image.alpha.iter().filter(|a| **a > 0.5).count();
     assert!(covered > 96 * 72 / 8, "the droplets cover {covered} pixels");
-    assert!(r.mesh_stats.components == 1);
+    // One merged object (the renderer skips the polygonizer's own count).
+    assert_eq!(r.mesh_stats.components, 0);
+    assert_eq!(softex::mesh::MeshTopology::analyze(&r.mesh).components, 1);
 }
 
 #[test]

@@ -166,6 +166,10 @@ pub struct PolygonizeOptions<'a> {
     /// Optional per-vertex colour from `<f,h,c>` and position, filling [`Mesh::colors`].
     /// Default `None` (`colors` is then `None`).
     pub color: Option<&'a ColorFn<'a>>,
+    /// Count the mesh's connected components into [`PolygonizeStats::components`] (a
+    /// union-find over every triangle; a renderer that only draws the mesh can skip it, and
+    /// then gets 0). Default `true`.
+    pub count_components: bool,
 }
 
 impl Default for PolygonizeOptions<'_> {
@@ -177,6 +181,7 @@ impl Default for PolygonizeOptions<'_> {
             max_triangles: 20_000_000,
             complete_search: true,
             color: None,
+            count_components: true,
         }
     }
 }
@@ -190,6 +195,7 @@ impl std::fmt::Debug for PolygonizeOptions<'_> {
             .field("max_triangles", &self.max_triangles)
             .field("complete_search", &self.complete_search)
             .field("color", &self.color.map(|_| "Fn"))
+            .field("count_components", &self.count_components)
             .finish()
     }
 }
@@ -211,7 +217,7 @@ pub struct PolygonizeStats {
     pub vertices: usize,
     /// Triangles in the mesh.
     pub triangles: usize,
-    /// Connected components of the mesh.
+    /// Connected components of the mesh (0 when [`PolygonizeOptions::count_components`] is off).
     pub components: usize,
     /// Lattice cells whose corners were sampled (processed bricks and search leaves).
     pub cells_visited: u64,
@@ -1704,7 +1710,9 @@ impl Ctx<'_> {
             }
             debug_assert_eq!(n, dst.len());
         });
-        stats.components = count_components(nv, &out.triangles);
+        if self.opts.count_components {
+            stats.components = count_components(nv, &out.triangles);
+        }
 
         Ok(())
     }

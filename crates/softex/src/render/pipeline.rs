@@ -136,6 +136,8 @@ pub fn render_raster(
         max_triangles: opts.max_triangles,
         max_cells: opts.max_cells,
         color: (surface.texture_at == TextureAt::Vertex).then_some(&vertex_color as &crate::mesh::ColorFn),
+        // Drawing needs no component count (a union-find over every triangle).
+        count_components: false,
         ..PolygonizeOptions::default()
     };
     let mut mesh = Mesh::default();
