@@ -63,6 +63,9 @@ impl GridSpec {
 enum KeyFhc {
     /// Affine map folded with the key's rotation: `fhc = m·(P − center) + b`.
     World(DMat3, DVec3),
+    /// The same with `m` exactly the identity (an unrotated key with the default texture
+    /// space, the common case): `fhc = (P − center) + b`, without the product.
+    Offset(DVec3),
     /// General map of the texture frame's coordinates `t = m·(P − center)`.
     Local(Box<FhcMap>, DMat3),
 }
@@ -122,6 +125,7 @@ impl CompiledKey {
     fn fhc(&self, p: DVec3) -> DVec3 {
         match &self.fhc {
             KeyFhc::World(m, b) => *m * (p - self.center) + *b,
+            KeyFhc::Offset(b) => (p - self.center) + *b,
             KeyFhc::Local(map, m) => map.eval(*m * (p - self.center)),
         }
     }
@@ -156,7 +160,10 @@ impl Field {
                 let texture_from_world = k.world_from_texture().transpose();
                 let fhc = match k.fhc.affine() {
                     // fhc = (A·Tᵀ)·(P − c) + b; an identity A keeps Tᵀ exactly.
-                    Some((a, b)) => KeyFhc::World(a * texture_from_world, b),
+                    Some((a, b)) => match a * texture_from_world {
+                        m if m == DMat3::IDENTITY => KeyFhc::Offset(b),
+                        m => KeyFhc::World(m, b),
+                    },
                     None => KeyFhc::Local(Box::new(k.fhc.clone()), texture_from_world),
                 };
                 let half = match k.shape {
@@ -523,6 +530,7 @@ impl Field {
                 let v = match &k.fhc {
                     // Cheap enough to compute for every key; weighted by 0 where it does not count.
                     KeyFhc::World(m, b) => *m * (p - k.center) + *b,
+                    KeyFhc::Offset(b) => (p - k.center) + *b,
                     KeyFhc::Local(..) if positive => k.fhc(p),
                     KeyFhc::Local(..) => DVec3::ZERO,
                 };

@@ -166,6 +166,12 @@ impl SampleSums {
                     self.blend(l, contribution[l], v);
                 }
             }
+            KeyFhc::Offset(b) => {
+                for l in 0..LANES {
+                    let v = (d[0][l] + b.x, d[1][l] + b.y, d[2][l] + b.z);
+                    self.blend(l, contribution[l], v);
+                }
+            }
             KeyFhc::Local(..) => self.blend_local(k, p, &contribution),
         }
     }
