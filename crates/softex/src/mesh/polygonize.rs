@@ -1689,20 +1689,27 @@ impl Ctx<'_> {
                 let case = (packed & 0xff) as u8;
                 let li = (packed >> 8) as usize;
                 let (ci, cj, ck) = (li % B, (li / B) % B, li / (B * B));
+                // Each used edge's vertex, looked up once per cell (its triangles share edges).
+                let mut index = [u32::MAX; 12];
                 for tri in table.triangles(case) {
                     let mut t = [0u32; 3];
                     for (v, &e) in t.iter_mut().zip(tri) {
-                        let (o, a) = EDGE_ORIGIN[e as usize];
-                        let mut l = [ci + o[0], cj + o[1], ck + o[2]];
-                        let mut owner = 0;
-                        for (x, lx) in l.iter_mut().enumerate() {
-                            if *lx == B {
-                                *lx = 0;
-                                owner |= 1 << x;
+                        let slot = &mut index[e as usize];
+                        if *slot == u32::MAX {
+                            let (o, a) = EDGE_ORIGIN[e as usize];
+                            let mut l = [ci + o[0], cj + o[1], ck + o[2]];
+                            let mut owner = 0;
+                            for (x, lx) in l.iter_mut().enumerate() {
+                                if *lx == B {
+                                    *lx = 0;
+                                    owner |= 1 << x;
+                                }
                             }
+                            let (base, od) =
+                                owners[owner].expect("the brick owning a crossed edge is processed");
+                            *slot = (base + od.vertex(l[0], l[1], l[2], a) as usize) as u32;
                         }
-                        let (base, od) = owners[owner].expect("the brick owning a crossed edge is processed");
-                        *v = (base + od.vertex(l[0], l[1], l[2], a) as usize) as u32;
+                        *v = *slot;
                     }
                     dst[n] = t;
                     n += 1;
