@@ -22,7 +22,7 @@ lies on a lattice edge of that lattice.
 
 Timed:
   * softex: `Model::field` + `polygonize` into a reused mesh (keys in, indexed mesh with
-    normals and <f,h,c> out), rayon pools of 1 and 2 threads; median of REPS after a warm-up.
+    normals and <f,h,c> out), rayon pools of 1 and 2 threads.
   * numpy field: the field benchmark's splatting (`numpy_grid` from bench/field.py) over the
     N^3 lattice, into a reused buffer.
   * scikit-image `measure.marching_cubes(vol, level=0.5, spacing=(h, h, h))` (method "lewiner",
@@ -35,8 +35,11 @@ Timed:
   * PyMCubes `mcubes.marching_cubes(vol, 0.5)` (vertices and triangles only, no normals).
     End to end = numpy field + this.
 Python-side work runs in this process (single-threaded except VTK with 2 threads); the Rust
-binary runs as a subprocess, one thread count at a time. Peers: median of PY_REPS after a
-warm-up.
+binary runs as a subprocess, one thread count at a time (a warm-up run, then the timed one).
+Rounds: after an untimed warm-up round, ROUNDS timed rounds each run every tool once, back to
+back (numpy field, skimage, VTK 1 and 2 threads, PyMCubes, softex 1 and 2 threads); times are
+medians over the rounds, and each ratio is the median of the rounds' own ratios, so that the
+machine's drift during a run touches softex and the peers alike.
 
 Untimed analysis of every mesh (numpy only): triangles, vertices, distinct vertex positions,
 connected components (union-find over triangle vertex indices, vectorised: hooking and
@@ -75,8 +78,9 @@ BENCHMARKS = ROOT / "BENCHMARKS.md"
 RANDOM_SCENES = [(20, 0.2), (200, 0.1), (2000, 0.05)]  # as bench/field.py
 HELIX_KEYS, HELIX_R = 20, 0.15
 CELLS = [int(c) for c in os.environ.get("MESH_BENCH_CELLS", "128,256").split(",")]
-REPS = int(os.environ.get("MESH_BENCH_REPS", "7"))  # Rust repetitions (median)
-PY_REPS = int(os.environ.get("MESH_BENCH_PY_REPS", "5"))  # peer repetitions (median)
+# Timed rounds (median): each round runs every tool once, one after the other, so that the
+# machine's drift over a run (large on a shared VM) touches softex and the peers alike.
+ROUNDS = int(os.environ.get("MESH_BENCH_ROUNDS", "7"))
 THREADS = [1, 2]
 MAGIC = 0.5
 
@@ -208,18 +212,16 @@ def lattice_offset(verts: np.ndarray, h: float) -> float:
 # ---------------------------------------------------------------------------------------------
 
 
-def timed(fn, reps):
-    """As bench/field.py's `timed` (a warm-up, then `reps` runs; the median wall time), and
-    also the median CPU time of this process (all its threads) per run."""
-    fn()  # warm-up
-    walls, cpus = [], []
-    result = None
-    for _ in range(reps):
-        c, t = time.process_time(), time.perf_counter()
-        result = fn()
-        walls.append(time.perf_counter() - t)
-        cpus.append(time.process_time() - c)
-    return float(np.median(walls)), walls, result, float(np.median(cpus))
+def timed_once(fn):
+    """One run of `fn`: (result, wall seconds, CPU seconds of this process, all its threads)."""
+    c, t = time.process_time(), time.perf_counter()
+    result = fn()
+    return result, time.perf_counter() - t, time.process_time() - c
+
+
+def summary(walls, cpus) -> dict:
+    """Median wall and CPU time of a tool's rounds, and every round's wall time."""
+    return {"median_s": float(np.median(walls)), "times_s": walls, "cpu_median_s": float(np.median(cpus))}
 
 
 def run_skimage(vol, h):
@@ -317,12 +319,28 @@ def peer_versions() -> dict:
 
 
 def run_rust(scene_path, res, threads, dump=None):
+    """One timed softex run (after a warm-up run in the same process), as `mesh-bench` JSON."""
     cmd = [str(BIN), "--scene", str(scene_path), "--res", str(res)]
-    cmd += ["--threads", str(threads), "--reps", str(REPS)]
+    cmd += ["--threads", str(threads), "--reps", "1", "--warmup", "1"]
     if dump:
         cmd += ["--dump-mesh", str(dump)]
     res = subprocess.run(cmd, check=True, capture_output=True, text=True)
     return json.loads(res.stdout)
+
+
+def merge_rust(runs: list[dict]) -> dict:
+    """The rounds of one softex configuration as one record: the last run's mesh checks and
+    stats, with medians over the rounds for the times."""
+    out = dict(runs[-1])
+    walls = [r["median_s"] for r in runs]
+    out["median_s"] = float(np.median(walls))
+    out["times_s"] = walls
+    out["polygonize_median_s"] = float(np.median([r["polygonize_median_s"] for r in runs]))
+    out["cpu_median_s"] = float(np.median([r["cpu_median_s"] for r in runs]))
+    out["triangles_per_s"] = out["stats"]["triangles"] / out["median_s"]
+    out["reps"] = len(runs)
+    out["hashes"] = sorted({r["mesh_hash"] for r in runs})
+    return out
 
 
 def load_dump(prefix: Path):
@@ -369,23 +387,51 @@ def main() -> int:
             h = 1.0 / cells
             tag = f"{name} @ 1/{cells}"
             vol = np.empty((n, n, n))
-            field_s, field_all, _, field_cpu = timed(lambda: numpy_grid(centers, radii, n, vol), PY_REPS)
-
-            sk_s, sk_all, sk, sk_cpu = timed(lambda: run_skimage(vol, h), PY_REPS)
-            sk_verts, sk_faces, sk_normals, _ = sk
-            vtk_fe = VtkFE(vol, h)
-            vtk_runs = {}
-            for t in THREADS:
-                backend = vtk_backend(t)
-                s, s_all, _, s_cpu = timed(vtk_fe.update, PY_REPS)
-                vtk_runs[t] = {"median_s": s, "times_s": s_all, "cpu_median_s": s_cpu, "backend": backend}
-            vtk_verts, vtk_tris, vtk_normals = VtkFE.mesh(vtk_fe.fe.GetOutput())
-            mc_s, mc_all, mc, mc_cpu = timed(lambda: run_mcubes(vol), PY_REPS)
-            mc_verts, mc_tris = mc
-
+            numpy_grid(centers, radii, n, vol)
+            vtk_fe = VtkFE(vol, h)  # wraps `vol`, which every round's field refills in place
             prefix = OUT / f"mesh-{name}-{cells}"
-            rust = {t: run_rust(scene_path, n, t, prefix if t == 1 else None) for t in THREADS}
+            # The peers' steps, in round order; the first round is an untimed warm-up of each.
+            steps = [
+                ("field", lambda: numpy_grid(centers, radii, n, vol)),
+                ("skimage", lambda: run_skimage(vol, h)),
+                ("vtk1", vtk_fe.update),
+                ("vtk2", vtk_fe.update),
+                ("mcubes", lambda: run_mcubes(vol)),
+            ]
+            walls = {k: [] for k, _ in steps}
+            cpus = {k: [] for k, _ in steps}
+            outputs, backends = {}, {}
+            rust_runs = {t: [] for t in THREADS}
+            for rnd in range(ROUNDS + 1):
+                for key, fn in steps:
+                    if key.startswith("vtk"):
+                        backends[int(key[3:])] = vtk_backend(int(key[3:]))
+                    outputs[key], wall, cpu = timed_once(fn)
+                    if rnd > 0:
+                        walls[key].append(wall)
+                        cpus[key].append(cpu)
+                if rnd > 0:
+                    for t in THREADS:
+                        dump = prefix if (t == 1 and rnd == 1) else None
+                        rust_runs[t].append(run_rust(scene_path, n, t, dump))
+            timing = {k: summary(walls[k], cpus[k]) for k in walls}
+            field_s, field_all, field_cpu = (timing["field"][x] for x in ("median_s", "times_s", "cpu_median_s"))
+            sk_s, sk_all, sk_cpu = (timing["skimage"][x] for x in ("median_s", "times_s", "cpu_median_s"))
+            mc_s, mc_all, mc_cpu = (timing["mcubes"][x] for x in ("median_s", "times_s", "cpu_median_s"))
+            vtk_runs = {t: {**timing[f"vtk{t}"], "backend": backends[t]} for t in THREADS}
+            sk_verts, sk_faces, sk_normals, _ = outputs["skimage"]
+            vtk_verts, vtk_tris, vtk_normals = VtkFE.mesh(vtk_fe.fe.GetOutput())
+            mc_verts, mc_tris = mc = outputs["mcubes"]
+            sk = outputs["skimage"]
+            outputs.clear()
+            rust = {t: merge_rust(rust_runs[t]) for t in THREADS}
             sx_verts, sx_tris = load_dump(prefix)
+            # Per-round ratios (each round's tools ran back to back): their medians are the
+            # reported ratios, less sensitive to drift than ratios of medians.
+            per_round_sk = [
+                (walls["field"][i] + walls["skimage"][i]) / rust_runs[2][i]["median_s"] for i in range(ROUNDS)
+            ]
+            per_round_vtk = [walls["vtk2"][i] / rust_runs[2][i]["median_s"] for i in range(ROUNDS)]
 
             an = {
                 "softex": analyse(sx_verts, sx_tris),
@@ -400,8 +446,8 @@ def main() -> int:
 
             # Cross-checks.
             st = r1["stats"]
-            if r1["mesh_hash"] != r2["mesh_hash"]:
-                failures.append(f"{tag}: softex mesh differs between 1 and 2 threads")
+            if r1["hashes"] != r2["hashes"] or len(r1["hashes"]) != 1:
+                failures.append(f"{tag}: softex mesh differs between runs or thread counts")
             if an["softex"]["components"] != st["components"] or an["softex"]["triangles"] != st["triangles"]:
                 failures.append(f"{tag}: union-find/stat mismatch {an['softex']} vs {st}")
             if r1["max_distance_to_surface_cells"] > DISTANCE_TOL:
@@ -433,7 +479,7 @@ def main() -> int:
             sk_e2e, mc_e2e = field_s + sk_s, field_s + mc_s
             v1, v2 = vtk_runs[1]["median_s"], vtk_runs[2]["median_s"]
             rate1, rate2 = r1["triangles_per_s"], r2["triangles_per_s"]
-            ratio_sk, ratio_vtk = sk_e2e / s2, v2 / s2
+            ratio_sk, ratio_vtk = float(np.median(per_round_sk)), float(np.median(per_round_vtk))
             misses = [
                 x
                 for x, ok in (
@@ -475,6 +521,8 @@ def main() -> int:
                         "end_to_end_s": mc_e2e,
                     },
                     "analysis": an,
+                    "per_round_ratio_skimage": per_round_sk,
+                    "per_round_ratio_vtk": per_round_vtk,
                     "softex_lattice_offset_cells": off,
                 }
             )
@@ -597,9 +645,15 @@ def write_benchmarks(table, facts, results, total_s, failures):
   points: the same crossed edges.
 - softex, end to end (keys in; indexed mesh with positions, analytic normals and `<f,h,c>`
   out): `Model::field` + `polygonize` (default options: complete search on) into a reused
-  `Mesh`, in a rayon pool of 1 or 2 threads; median of {REPS} runs after a warm-up.
+  `Mesh`, in a rayon pool of 1 or 2 threads, each timed run after a warm-up run in the same
+  process.
   Triangles/s: per thread for the 2-thread run.
-- Peers, in the driver's process, median of {PY_REPS} runs after a warm-up; versions
+- Rounds: after an untimed warm-up round, {ROUNDS} timed rounds, each running every tool once,
+  back to back (numpy field, skimage, VTK with 1 and 2 threads, PyMCubes, softex with 1 and 2
+  threads). Times are medians over the rounds; the ratio columns are the medians of each
+  round's own ratio (a shared VM drifts by up to 1.6× within a run, and tools timed minutes
+  apart would carry that into their ratio).
+- Peers, in the driver's process; versions
   scikit-image {facts['skimage']}, VTK {facts['vtk']}, PyMCubes {facts['pymcubes']} (pinned in
   `bench/run-mesh.sh`):
   - numpy field: the field benchmark's splatting (`numpy_grid` in `bench/field.py`, float64,
