@@ -57,8 +57,9 @@ pub struct ImageArgs {
     /// else 16.
     #[arg(long, value_name = "N", value_parser = parse_samples)]
     pub samples: Option<u32>,
-    /// Polygonizer cell size (world units; rasterizer only); default: about 1.5 pixels at the
-    /// object.
+    /// Polygonizer cell size (world units; rasterizer only); default: from the pixel size at the
+    /// object and the smallest key's curvature, so that silhouettes stay within 0.1 pixel of
+    /// the true surface (1 to 6 pixels per cell, at most the polygonizer's own default).
     #[arg(long, value_name = "S", value_parser = parse_cell, allow_hyphen_values = true)]
     pub cell: Option<f64>,
     /// Raise (or lower) the polygonizer's cap on triangles (default 20 000 000; rasterizer).
