@@ -11,6 +11,7 @@ pub mod anim;
 pub mod export;
 pub mod mesh;
 pub mod model;
+mod par;
 pub mod render;
 pub mod scene;
 pub mod texspace;

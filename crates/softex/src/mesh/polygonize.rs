@@ -121,6 +121,7 @@ use rayon::prelude::*;
 use super::tables::{case_table, EDGE_ORIGIN};
 use super::Mesh;
 use crate::model::{Aabb, Field, GridSpec, KeyReach, Sample, SegmentField};
+use crate::par::{par_concat, par_fill};
 
 /// Brick edge, in cells.
 const B: usize = 16;
@@ -1638,42 +1639,23 @@ impl Ctx<'_> {
         stats.surface_cells = bricks.iter().map(|d| d.cells.len() as u64).sum();
 
         // Vertex attributes: parallel copies into disjoint chunks.
-        fn fill<T: Copy + Send + Sync + Default>(
+        fn fill<T: Copy + Send + Sync>(
             dst: &mut Vec<T>,
-            total: usize,
             bricks: &[BrickData],
-            get: impl Fn(&BrickData) -> &[T] + Sync,
+            get: impl Fn(&BrickData) -> &[T],
         ) {
-            dst.clear();
-            dst.resize(total, T::default());
-            let mut chunks = Vec::with_capacity(bricks.len());
-            let mut rest = dst.as_mut_slice();
-            for d in bricks {
-                let (head, tail) = rest.split_at_mut(get(d).len());
-                chunks.push(head);
-                rest = tail;
-            }
-            chunks.into_par_iter().zip(bricks.par_iter()).for_each(|(c, d)| c.copy_from_slice(get(d)));
+            par_concat(dst, &bricks.iter().map(get).collect::<Vec<_>>());
         }
-        fill(&mut out.positions, nv, bricks, |d| &d.positions);
-        fill(&mut out.normals, nv, bricks, |d| &d.normals);
-        fill(&mut out.fhc, nv, bricks, |d| &d.fhc);
+        fill(&mut out.positions, bricks, |d| &d.positions);
+        fill(&mut out.normals, bricks, |d| &d.normals);
+        fill(&mut out.fhc, bricks, |d| &d.fhc);
         if let Some(colors) = &mut out.colors {
-            fill(colors, nv, bricks, |d| &d.colors);
+            fill(colors, bricks, |d| &d.colors);
         }
 
         // Triangles.
-        out.triangles.clear();
-        out.triangles.resize(nt, [0; 3]);
-        let mut chunks = Vec::with_capacity(bricks.len());
-        let mut rest = out.triangles.as_mut_slice();
-        for d in bricks {
-            let (head, tail) = rest.split_at_mut(d.triangles as usize);
-            chunks.push(head);
-            rest = tail;
-        }
         let table = case_table();
-        chunks.into_par_iter().enumerate().for_each(|(bi, dst)| {
+        par_fill(&mut out.triangles, nt, bricks.iter().map(|d| d.triangles as usize), |bi, dst| {
             let d = &bricks[bi];
             // Owners of the edges a cell can use: self and the +x, +y, +z, +xy, +xz, +yz bricks.
             let mut owners: [Option<(usize, &BrickData)>; 7] = [None; 7];
@@ -1711,11 +1693,11 @@ impl Ctx<'_> {
                         }
                         *v = *slot;
                     }
-                    dst[n] = t;
+                    dst[n].write(t);
                     n += 1;
                 }
             }
-            debug_assert_eq!(n, dst.len());
+            n
         });
         if self.opts.count_components {
             stats.components = count_components(nv, &out.triangles);

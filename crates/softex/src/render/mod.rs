@@ -87,31 +87,30 @@ pub fn shade_gbuffer(
     background: Vec3,
     shader: &dyn Shader,
 ) -> Image {
-    let mut img = Image::new(gbuf.width, gbuf.height, background);
     let w = gbuf.width as usize;
-    img.pixels.par_chunks_mut(w).zip(img.alpha.par_chunks_mut(w)).enumerate().for_each(
-        |(y, (row, alpha))| {
-            for (x, (px, a)) in row.iter_mut().zip(alpha.iter_mut()).enumerate() {
-                let frags = gbuf.pixel(x as u32, y as u32);
-                if frags.is_empty() {
-                    continue;
-                }
-                let mut c = Vec3::ZERO;
-                let mut covered = 0.0f32;
-                for f in frags {
-                    let p = f.position.as_dvec3();
-                    let to_eye = if view.ortho { -view.forward } else { (view.eye - p).normalize_or_zero() };
-                    let sp = ShadePoint { fragment: f, to_eye, mesh };
-                    c += shader.shade(&sp) * f.coverage;
-                    covered += f.coverage;
-                }
-                let covered = covered.min(1.0);
-                *px = c + background * (1.0 - covered);
-                *a = covered;
+    // Built in parallel, pixel by pixel (a serial fill of the background touched every page
+    // first).
+    let (pixels, alpha): (Vec<Vec3>, Vec<f32>) = (0..w * gbuf.height as usize)
+        .into_par_iter()
+        .map(|i| {
+            let frags = gbuf.pixel((i % w) as u32, (i / w) as u32);
+            if frags.is_empty() {
+                return (background, 0.0);
             }
-        },
-    );
-    img
+            let mut c = Vec3::ZERO;
+            let mut covered = 0.0f32;
+            for f in frags {
+                let p = f.position.as_dvec3();
+                let to_eye = if view.ortho { -view.forward } else { (view.eye - p).normalize_or_zero() };
+                let sp = ShadePoint { fragment: f, to_eye, mesh };
+                c += shader.shade(&sp) * f.coverage;
+                covered += f.coverage;
+            }
+            let covered = covered.min(1.0);
+            (c + background * (1.0 - covered), covered)
+        })
+        .unzip();
+    Image { width: gbuf.width, height: gbuf.height, pixels, alpha }
 }
 
 #[cfg(test)]

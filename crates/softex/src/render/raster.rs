@@ -345,10 +345,11 @@ fn setup_triangles<'a>(mesh: &'a Mesh, view: &View, opts: &RasterOptions) -> (Ve
             (tris, clip)
         })
         .collect();
-    let mut tris = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum::<usize>());
+    // One array, written in parallel (a serial copy was a tenth of the set-up).
+    let mut tris = Vec::new();
+    crate::par::par_concat(&mut tris, &parts.iter().map(|p| p.0.as_slice()).collect::<Vec<_>>());
     let mut to_clip = Vec::new();
-    for (t, c) in &parts {
-        tris.extend_from_slice(t);
+    for (_, c) in &parts {
         to_clip.extend_from_slice(c);
     }
     drop(parts);
