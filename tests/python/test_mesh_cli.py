@@ -110,8 +110,14 @@ def test_attributes_match_softex_eval(softex, exports, name):
     dots = np.einsum("ij,ij->i", mesh["normals"].astype(np.float64), want_n)
     assert dots.min() > 1 - 1e-5, f"normal off by up to {np.degrees(np.arccos(dots.min())):.3g}°"
     assert np.allclose(np.linalg.norm(mesh["normals"], axis=1), 1.0, atol=1e-5)
+    # On the surface to the f32 rounding of the stored position (|Δv| ≤ 2^-24·√3·|v| per vertex),
+    # times |∇F|, with 8× to spare (the worst vertex of these scenes is at 0.31 of that). A
+    # vertex placed by linear interpolation along its edge, without root refinement, misses the
+    # curved surface by a fair fraction of a percent of the cell: far outside this bound.
     magic = 0.5
-    assert np.abs(field - magic).max() < 0.05, f"vertices off the surface: |F - magic| ≤ {np.abs(field - magic).max():.3g}"
+    slack = np.linalg.norm(gradient, axis=1) * 8 * 2.0**-24 * np.sqrt(3) * (1 + np.linalg.norm(mesh["positions"], axis=1))
+    off = np.abs(field - magic) / slack
+    assert off.max() < 1, f"vertices off the surface: |F - magic| up to {off.max():.3g}× the f32 rounding bound"
 
 
 @pytest.mark.parametrize("ext", FORMATS)
@@ -140,10 +146,54 @@ def test_glb_passes_khronos_validator(exports, gltf_validator, name):
     assert report["info"]["totalTriangleCount"] == exports[name]["counts"]["triangles"]
 
 
-def test_time_has_no_effect_yet(softex, exports, tmp_path):
+def test_time_on_a_still_scene_changes_nothing(softex, exports, tmp_path):
     out = tmp_path / "t.ply"
     softex.mesh(SCENES["droplets"][0], out, "--cell", CELL, "--time", "12.5")
     assert out.read_bytes() == exports["droplets"]["ply"].read_bytes()
+
+
+def test_time_moves_an_animated_scene(softex, tmp_path):
+    """Figure 3's droplets are apart at t = 0 and merged at t = 2 (the end of its tracks)."""
+    scene = EXAMPLES / "fig3-merging-slices.toml"
+    counts = {}
+    for t in ("0", "2"):
+        out = tmp_path / f"t{t}.ply"
+        counts[t], _ = softex.mesh(scene, out, "--cell", "0.1", "--time", t)
+        m = readers.read_ply(out)
+        assert count_components(m["triangles"]) == counts[t]["components"]
+    assert counts["0"]["components"] == 2 and counts["2"]["components"] == 1, counts
+
+
+def test_vertex_colours_are_the_texture_at_each_vertex(softex, gltf_validator, tmp_path):
+    """`--colors`: every format carries the same sRGB colour per vertex, and it is the scene's
+    texture at that vertex's <f,h,c>: Figure 3's stripes, slab floor(h / 0.3) taking colour
+    k mod 4 of its list (docs/textures.md)."""
+    scene = EXAMPLES / "fig3-merging-slices.toml"
+    palette = np.array([[0xD9, 0x48, 0x2B], [0xF2, 0xE3, 0xC6], [0x3A, 0x6E, 0xA5], [0xF2, 0xE3, 0xC6]], np.uint8)
+    meshes = {}
+    for ext in FORMATS:
+        out = tmp_path / f"c.{ext}"
+        extra = ["--ascii"] if ext == "ascii.ply" else []
+        softex.mesh(scene, out, "--cell", CELL, "--colors", *extra)
+        meshes[ext] = read(out, ext)
+    ref = meshes["ply"]
+    assert ref["colors"] is not None and ref["colors"].shape == ref["positions"].shape
+    slab = ref["fhc"][:, 1].astype(np.float64) / 0.3
+    want = palette[np.floor(slab).astype(int) % 4]
+    # Vertices within f32 rounding of a slab boundary may fall either side.
+    clear = np.abs(slab - np.round(slab)) > 1e-5
+    assert clear.mean() > 0.9  # (lattice-plane vertices share their h, a few planes near boundaries)
+    assert np.array_equal(ref["colors"][clear], want[clear])
+    assert len(np.unique(ref["colors"], axis=0)) == 3
+    order = np.lexsort(ref["positions"].T[::-1])
+    for ext in FORMATS[1:]:
+        got = meshes[ext]
+        assert got["colors"] is not None, f"{ext} has no colours"
+        o = np.lexsort(got["positions"].T[::-1])
+        assert np.array_equal(got["positions"][o], ref["positions"][order]), ext
+        assert np.array_equal(got["colors"][o], ref["colors"][order]), f"{ext}: colours differ from the PLY's"
+    report = gltf_validator(tmp_path / "c.glb")
+    assert report["numErrors"] == 0 and report["numWarnings"] == 0, report["messages"]
 
 
 def test_empty_mesh(softex, gltf_validator, tmp_path):

@@ -23,8 +23,8 @@ pub struct MeshArgs {
     /// Output file; the format comes from its extension: .ply, .obj or .glb (any case).
     #[arg(short, long, value_name = "OUT")]
     pub output: PathBuf,
-    /// Polygonizer cell size (world units, finite > 0); smaller is finer. Default: chosen by
-    /// the polygonizer from the scene's size.
+    /// Polygonizer cell size (world units, finite > 0); smaller is finer. Default: the smallest
+    /// key's R·min(axes)/8, so that key's own sphere is about 8 cells across.
     #[arg(long, value_name = "S", value_parser = parse_cell, allow_hyphen_values = true)]
     pub cell: Option<f64>,
     /// Scene time in seconds: the scene as its animation has it then (a still scene is the
@@ -34,6 +34,11 @@ pub struct MeshArgs {
     /// Write ASCII PLY instead of binary little-endian (PLY only).
     #[arg(long)]
     pub ascii: bool,
+    /// Give every vertex the colour of the scene's surface texture at its <f,h,c> (8-bit sRGB,
+    /// for Gouraud shading as in the paper): PLY `red green blue`, GLB `COLOR_0`, and OBJ
+    /// `v x y z r g b` (the common extension Blender and MeshLab read).
+    #[arg(long)]
+    pub colors: bool,
     /// Raise (or lower) the polygonizer's cap on triangles (default 20 000 000); past it the
     /// command fails and writes nothing.
     #[arg(long, value_name = "N", value_parser = parse_count, allow_hyphen_values = true)]
@@ -92,7 +97,15 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     let mut file = AtomicFile::create(out)?;
 
     let field = scene.model.field();
-    let mut opts = PolygonizeOptions { cell: args.cell, ..PolygonizeOptions::default() };
+    let surface = &scene.surface;
+    let vertex_color = |fhc: glam::DVec3, _p: glam::DVec3| -> [u8; 3] {
+        surface.textures.color(surface.color, fhc).to_array().map(softex::render::image::linear_to_srgb8)
+    };
+    let mut opts = PolygonizeOptions {
+        cell: args.cell,
+        color: args.colors.then_some(&vertex_color as &softex::mesh::ColorFn),
+        ..PolygonizeOptions::default()
+    };
     if let Some(n) = args.max_triangles {
         opts.max_triangles = n;
     }
