@@ -183,3 +183,60 @@ fn every_tutorial_step_renders() {
         assert!(covered > 64, "{step}: the surface covers {covered} pixels");
     }
 }
+
+#[test]
+fn render_writes_a_16_bit_png_and_the_aov_exr() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("shot.png");
+    let r = softex(&["render", "-o", out.to_str().unwrap(), "--size", "64x48", "--png16", "--aov"], "");
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let png = std::fs::read(&out).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: width, height (big-endian), then bit depth and colour type.
+    assert_eq!(&png[12..16], b"IHDR");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 64);
+    assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), 48);
+    assert_eq!(png[24], 16, "bit depth");
+    let exr = std::fs::read(dir.path().join("shot.exr")).unwrap();
+    assert_eq!(&exr[..4], &[0x76, 0x2f, 0x31, 0x01], "not an OpenEXR file");
+    for name in ["fhc.f", "fhc.h", "fhc.c", "N.X", "N.Y", "N.Z", "Z", "A"] {
+        let needle = format!("{name}\0");
+        assert!(exr.windows(needle.len()).any(|w| w == needle.as_bytes()), "no channel {name}");
+    }
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["shot.exr", "shot.png"]);
+}
+
+#[test]
+fn render_refuses_other_formats_and_impossible_sizes_leaving_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let jpg = dir.path().join("shot.jpg");
+    let r = softex(&["render", "-o", jpg.to_str().unwrap()], "");
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r.stderr));
+    assert!(text(&r.stderr).contains(".png"), "{}", text(&r.stderr));
+    let out = dir.path().join("big.png");
+    for size in ["0x10", "20000x10"] {
+        let r = softex(&["render", "-o", out.to_str().unwrap(), "--size", size], "");
+        assert_eq!(r.status.code(), Some(2), "{size}: {}", text(&r.stderr));
+        assert!(text(&r.stderr).contains("1 to 16384"), "{}", text(&r.stderr));
+    }
+    // Each side allowed, the whole too large: refused before any work, with the limit.
+    let r = softex(&["render", "-o", out.to_str().unwrap(), "--size", "16384x16384"], "");
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r.stderr));
+    assert!(text(&r.stderr).contains("33554432 pixels"), "{}", text(&r.stderr));
+    let scene = scene_file(
+        &dir,
+        "big.toml",
+        "[render]\nwidth = 16384\nheight = 16384\n\n[[key]]\nposition = [0.0, 0.0, 0.0]\nradius = 1.0\n",
+    );
+    let r = softex(&["render", &scene, "-o", out.to_str().unwrap()], "");
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r.stderr));
+    let e = text(&r.stderr);
+    assert!(e.contains("big.toml:3:10") && e.contains("render.height") && e.contains("33554432"), "{e}");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left, ["big.toml"], "no output or temporary file left");
+}

@@ -60,6 +60,10 @@ type = "transform"
 texture = "wood"
 rotation = [90, 0, 0]
 
+[constant]
+type = "constant"
+value = 0.6
+
 [onion]
 type = "onion"
 period = 0.2

@@ -18,7 +18,9 @@ const CASES: &[(&str, &str, &str)] = &[
     ("stripes", "type = \"stripes\"\naxis = \"h\"\nperiod = 0.25\ncolors = [\"#d9482b\", \"#f2e3c6\", \"#3a6ea5\"]\nwidth = 0.02", ""),
     ("checks", "type = \"checks\"\nsize = 0.4\ncolors = [\"#202020\", \"#f0f0f0\"]", ""),
     ("rings", "type = \"rings\"\naxis = \"h\"\nperiod = 0.15\ncolors = [\"#8a5a2b\", \"#c89b5e\"]\namount = 0.3\nscale = 3\nwidth = 0.05", ""),
-    ("onion", "type = \"onion\"\nperiod = 0.2\ncolors = [\"#204060\", \"#e0e8f0\"]\nwidth = 0.03", ""),
+    // Shells about a point off the sphere's centre (the key's own centre would give every
+    // surface point the same |p|: one colour).
+    ("onion", "type = \"transform\"\noffset = [0.6, 0.4, 0.0]\ntexture = { type = \"onion\", period = 0.2, colors = [\"#204060\", \"#e0e8f0\"], width = 0.03 }", ""),
     ("marble", "type = \"marble\"\nperiod = 0.8\nscale = 2\namount = 1.5", ""),
     ("granite", "type = \"granite\"\nscale = 12", ""),
     ("cells", "type = \"cells\"\nscale = 5\nmortar = 0.08", ""),

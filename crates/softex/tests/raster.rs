@@ -108,9 +108,46 @@ fn shared_edges_leave_no_cracks_and_no_double_coverage() {
             for x in 0..97 {
                 let covered: f32 = g.pixel(x, y).iter().map(|f| f.coverage).sum();
                 assert!((covered - 1.0).abs() < 1e-6, "samples {samples}: pixel ({x},{y}) covered {covered}");
+                // The coverage masks: disjoint, each as large as its fraction, together every sample.
+                let mut union = 0u64;
+                for f in g.pixel(x, y) {
+                    assert_eq!(union & f.mask, 0, "samples {samples}: pixel ({x},{y}) masks overlap");
+                    assert_eq!(f.mask.count_ones() as f32 / samples as f32, f.coverage);
+                    union |= f.mask;
+                }
+                let all = if samples == 64 { u64::MAX } else { (1u64 << samples) - 1 };
+                assert_eq!(union, all, "samples {samples}: pixel ({x},{y})");
             }
         }
     }
+}
+
+#[test]
+fn coverage_masks_name_the_covered_sub_samples() {
+    // Orthographic, one world unit a pixel: pixel (0, 24) spans x from -24 to -23 and y from 0
+    // down to -1. Its 4×4 samples sit at 1/8, 3/8, 5/8, 7/8 of the pixel; bit `i + 4·j` is
+    // column `i`, row `j` (down).
+    let view = ortho_camera(48.0).view(48, 48);
+    let half_plane = |a: [f32; 2], b: [f32; 2], c: [f32; 2]| Mesh {
+        positions: vec![[a[0], a[1], 0.0], [b[0], b[1], 0.0], [c[0], c[1], 0.0]],
+        normals: vec![[0.0, 0.0, 1.0]; 3],
+        fhc: vec![[0.0; 3]; 3],
+        colors: None,
+        triangles: vec![[0, 1, 2]],
+    };
+    let mask = |mesh: &Mesh| {
+        let g = rasterize(mesh, &view, &RasterOptions { width: 48, height: 48, samples: 16 });
+        let f = g.pixel(0, 24);
+        assert_eq!(f.len(), 1, "{f:?}");
+        assert_eq!(f[0].coverage, f[0].mask.count_ones() as f32 / 16.0);
+        f[0].mask
+    };
+    // x < 0.45 px into the pixel: columns 0 and 1.
+    let left = half_plane([-50.0, -50.0], [-23.55, -50.0], [-23.55, 50.0]);
+    assert_eq!(mask(&left), 0b0011_0011_0011_0011, "{:#b}", mask(&left));
+    // World y > -0.3, the top 0.3 px of the pixel: row 0 only (its samples at y = -1/8).
+    let top = half_plane([-50.0, -0.3], [50.0, -0.3], [50.0, 50.0]);
+    assert_eq!(mask(&top), 0b0000_0000_0000_1111, "{:#b}", mask(&top));
 }
 
 #[test]

@@ -139,3 +139,59 @@ fn render_settings_in_the_scene_file() {
         assert!(e.contains(field) && e.contains(says), "{extra}: {e}");
     }
 }
+
+#[test]
+fn aov_planes_are_the_gbuffer_and_the_exr_holds_them() {
+    use exr::prelude::{ReadChannels, ReadLayers};
+    use softex::render::aov::{write_exr, AovPlanes};
+    let scene = Scene::default_scene();
+    let field = scene.model.field();
+    let opts = RenderOptions { width: 64, height: 48, ..RenderOptions::from_scene(&scene) };
+    let r = render_raster(&scene, &field, &opts, &|_| {}).unwrap();
+    let planes = AovPlanes::from_gbuffer(&r.gbuffer);
+    let (w, h) = (64u32, 48u32);
+    let mut covered = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let i = (x + w * y) as usize;
+            let frags = r.gbuffer.pixel(x, y);
+            assert!((planes.coverage[i] - r.image.alpha[i]).abs() < 1e-6, "coverage is the image's alpha");
+            if frags.is_empty() {
+                assert!(planes.depth[i].is_infinite() && planes.coverage[i] == 0.0);
+                continue;
+            }
+            covered += 1;
+            // The fragment covering most of the pixel, the nearest on ties.
+            let best = frags.iter().fold(&frags[0], |b, f| if f.coverage > b.coverage { f } else { b });
+            assert_eq!(planes.fhc[i], best.fhc.to_array());
+            assert_eq!(planes.depth[i], best.depth);
+            assert!((Vec3::from_array(planes.normal[i]).length() - 1.0).abs() < 1e-4);
+        }
+    }
+    assert!(covered > 64 * 48 / 8, "the droplets cover {covered} pixels");
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    write_exr(&r.image, &planes, &mut bytes).unwrap();
+    let exr = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes.into_inner()))
+        .unwrap();
+    let layer = &exr.layer_data[0];
+    let channel = |name: &str| -> Vec<f32> {
+        let c = layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == name)
+            .unwrap_or_else(|| panic!("no {name}"));
+        c.sample_data.values_as_f32().collect()
+    };
+    assert_eq!(channel("A"), planes.coverage);
+    assert_eq!(channel("Z"), planes.depth);
+    assert_eq!(channel("fhc.h"), planes.fhc.iter().map(|p| p[1]).collect::<Vec<_>>());
+    assert_eq!(channel("N.Z"), planes.normal.iter().map(|p| p[2]).collect::<Vec<_>>());
+    assert_eq!(channel("R"), r.image.pixels.iter().map(|p| p.x).collect::<Vec<_>>());
+}

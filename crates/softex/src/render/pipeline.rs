@@ -8,7 +8,7 @@ use super::surface::{Bump, SurfacePoint, TextureAt};
 use super::{rasterize, shade_gbuffer, GBuffer, Image, RasterOptions, ShadePoint, SUPPORTED_SAMPLES};
 use crate::mesh::{polygonize, Mesh, PolygonizeError, PolygonizeOptions, PolygonizeStats};
 use crate::model::Field;
-use crate::scene::{Scene, MAX_IMAGE_SIDE};
+use crate::scene::{Scene, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
 
 /// What to render, beyond the scene: size, samples, mesh resolution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,8 +43,7 @@ impl RenderOptions {
 
     /// Check sizes and sample counts.
     pub fn validate(&self) -> Result<(), RenderError> {
-        if self.width == 0 || self.height == 0 || self.width > MAX_IMAGE_SIDE || self.height > MAX_IMAGE_SIDE
-        {
+        if !crate::scene::image_size_ok(self.width, self.height) {
             return Err(RenderError::Size { width: self.width, height: self.height });
         }
         if !SUPPORTED_SAMPLES.contains(&self.samples) {
@@ -58,7 +57,10 @@ impl RenderOptions {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RenderError {
     /// Image size out of range.
-    #[error("image size {width}×{height} is out of range: each side must be 1 to {MAX_IMAGE_SIDE} pixels")]
+    #[error(
+        "image size {width}×{height} is out of range: each side must be 1 to {MAX_IMAGE_SIDE} pixels, \
+         and at most {MAX_IMAGE_PIXELS} pixels in all (8K UHD, 7680×4320, fits)"
+    )]
     Size {
         /// Requested width.
         width: u32,

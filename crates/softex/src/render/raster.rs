@@ -15,7 +15,8 @@
 //!    its sub-samples are covered it stops at the first triangle wholly behind them (that one
 //!    and all after it would lose every depth test).
 //! 4. **Resolve to fragments.** For each pixel, the sub-samples won by the same triangle form one
-//!    fragment with a coverage mask (Carpenter's A-buffer, Abram's bit masks). Its attributes —
+//!    fragment with a coverage mask, [`Fragment::mask`] (Carpenter's A-buffer, Abram's bit
+//!    masks), and its fraction. Its attributes —
 //!    position, normal, `<f,h,c>`, colour — are interpolated perspective-correctly at the centroid
 //!    of its covered sub-samples (inside the triangle, so no extrapolation at silhouettes).
 //!
@@ -42,8 +43,13 @@ const GUARD_BAND: f64 = 8192.0;
 pub struct Fragment {
     /// Index of the mesh triangle.
     pub triangle: u32,
-    /// Fraction of the pixel's sub-samples this fragment covers, in (0, 1].
+    /// Fraction of the pixel's sub-samples this fragment covers, in (0, 1]: `mask`'s bits over
+    /// the sample count.
     pub coverage: f32,
+    /// The pixel's sub-samples it covers (its A-buffer coverage mask): bit `i + n·j` for the
+    /// sub-sample in column `i`, row `j` (down) of the pixel's `n × n` grid. The masks of one
+    /// pixel's fragments are disjoint.
+    pub mask: u64,
     /// View depth (distance along the viewing direction).
     pub depth: f32,
     /// World position, interpolated.
@@ -664,8 +670,9 @@ fn raster_tile(
     // Resolve: group each pixel's sub-samples by owning triangle.
     out.clear();
     let mut start = Vec::with_capacity(npix + 1);
-    // (tri, count, sum x, sum y)
-    let mut groups: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(8);
+    // (tri, count, sum x, sum y, mask)
+    let mut groups: Vec<(u32, u32, f64, f64, u64)> = Vec::with_capacity(8);
+    let all = if s == 64 { u64::MAX } else { (1u64 << s) - 1 };
     // Sub-sample offsets in pixels, and the centroid of a fully covered pixel.
     let offs_px: Vec<f64> = offs.iter().map(|&o| o as f64 / ONE as f64).collect();
     let mean_off = offs_px.iter().sum::<f64>() / n as f64;
@@ -680,34 +687,36 @@ fn raster_tile(
                 // The common cases: an empty pixel, or one triangle covering all of it.
                 if o0 != u32::MAX {
                     let (cx, cy) = (px as f64 + mean_off, py as f64 + mean_off);
-                    let f = interpolate(verts, &tris[o0 as usize], cx, cy, 1.0, has_color, ortho);
+                    let f = interpolate(verts, &tris[o0 as usize], cx, cy, (1.0, all), has_color, ortho);
                     out.push(f);
                 }
                 continue;
             }
             groups.clear();
             // Sample `i + n·j` lies at offset `(offs_px[i], offs_px[j])`.
-            for (row, oy) in samples.chunks_exact(n as usize).zip(&offs_px) {
+            for (j, (row, oy)) in samples.chunks_exact(n as usize).zip(&offs_px).enumerate() {
                 let sy = py as f64 + oy;
-                for (&o, ox) in row.iter().zip(&offs_px) {
+                for (i, (&o, ox)) in row.iter().zip(&offs_px).enumerate() {
                     if o == u32::MAX {
                         continue;
                     }
                     let sx = px as f64 + ox;
+                    let bit = 1u64 << (i + n as usize * j);
                     match groups.iter_mut().rev().find(|g| g.0 == o) {
                         Some(g) => {
                             g.1 += 1;
                             g.2 += sx;
                             g.3 += sy;
+                            g.4 |= bit;
                         }
-                        None => groups.push((o, 1, sx, sy)),
+                        None => groups.push((o, 1, sx, sy, bit)),
                     }
                 }
             }
-            for &(o, count, sum_x, sum_y) in &groups {
+            for &(o, count, sum_x, sum_y, mask) in &groups {
                 let t = &tris[o as usize];
                 let (cx, cy) = (sum_x / f64::from(count), sum_y / f64::from(count));
-                out.push(interpolate(verts, t, cx, cy, count as f32 / s as f32, has_color, ortho));
+                out.push(interpolate(verts, t, cx, cy, (count as f32 / s as f32, mask), has_color, ortho));
             }
             // Nearest first; ties broken by triangle index, so the order is deterministic.
             out[first..].sort_by(|a, b| a.depth.total_cmp(&b.depth).then(a.triangle.cmp(&b.triangle)));
@@ -723,7 +732,7 @@ fn interpolate(
     t: &ScreenTri,
     x: f64,
     y: f64,
-    coverage: f32,
+    (coverage, mask): (f32, u64),
     has_color: bool,
     ortho: bool,
 ) -> Fragment {
@@ -748,6 +757,7 @@ fn interpolate(
     Fragment {
         triangle: t.source,
         coverage,
+        mask,
         depth: (a.z * w0 + b.z * w1 + c.z * w2) as f32,
         position: mix(0),
         normal: mix(1).normalize_or_zero(),

@@ -90,7 +90,7 @@ use super::pipeline::{per_key_fhc, RenderError, RenderOptions};
 use super::surface::{Bump, SurfacePoint};
 use super::{Image, View};
 use crate::model::{Aabb, Field, Kernel, KeyShape, Model, BLINN_EXPONENT};
-use crate::scene::{Scene, MAX_IMAGE_SIDE};
+use crate::scene::Scene;
 
 /// Samples per pixel the ray tracer accepts: `n²` for `n = 1..=8`.
 pub const SUPPORTED_TRACE_SAMPLES: [u32; 8] = [1, 4, 9, 16, 25, 36, 49, 64];
@@ -679,8 +679,7 @@ impl TraceOptions {
 
     /// Check sizes, sample counts and the threshold.
     pub fn validate(&self) -> Result<(), RenderError> {
-        if self.width == 0 || self.height == 0 || self.width > MAX_IMAGE_SIDE || self.height > MAX_IMAGE_SIDE
-        {
+        if !crate::scene::image_size_ok(self.width, self.height) {
             return Err(RenderError::Size { width: self.width, height: self.height });
         }
         if !SUPPORTED_TRACE_SAMPLES.contains(&self.samples) {

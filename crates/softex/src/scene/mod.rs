@@ -102,6 +102,20 @@ impl Default for RenderSettings {
 /// Largest image side accepted.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
+/// Most pixels an image may have in all: 2²⁵ (8K UHD, 7680×4320, fits). A render keeps its image
+/// and A-buffer in memory, tens of bytes a pixel and more where surfaces overlap, so a 16384² image
+/// could need tens of gigabytes.
+pub const MAX_IMAGE_PIXELS: u64 = 1 << 25;
+
+/// Whether `width × height` is a size a render accepts (each side 1..=[`MAX_IMAGE_SIDE`], at most
+/// [`MAX_IMAGE_PIXELS`] in all).
+#[must_use]
+pub fn image_size_ok(width: u32, height: u32) -> bool {
+    (1..=MAX_IMAGE_SIDE).contains(&width)
+        && (1..=MAX_IMAGE_SIDE).contains(&height)
+        && u64::from(width) * u64::from(height) <= MAX_IMAGE_PIXELS
+}
+
 /// Default background colour (sRGB `#1d2330`, a dark blue-grey).
 pub const DEFAULT_BACKGROUND: &str = "#1d2330";
 
@@ -227,6 +241,17 @@ impl Scene {
                 }
                 *slot = v;
             }
+        }
+        let pixels = u64::from(render.width) * u64::from(render.height);
+        if pixels > MAX_IMAGE_PIXELS {
+            return Err(at(
+                if r.height.is_some() { "render.height" } else { "render.width" },
+                format!(
+                    "{}×{} is {pixels} pixels, more than the {MAX_IMAGE_PIXELS} an image may have \
+                     (8K UHD, 7680×4320, fits)",
+                    render.width, render.height
+                ),
+            ));
         }
         render.renderer = r.renderer.unwrap_or_default();
         let raytrace = render.renderer == RendererName::Raytrace;
