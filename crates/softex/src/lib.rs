@@ -8,7 +8,9 @@
 #![warn(missing_docs)]
 
 pub mod anim;
+mod de;
 pub mod export;
+mod math;
 pub mod mesh;
 pub mod model;
 mod par;

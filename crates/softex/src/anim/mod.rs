@@ -24,7 +24,8 @@ use std::sync::Arc;
 use glam::{DMat3, DVec3};
 use serde_json::Value;
 
-use crate::model::{Aabb, Key};
+use crate::math::Aabb;
+use crate::model::Key;
 use crate::scene::file::{with_constants, KeyDef, Keys, SceneFile};
 use crate::scene::{Format, Scene, SceneError, DEFAULT_SCENE_NAME};
 use spec::TrackValue;

@@ -112,15 +112,14 @@
 //! every value depends only on lattice indices; bricks are sorted by lattice coordinates before
 //! vertices and triangles are numbered. The output is bit-identical whatever the thread count.
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
-
 use glam::DVec3;
 use rayon::prelude::*;
 
 use super::tables::{case_table, EDGE_ORIGIN};
 use super::Mesh;
-use crate::model::{Aabb, Field, GridSpec, KeyReach, Sample, SegmentField};
+use crate::math::hash::FxMap;
+use crate::math::Aabb;
+use crate::model::{Field, GridSpec, KeyReach, Sample, SegmentField};
 use crate::par::{par_concat, par_fill};
 
 /// Brick edge, in cells.
@@ -345,30 +344,6 @@ pub fn try_polygonize(
 
 // ---------------------------------------------------------------------------------------------
 // Hashing
-
-/// A tiny multiplicative hasher for integer keys (FxHash-like).
-#[derive(Default, Clone, Copy)]
-struct FxHasher(u64);
-
-impl Hasher for FxHasher {
-    fn finish(&self) -> u64 {
-        // splitmix64's finaliser: every input bit reaches the low (bucket) bits.
-        let mut x = self.0;
-        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        x ^ (x >> 31)
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(u64::from(b));
-        }
-    }
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
-    }
-}
-
-type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 
 fn brick_id(b: [usize; 3]) -> u64 {
     (b[0] as u64) | ((b[1] as u64) << 21) | ((b[2] as u64) << 42)

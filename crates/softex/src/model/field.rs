@@ -3,7 +3,8 @@
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use super::{Aabb, Kernel, KeyIndex, KeyShape, Model};
+use super::{Kernel, KeyIndex, KeyShape, Model};
+use crate::math::Aabb;
 use crate::texspace::{FhcMap, TextureSpaceMode};
 
 mod batch;

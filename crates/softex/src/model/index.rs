@@ -6,7 +6,7 @@
 
 use glam::DVec3;
 
-use super::Aabb;
+use crate::math::Aabb;
 
 /// Upper bound on the number of cells, whatever the key layout.
 const MAX_CELLS: usize = 1 << 22;

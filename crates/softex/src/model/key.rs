@@ -4,7 +4,8 @@ use glam::{DMat3, DVec3};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use super::{Aabb, Kernel, ModelError};
+use super::{Kernel, ModelError};
+use crate::math::Aabb;
 use crate::texspace::FhcMap;
 
 /// The geometric primitive of a key, in the key's local frame.

@@ -3,13 +3,11 @@
 //! A [`Model`] is the plain description (what a scene file says); a [`Field`] is its compiled,
 //! indexed form that evaluates `F(P) = Σ Q_i(P)`, its gradient and `<f,h,c>`.
 
-mod aabb;
 mod field;
 mod index;
 mod kernel;
 mod key;
 
-pub use aabb::Aabb;
 pub use field::{Field, GridSpec, KeyReach, Sample, SegmentField};
 pub use index::KeyIndex;
 pub use kernel::{Kernel, BLINN_EXPONENT};
@@ -17,6 +15,7 @@ pub use key::{degrees_from_rotation, euler_xyz_degrees, Key, KeyShape, KeyShapeN
 
 use glam::DVec3;
 
+pub use crate::math::Aabb;
 use crate::texspace::TextureSpaceMode;
 
 /// The default iso-value: the surface is `F = 0.5`.

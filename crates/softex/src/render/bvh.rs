@@ -10,7 +10,7 @@
 
 use glam::DVec3;
 
-use crate::model::Aabb;
+use crate::math::Aabb;
 
 /// Most items in a leaf.
 pub const LEAF_SIZE: usize = 4;

@@ -6,7 +6,7 @@
 
 use glam::DVec3;
 
-use crate::model::Aabb;
+use crate::math::Aabb;
 
 /// Perspective or orthographic projection.
 #[derive(Debug, Clone, Copy, PartialEq)]

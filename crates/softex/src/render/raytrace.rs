@@ -89,7 +89,9 @@ use super::bvh::{Bvh, Walk};
 use super::pipeline::{per_key_fhc, RenderError, RenderOptions};
 use super::surface::{Bump, SurfacePoint};
 use super::{Image, View};
-use crate::model::{Aabb, Field, Kernel, KeyShape, Model, BLINN_EXPONENT};
+use crate::math::hash::splitmix64 as splitmix;
+use crate::math::Aabb;
+use crate::model::{Field, Kernel, KeyShape, Model, BLINN_EXPONENT};
 use crate::scene::Scene;
 
 /// Samples per pixel the ray tracer accepts: `n²` for `n = 1..=8`.
@@ -766,15 +768,6 @@ struct Context<'a> {
     shadow_offset: f64,
     /// A pixel's spacing at distance `s` along a camera ray: `r0 + r1·s` (world units).
     footprint: (f64, f64),
-}
-
-/// `splitmix64`: a well-mixed 64-bit hash step.
-#[inline]
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 /// The jitter of sample `k` of pixel `(x, y)` inside its grid cell, in `[0, 1)²`: a hash of the

@@ -2,7 +2,8 @@
 
 use std::fmt;
 
-use super::file::{ELEMENT_MARK, EXPR_COL_MARK};
+use super::file::EXPR_COL_MARK;
+use crate::de::ELEMENT_MARK;
 
 /// A scene that could not be read: where, which field, and why.
 #[derive(Debug, Clone, PartialEq)]
@@ -229,7 +230,7 @@ fn improve_message(m: &str) -> String {
             let bad = &rest[..end];
             let allowed: Vec<&str> = rest[end..].split('`').skip(2).step_by(2).collect();
             let mut out = format!("unknown {noun} `{bad}`");
-            if let Some(best) = nearest(bad, &allowed) {
+            if let Some(best) = crate::math::suggest::nearest(bad, allowed.iter().copied()) {
                 out += &format!("; did you mean `{best}`?");
             }
             if allowed.is_empty() {
@@ -250,17 +251,6 @@ fn improve_message(m: &str) -> String {
         return format!("missing required field `{rest}");
     }
     m.replace("expected f64", "expected a number").replace("expected a sequence", "expected an array")
-}
-
-/// The allowed name closest to `bad`, if it is close enough to be a likely typo.
-pub(crate) fn nearest<'a>(bad: &str, allowed: &[&'a str]) -> Option<&'a str> {
-    let lower = bad.to_lowercase();
-    allowed
-        .iter()
-        .map(|a| (strsim::damerau_levenshtein(&lower, &a.to_lowercase()), *a))
-        .filter(|(d, a)| *d <= (a.len() / 3).max(1) || a.starts_with(&lower) && lower.len() >= 2)
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, a)| a)
 }
 
 /// For JSON, whose errors sit just after the offending value: the start of that value.

@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 
 use super::view::{CameraSpec, LightSpec, RenderSpec, SurfaceSpec};
 use crate::anim::spec::{GroupSpec, MorphSpec, TextureMorphSpec, TrackSpec};
+pub use crate::de::{Axes, Finite, Positive, Vec3};
 use crate::model::{Kernel, Key, KeyShape, KeyShapeName, DEFAULT_MAGIC};
 use crate::texspace::{Expr, FhcMap, TextureSpaceMode};
 use crate::texture::{Color, TextureDef, TextureRef};
@@ -285,22 +286,6 @@ impl JsonSchema for Keys {
     }
 }
 
-/// A finite number.
-#[derive(Debug, Clone, Copy)]
-pub struct Finite(pub f64);
-
-/// A finite number > 0.
-#[derive(Debug, Clone, Copy)]
-pub struct Positive(pub f64);
-
-/// `[x, y, z]`, each finite.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Vec3(pub DVec3);
-
-/// `[ax, ay, az]`, each finite and > 0.
-#[derive(Debug, Clone, Copy)]
-pub struct Axes(pub DVec3);
-
 /// `[F, H, C]` expression sources, each checked to compile; `None` for `"rest"`.
 #[derive(Debug, Clone)]
 pub struct FhcSrc(pub Option<[String; 3]>);
@@ -308,102 +293,6 @@ pub struct FhcSrc(pub Option<[String; 3]>);
 impl Default for FhcSrc {
     fn default() -> Self {
         FhcSrc(Some(["x".into(), "y".into(), "z".into()]))
-    }
-}
-
-/// Reads a number (TOML integers too) and checks it inside the visitor, so that JSON errors
-/// carry the number's own position.
-struct Number {
-    positive: bool,
-}
-
-impl Visitor<'_> for Number {
-    type Value = f64;
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str(if self.positive { "a number > 0" } else { "a finite number" })
-    }
-    fn visit_f64<E: de::Error>(self, v: f64) -> Result<f64, E> {
-        if !v.is_finite() {
-            Err(E::custom(format!("expected a finite number, found {v}")))
-        } else if self.positive && v <= 0.0 {
-            Err(E::custom(format!("expected a number > 0, found {v}")))
-        } else {
-            Ok(v)
-        }
-    }
-    fn visit_i64<E: de::Error>(self, v: i64) -> Result<f64, E> {
-        self.visit_f64(v as f64)
-    }
-    fn visit_u64<E: de::Error>(self, v: u64) -> Result<f64, E> {
-        self.visit_f64(v as f64)
-    }
-}
-
-impl<'de> Deserialize<'de> for Finite {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_f64(Number { positive: false }).map(Finite)
-    }
-}
-
-impl<'de> Deserialize<'de> for Positive {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_f64(Number { positive: true }).map(Positive)
-    }
-}
-
-/// Reads `[x, y, z]` and checks each component inside the visitor (so JSON errors carry the
-/// array's position); `positive` also requires each to be > 0.
-struct Triple {
-    positive: bool,
-}
-
-impl<'de> Visitor<'de> for Triple {
-    type Value = DVec3;
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str(if self.positive {
-            "an array of three numbers > 0, [x, y, z]"
-        } else {
-            "an array of three numbers [x, y, z]"
-        })
-    }
-    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<DVec3, A::Error> {
-        let mut v = [0.0; 3];
-        for (i, slot) in v.iter_mut().enumerate() {
-            *slot = seq.next_element::<f64>()?.ok_or_else(|| de::Error::invalid_length(i, &self))?;
-        }
-        if seq.next_element::<de::IgnoredAny>()?.is_some() {
-            let mut n = 4;
-            while seq.next_element::<de::IgnoredAny>()?.is_some() {
-                n += 1;
-            }
-            return Err(de::Error::invalid_length(n, &self));
-        }
-        for (i, c) in v.into_iter().enumerate() {
-            let axis = ["x", "y", "z"][i];
-            if self.positive && !(c.is_finite() && c > 0.0) {
-                return Err(de::Error::custom(format!(
-                    "axis {axis} is {c}; each axis scale must be a finite number > 0{ELEMENT_MARK}{i}@"
-                )));
-            }
-            if !c.is_finite() {
-                return Err(de::Error::custom(format!(
-                    "{axis} is {c}; expected a finite number{ELEMENT_MARK}{i}@"
-                )));
-            }
-        }
-        Ok(DVec3::from_array(v))
-    }
-}
-
-impl<'de> Deserialize<'de> for Vec3 {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_seq(Triple { positive: false }).map(Vec3)
-    }
-}
-
-impl<'de> Deserialize<'de> for Axes {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_seq(Triple { positive: true }).map(Axes)
     }
 }
 
@@ -449,9 +338,6 @@ struct ExprSrc(String);
 /// reporter can point inside the string (`@expr-col=N,len=M@`).
 pub(crate) const EXPR_COL_MARK: &str = "@expr-col=";
 
-/// Marker inside an error message naming the offending element of an array (`@element=N@`).
-pub(crate) const ELEMENT_MARK: &str = "@element=";
-
 impl<'de> Deserialize<'de> for ExprSrc {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = String::deserialize(d)?;
@@ -480,47 +366,5 @@ impl JsonSchema for FhcSrc {
                 { "const": "rest" }
             ]
         })
-    }
-}
-
-impl JsonSchema for Vec3 {
-    fn schema_name() -> std::borrow::Cow<'static, str> {
-        "Vec3".into()
-    }
-    fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        json_schema!({ "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 })
-    }
-}
-
-impl JsonSchema for Axes {
-    fn schema_name() -> std::borrow::Cow<'static, str> {
-        "Axes".into()
-    }
-    fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        json_schema!({
-            "type": "array",
-            "items": { "type": "number", "exclusiveMinimum": 0.0 },
-            "minItems": 3,
-            "maxItems": 3,
-            "default": [1.0, 1.0, 1.0]
-        })
-    }
-}
-
-impl JsonSchema for Finite {
-    fn schema_name() -> std::borrow::Cow<'static, str> {
-        "Finite".into()
-    }
-    fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        json_schema!({ "type": "number" })
-    }
-}
-
-impl JsonSchema for Positive {
-    fn schema_name() -> std::borrow::Cow<'static, str> {
-        "Positive".into()
-    }
-    fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        json_schema!({ "type": "number", "exclusiveMinimum": 0.0 })
     }
 }

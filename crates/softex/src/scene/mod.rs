@@ -63,7 +63,7 @@ pub struct Scene {
     pub texture_defs: std::collections::BTreeMap<String, TextureDef>,
     /// The box the default camera frames, when it is not this scene's own surface: an
     /// animation frames the surfaces of all its frames so that the camera does not jump.
-    pub framing: Option<crate::model::Aabb>,
+    pub framing: Option<crate::math::Aabb>,
 }
 
 /// Render settings a scene may give (`[render]`); command-line flags override them.
@@ -391,8 +391,7 @@ pub fn json_schema() -> serde_json::Value {
 
 /// `, did you mean `x`?` for the known name nearest to `bad`, or nothing.
 pub(crate) fn nearest_name(bad: &str, known: &[String]) -> String {
-    let k: Vec<&str> = known.iter().map(String::as_str).collect();
-    error::nearest(bad, &k).map(|n| format!("; did you mean `{n}`?")).unwrap_or_default()
+    crate::math::suggest::did_you_mean(bad, known.iter().map(String::as_str))
 }
 
 /// Move the keys of each `[[group]]` as one rigid body: `P' = pivot + translation +

@@ -3,7 +3,7 @@
 use schemars::JsonSchema;
 use serde::Deserialize;
 
-use super::file::{Finite, Positive, Vec3};
+use crate::de::{Finite, NonNegative, Positive, Vec3};
 use crate::render::surface::{BlendMode, TextureAt};
 use crate::render::{Camera, Light, Lighting, Projection};
 use crate::texture::{Color, TextureRef};
@@ -243,27 +243,4 @@ pub struct BumpSpec {
     /// Multiplier. Default 1.
     #[serde(default = "one")]
     pub strength: Finite,
-}
-
-/// A finite number ≥ 0.
-#[derive(Debug, Clone, Copy)]
-pub struct NonNegative(pub f64);
-
-impl<'de> Deserialize<'de> for NonNegative {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = Finite::deserialize(d)?.0;
-        if v < 0.0 {
-            return Err(serde::de::Error::custom(format!("expected a number >= 0, found {v}")));
-        }
-        Ok(NonNegative(v))
-    }
-}
-
-impl JsonSchema for NonNegative {
-    fn schema_name() -> std::borrow::Cow<'static, str> {
-        "NonNegative".into()
-    }
-    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
-        schemars::json_schema!({ "type": "number", "minimum": 0.0 })
-    }
 }

@@ -75,6 +75,8 @@
 use std::f64::consts::{E, PI, TAU};
 use std::fmt;
 
+use crate::math::suggest::did_you_mean;
+
 /// The longest accepted expression source, in characters.
 pub const MAX_EXPR_CHARS: usize = 10_000;
 
@@ -376,25 +378,6 @@ fn is_identifier(s: &str) -> bool {
     let mut chars = s.chars();
     chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
-}
-
-/// The closest candidate to `name`, if it is close enough to be a likely typo.
-fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    // Short names are all one edit apart, so only a case slip counts for them.
-    let max = match name.chars().count() {
-        0 | 1 => 0,
-        2..=4 => 1,
-        _ => 2,
-    };
-    candidates
-        .into_iter()
-        .map(|c| {
-            let d = if c.eq_ignore_ascii_case(name) { 0 } else { strsim::damerau_levenshtein(name, c) };
-            (d, c)
-        })
-        .filter(|&(d, c)| d <= max && c != name)
-        .min_by_key(|&(d, _)| d)
-        .map(|(_, c)| c)
 }
 
 // ---------------------------------------------------------------------------
@@ -979,8 +962,7 @@ impl Parser<'_> {
             .chain(BUILTIN_CONSTANTS.iter().map(|c| c.0))
             .chain(self.constants.iter().map(|c| c.0))
             .chain(FUNCTIONS.iter().map(|f| f.0));
-        let did_you_mean =
-            suggest(name, candidates).map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
+        let did_you_mean = did_you_mean(name, candidates);
         let constants: Vec<&str> =
             BUILTIN_CONSTANTS.iter().map(|c| c.0).chain(self.constants.iter().map(|c| c.0)).collect();
         Err(self.err_at(
@@ -1069,9 +1051,7 @@ impl Parser<'_> {
                 ),
             );
         }
-        let did_you_mean = suggest(name, FUNCTIONS.iter().map(|f| f.0))
-            .map(|s| format!("; did you mean `{s}`?"))
-            .unwrap_or_default();
+        let did_you_mean = did_you_mean(name, FUNCTIONS.iter().map(|f| f.0));
         let all: Vec<&str> = FUNCTIONS.iter().map(|f| f.0).collect();
         self.err_at(
             i,

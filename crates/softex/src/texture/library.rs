@@ -82,18 +82,6 @@ fn join(path: &str, field: &str) -> String {
     }
 }
 
-/// The defined name closest to `bad`, if close enough to be a likely typo.
-fn nearest<'a>(bad: &str, names: impl Iterator<Item = &'a str>) -> Option<&'a str> {
-    let lower = bad.to_lowercase();
-    names
-        .map(|a| (strsim::damerau_levenshtein(&lower, &a.to_lowercase()), a))
-        .filter(|(d, a)| {
-            *d <= (a.chars().count() / 3).max(1) || a.to_lowercase().starts_with(&lower) && lower.len() >= 2
-        })
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, a)| a)
-}
-
 /// The warp of `rings` and `marble`: `amount · turbulence(scale ⊙ p)`.
 #[derive(Debug, Clone, Copy)]
 struct Warp {
@@ -577,7 +565,7 @@ impl Compiler<'_> {
                     .map(String::as_str)
                     .chain(self.lib.names.keys().map(String::as_str))
                     .collect();
-                let suggestion = nearest(n, known.iter().copied()).map(str::to_string);
+                let suggestion = crate::math::suggest::nearest(n, known.iter().copied()).map(str::to_string);
                 let mut message = format!("unknown texture `{n}`");
                 if let Some(s) = &suggestion {
                     message += &format!("; did you mean `{s}`?");

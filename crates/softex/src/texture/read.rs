@@ -15,6 +15,7 @@ use serde::Deserialize;
 
 use super::color::Color;
 use super::def::*;
+use crate::de::{Finite, NonNegative, Positive, Range, Unit};
 
 /// Every parameter of every node, read and checked value by value.
 #[derive(Deserialize)]
@@ -35,7 +36,7 @@ struct Bag {
     lacunarity: Option<Positive>,
     gain: Option<Positive>,
     thresholds: Option<Vec<Finite>>,
-    jitter: Option<UnitInterval>,
+    jitter: Option<Unit>,
     output: Option<CellsOutput>,
     mortar: Option<NonNegative>,
     mortar_color: Option<Color>,
@@ -313,7 +314,7 @@ impl<'de> Deserialize<'de> for Scale {
                 f.write_str("a scale: a number > 0 or [sf, sh, sc], each > 0")
             }
             fn visit_f64<E: de::Error>(self, v: f64) -> Result<Scale, E> {
-                check(v, Range::Positive).map(Scale::Uniform)
+                Range::Positive.check(v).map(Scale::Uniform)
             }
             fn visit_i64<E: de::Error>(self, v: i64) -> Result<Scale, E> {
                 self.visit_f64(v as f64)
@@ -329,75 +330,6 @@ impl<'de> Deserialize<'de> for Scale {
     }
 }
 
-/// What a number must be.
-#[derive(Clone, Copy)]
-enum Range {
-    Finite,
-    Positive,
-    NonNegative,
-    Unit,
-}
-
-impl Range {
-    fn describe(self) -> &'static str {
-        match self {
-            Range::Finite => "a finite number",
-            Range::Positive => "a number > 0",
-            Range::NonNegative => "a number >= 0",
-            Range::Unit => "a number in 0..1",
-        }
-    }
-}
-
-fn check<E: de::Error>(v: f64, r: Range) -> Result<f64, E> {
-    let ok = v.is_finite()
-        && match r {
-            Range::Finite => true,
-            Range::Positive => v > 0.0,
-            Range::NonNegative => v >= 0.0,
-            Range::Unit => (0.0..=1.0).contains(&v),
-        };
-    if ok {
-        Ok(v)
-    } else {
-        Err(E::custom(format!("expected {}, found {v}", r.describe())))
-    }
-}
-
-struct Number(Range);
-
-impl Visitor<'_> for Number {
-    type Value = f64;
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str(self.0.describe())
-    }
-    fn visit_f64<E: de::Error>(self, v: f64) -> Result<f64, E> {
-        check(v, self.0)
-    }
-    fn visit_i64<E: de::Error>(self, v: i64) -> Result<f64, E> {
-        self.visit_f64(v as f64)
-    }
-    fn visit_u64<E: de::Error>(self, v: u64) -> Result<f64, E> {
-        self.visit_f64(v as f64)
-    }
-}
-
-macro_rules! number {
-    ($name:ident, $range:expr) => {
-        struct $name(f64);
-        impl<'de> Deserialize<'de> for $name {
-            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-                d.deserialize_f64(Number($range)).map($name)
-            }
-        }
-    };
-}
-
-number!(Finite, Range::Finite);
-number!(Positive, Range::Positive);
-number!(NonNegative, Range::NonNegative);
-number!(UnitInterval, Range::Unit);
-
 /// Reads exactly three numbers of range `r`.
 fn triple<'de, A: SeqAccess<'de>>(mut seq: A, r: Range) -> Result<[f64; 3], A::Error> {
     struct Expect;
@@ -409,7 +341,7 @@ fn triple<'de, A: SeqAccess<'de>>(mut seq: A, r: Range) -> Result<[f64; 3], A::E
     let mut v = [0.0; 3];
     for (i, slot) in v.iter_mut().enumerate() {
         let x: f64 = seq.next_element()?.ok_or_else(|| de::Error::invalid_length(i, &Expect))?;
-        *slot = check::<A::Error>(x, r).map_err(|_| {
+        *slot = r.check::<A::Error>(x).map_err(|_| {
             de::Error::custom(format!(
                 "element {i} is {x}; each element must be {} (an array of three numbers)",
                 r.describe()
