@@ -22,8 +22,7 @@ use clap::Parser;
 use glam::DVec3;
 use rayon::prelude::*;
 use serde_json::json;
-use softex::model::GridSpec;
-use softex::scene::Scene;
+use softex::{GridSpec, Scene};
 
 #[derive(Parser, Debug)]
 #[command(about = "Time softex field evaluation on one scene; prints JSON")]

@@ -33,9 +33,7 @@ use clap::Parser;
 use glam::DVec3;
 use rayon::prelude::*;
 use serde_json::json;
-use softex::mesh::{polygonize, Mesh, PolygonizeOptions, PolygonizeStats};
-use softex::model::Aabb;
-use softex::scene::Scene;
+use softex::{polygonize, Aabb, Mesh, PolygonizeOptions, PolygonizeStats, Scene};
 
 #[derive(Parser, Debug)]
 #[command(about = "Time the softex polygonizer on one scene; prints JSON")]

@@ -17,9 +17,7 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
-use softex::anim::{Animation, Timing, MAX_FRAMES};
-use softex::render::image::{write_png, Image, PngDepth};
-use softex::scene::DEFAULT_SCENE_NAME;
+use softex::{write_png, Animation, Image, PngDepth, Timing, DEFAULT_SCENE_NAME, MAX_FRAMES};
 
 use crate::atomic::{self, AtomicFile};
 use crate::render::ImageArgs;

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
-use softex::scene::Scene;
+use softex::Scene;
 
 /// Lines parsed and evaluated together (bounded memory, parallel evaluation).
 const CHUNK: usize = 1 << 16;

@@ -16,9 +16,7 @@ use std::time::Instant;
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
-use softex::anim::Animation;
-use softex::render::image::{srgb_to_linear, write_png, Image, PngDepth};
-use softex::scene::Format;
+use softex::{srgb_to_linear, write_png, Animation, Image, PngDepth, SceneSyntax};
 
 use crate::animate::{self, OutputKind};
 use crate::atomic::{self, AtomicFile};
@@ -370,7 +368,9 @@ fn plan(entry: &'static Entry, mode: Mode, no_video: bool) -> Result<Plan, Strin
         .examples
         .iter()
         .zip(&names)
-        .map(|(x, name)| Animation::parse(x.text, name, Format::from_name(x.file)).map_err(|e| e.to_string()))
+        .map(|(x, name)| {
+            Animation::parse(x.text, name, SceneSyntax::from_name(x.file)).map_err(|e| e.to_string())
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let (panels, video) = match entry.show {
         Show::Stages(times) => {
@@ -479,7 +479,7 @@ fn render_entry(p: &Plan, mode: Mode, video: Video, dir: &Path, bar: &ProgressBa
 }
 
 /// `--size` and `--samples` flags where `renderer` differs from the scene's own settings.
-fn flags(scene: &softex::scene::Scene, renderer: &Renderer) -> String {
+fn flags(scene: &softex::Scene, renderer: &Renderer) -> String {
     let mut s = String::new();
     let (w, h) = renderer.size();
     if (w, h) != (scene.render.width, scene.render.height) {
@@ -709,7 +709,7 @@ mod tests {
             let anims: Vec<Animation> = e
                 .examples
                 .iter()
-                .map(|x| Animation::parse(x.text, x.file, Format::from_name(x.file)).unwrap())
+                .map(|x| Animation::parse(x.text, x.file, SceneSyntax::from_name(x.file)).unwrap())
                 .collect();
             match e.show {
                 Show::Stages(times) => {

@@ -14,8 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use softex::anim::Animation;
-use softex::scene::{Format, Scene, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
+use softex::{Animation, Scene, SceneSyntax, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
 
 /// Largest scene file read (scene files are text; anything bigger is a mistake).
 const MAX_SCENE_BYTES: u64 = 64 << 20;
@@ -119,7 +118,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
         Command::Animate(args) => animate::run(args),
         Command::Gallery(args) => gallery::run(args),
         Command::Schema => {
-            let schema = softex::scene::json_schema();
+            let schema = softex::json_schema();
             println!("{}", serde_json::to_string_pretty(&schema).expect("schema serialises"));
             Ok(ExitCode::SUCCESS)
         }
@@ -139,7 +138,7 @@ fn load_scene(path: Option<&Path>, time: f64) -> Result<(String, Scene), String>
 /// The file must be a regular file of at most [`MAX_SCENE_BYTES`] bytes of UTF-8 text.
 fn load_animation(path: Option<&Path>) -> Result<(String, Animation), String> {
     let Some(path) = path else {
-        let anim = Animation::parse(DEFAULT_SCENE_TOML, DEFAULT_SCENE_NAME, Format::Toml)
+        let anim = Animation::parse(DEFAULT_SCENE_TOML, DEFAULT_SCENE_NAME, SceneSyntax::Toml)
             .map_err(|e| e.to_string())?;
         return Ok((DEFAULT_SCENE_NAME.to_string(), anim));
     };
@@ -162,6 +161,6 @@ fn load_animation(path: Option<&Path>) -> Result<(String, Animation), String> {
             e.utf8_error().valid_up_to()
         )
     })?;
-    let anim = Animation::parse(&src, &name, Format::from_name(&name)).map_err(|e| e.to_string())?;
+    let anim = Animation::parse(&src, &name, SceneSyntax::from_name(&name)).map_err(|e| e.to_string())?;
     Ok((name, anim))
 }

@@ -10,8 +10,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use softex::export::{self, ExportOptions, Format, PlyEncoding};
-use softex::mesh::{try_polygonize, PolygonizeError, PolygonizeOptions};
+use softex::{
+    try_polygonize, write_mesh, ExportOptions, MeshFormat, PlyEncoding, PolygonizeError, PolygonizeOptions,
+};
 
 use crate::atomic::{self, AtomicFile};
 
@@ -83,8 +84,8 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     let started = Instant::now();
     let out = &args.output;
     let name = out.display().to_string();
-    let format = Format::from_path(out).map_err(|e| format!("{name}: error: {}", e.problem()))?;
-    if args.ascii && format != Format::Ply {
+    let format = MeshFormat::from_path(out).map_err(|e| format!("{name}: error: {}", e.problem()))?;
+    if args.ascii && format != MeshFormat::Ply {
         return Err(format!(
             "{name}: error: --ascii applies to PLY only, and `{name}` is {format} (from its extension)"
         ));
@@ -99,11 +100,11 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     let field = scene.model.field();
     let surface = &scene.surface;
     let vertex_color = |fhc: glam::DVec3, _p: glam::DVec3| -> [u8; 3] {
-        surface.textures.color(surface.color, fhc).to_array().map(softex::render::image::linear_to_srgb8)
+        surface.textures.color(surface.color, fhc).to_array().map(softex::linear_to_srgb8)
     };
     let mut opts = PolygonizeOptions {
         cell: args.cell,
-        color: args.colors.then_some(&vertex_color as &softex::mesh::ColorFn),
+        color: args.colors.then_some(&vertex_color as &softex::ColorFn),
         ..PolygonizeOptions::default()
     };
     if let Some(n) = args.max_triangles {
@@ -124,8 +125,8 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     file.commit()?;
     let secs = started.elapsed().as_secs_f64();
     let encoding = match (format, ply_encoding) {
-        (Format::Ply, PlyEncoding::Ascii) => " ascii",
-        (Format::Ply, PlyEncoding::BinaryLittleEndian) => " binary",
+        (MeshFormat::Ply, PlyEncoding::Ascii) => " ascii",
+        (MeshFormat::Ply, PlyEncoding::BinaryLittleEndian) => " binary",
         _ => "",
     };
     eprintln!(
@@ -156,14 +157,14 @@ fn polygonize_error(e: &PolygonizeError) -> String {
 }
 
 fn write(
-    mesh: &softex::mesh::Mesh,
-    format: Format,
+    mesh: &softex::Mesh,
+    format: MeshFormat,
     ply_encoding: PlyEncoding,
     file: &mut AtomicFile,
     name: &str,
 ) -> Result<(), String> {
     let f = file.file();
-    export::write_mesh(mesh, format, &ExportOptions { ply_encoding }, &mut *f)
+    write_mesh(mesh, format, &ExportOptions { ply_encoding }, &mut *f)
         .map_err(|e| format!("{name}: error: {e}"))?;
     f.flush().map_err(|e| format!("{name}: error: cannot write the file: {e}"))
 }

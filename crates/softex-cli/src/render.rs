@@ -10,12 +10,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use softex::render::aov::{write_exr, AovPlanes};
-use softex::render::image::{write_png, Image, PngDepth};
-use softex::render::pipeline::{render_raster, render_raytrace, RenderError, RenderOptions, Stage};
-use softex::render::raytrace::{TraceOptions, SUPPORTED_TRACE_SAMPLES};
-use softex::scene::RendererName;
-use softex::scene::Scene;
+use softex::{
+    write_exr, write_png, AovPlanes, Image, PngDepth, RenderError, RenderOverrides, RenderRequest,
+    RenderSetting, RendererKind, Scene, Stage,
+};
 
 use crate::atomic::{self, AtomicFile};
 
@@ -95,8 +93,8 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let side = |v: &str| -> Result<u32, String> {
         let n: u32 =
             v.trim().parse().map_err(|_| format!("`{v}` in `{s}` is not a whole number of pixels"))?;
-        if n == 0 || n > softex::scene::MAX_IMAGE_SIDE {
-            return Err(format!("each side must be 1 to {} pixels, got {n}", softex::scene::MAX_IMAGE_SIDE));
+        if n == 0 || n > softex::MAX_IMAGE_SIDE {
+            return Err(format!("each side must be 1 to {} pixels, got {n}", softex::MAX_IMAGE_SIDE));
         }
         Ok(n)
     };
@@ -105,11 +103,11 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
 
 fn parse_samples(s: &str) -> Result<u32, String> {
     match s.trim().parse::<u32>() {
-        Ok(n) if softex::render::SUPPORTED_SAMPLES.contains(&n) || SUPPORTED_TRACE_SAMPLES.contains(&n) => {
-            Ok(n)
-        }
+        Ok(n) if RendererKind::ALL.iter().any(|k| k.supports_samples(n)) => Ok(n),
         _ => Err(format!(
-            "`{s}`: the rasterizer takes 1, 4, 16 or 64 sub-samples per pixel; the ray tracer n×n for n = 1 to 8 (1, 4, 9, 16, 25, 36, 49 or 64)"
+            "`{s}`: the rasterizer takes {} sub-samples per pixel; the ray tracer {}",
+            RendererKind::Raster.describe_samples(),
+            RendererKind::Raytrace.describe_samples()
         )),
     }
 }
@@ -138,9 +136,7 @@ fn parse_time(s: &str) -> Result<f64, String> {
 /// [`ImageArgs`] checked and resolved against a scene's `[render]` settings: renders any
 /// number of scenes (the frames of an animation) with the same size, samples and renderer.
 pub struct Renderer {
-    raster: RenderOptions,
-    /// `Some` for the ray tracer.
-    trace: Option<TraceOptions>,
+    request: RenderRequest,
 }
 
 /// One rendered image and a summary of how it was made.
@@ -154,67 +150,58 @@ pub struct Rendered {
 }
 
 impl ImageArgs {
+    /// The flags as overrides of a scene's `[render]` settings.
+    fn overrides(&self) -> RenderOverrides {
+        let mut o = RenderOverrides::NONE;
+        o.size = self.size;
+        o.samples = self.samples;
+        o.renderer = self.renderer.as_deref().and_then(RendererKind::from_name);
+        o.cell = self.cell;
+        o.max_triangles = self.max_triangles;
+        o.max_cells = self.max_cells;
+        o.shadows = self.shadows.then_some(true);
+        o.aa_threshold = self.aa_threshold;
+        o
+    }
+
     /// Check the options and resolve the defaults from `scene` (size, samples and cell from
-    /// its `[render]` table). Errors are complete messages prefixed with `name`.
+    /// its `[render]` table; the rules are the core's, [`RenderRequest::resolve`]). Errors are
+    /// complete messages prefixed with `name`.
     pub fn renderer(&self, scene: &Scene, name: &str) -> Result<Renderer, String> {
-        let mut opts = RenderOptions::from_scene(scene);
-        if let Some((w, h)) = self.size {
-            (opts.width, opts.height) = (w, h);
-        }
-        if let Some(n) = self.samples {
-            opts.samples = n;
-        }
-        if self.cell.is_some() {
-            opts.cell = self.cell;
-        }
-        if let Some(n) = self.max_triangles {
-            opts.max_triangles = n;
-        }
-        if let Some(n) = self.max_cells {
-            opts.max_cells = n;
-        }
-        let raytrace = match self.renderer.as_deref() {
-            Some(r) => r == "raytrace",
-            None => scene.render.renderer == RendererName::Raytrace,
-        };
-        for (set, flag) in [(self.shadows, "--shadows"), (self.aa_threshold.is_some(), "--aa-threshold")] {
-            if set && !raytrace {
-                return Err(format!("{name}: error: {flag} needs the ray tracer (--renderer raytrace)"));
-            }
-        }
-        if raytrace && self.cell.is_some() {
-            return Err(format!(
-                "{name}: error: --cell sets the rasterizer's mesh; the ray tracer uses none"
-            ));
-        }
-        // The scene's ray-tracer settings apply only when the scene asked for the ray tracer.
-        let scene_trace = scene.render.renderer == RendererName::Raytrace;
-        let trace = raytrace.then(|| {
-            let mut t =
-                TraceOptions::from_render(&opts, self.shadows || (scene_trace && scene.render.shadows));
-            if let Some(a) = self.aa_threshold.or(scene.render.aa_threshold.filter(|_| scene_trace)) {
-                t.aa_threshold = a;
-            }
-            t
-        });
-        match &trace {
-            Some(t) => t.validate(),
-            None => opts.validate(),
-        }
-        .map_err(|e| format!("{name}: error: {e}"))?;
-        Ok(Renderer { raster: opts, trace })
+        let request = RenderRequest::resolve(scene, &self.overrides()).map_err(|e| {
+            let message = match e {
+                RenderError::RaytraceOnly(setting) => {
+                    format!("{} needs the ray tracer (--renderer raytrace)", flag(setting))
+                }
+                RenderError::RasterOnly(setting) => {
+                    format!("{} sets the rasterizer's mesh; the ray tracer uses none", flag(setting))
+                }
+                other => other.to_string(),
+            };
+            format!("{name}: error: {message}")
+        })?;
+        Ok(Renderer { request })
+    }
+}
+
+/// The command-line flag of a render setting.
+fn flag(setting: RenderSetting) -> &'static str {
+    match setting {
+        RenderSetting::Shadows => "--shadows",
+        RenderSetting::AaThreshold => "--aa-threshold",
+        RenderSetting::Cell => "--cell",
     }
 }
 
 impl Renderer {
     /// Image width and height, pixels.
     pub fn size(&self) -> (u32, u32) {
-        (self.raster.width, self.raster.height)
+        (self.request.width, self.request.height)
     }
 
     /// Samples per pixel.
     pub fn samples(&self) -> u32 {
-        self.raster.samples
+        self.request.samples
     }
 
     /// Render `scene` (with its A-buffer planes when `aov`), reporting stages to `progress`.
@@ -225,37 +212,34 @@ impl Renderer {
         aov: bool,
         progress: &(dyn Fn(Stage) + Sync),
     ) -> Result<Rendered, String> {
-        let field = scene.model.try_field().map_err(|e| e.to_string())?;
-        let render_error = |e: RenderError| match e {
+        let request = self.request.with_aov(aov);
+        let r = softex::render(scene, &request, progress).map_err(|e| match e {
             RenderError::Mesh(m) => {
                 format!("{m} (raise --max-cells or --max-triangles, or use a larger --cell)")
             }
             other => other.to_string(),
-        };
-        if let Some(trace) = &self.trace {
-            let r = render_raytrace(scene, &field, trace, progress).map_err(render_error)?;
-            let summary = format!(
+        })?;
+        let st = &r.stats;
+        let summary = match (st.mesh, st.trace) {
+            (_, Some(t)) => format!(
                 "raytrace{}, {} camera rays ({} pixels supersampled), {} shadow rays, trace {:.2} s",
-                if trace.shadows { " with shadows" } else { "" },
-                r.stats.primary_rays,
-                r.stats.supersampled_pixels,
-                r.stats.shadow_rays,
-                r.trace_time.as_secs_f64()
-            );
-            Ok(Rendered { image: r.image, planes: aov.then_some(r.aov), summary })
-        } else {
-            let r = render_raster(scene, &field, &self.raster, progress).map_err(render_error)?;
-            let summary = format!(
+                if request.shadows { " with shadows" } else { "" },
+                t.primary_rays,
+                t.supersampled_pixels,
+                t.shadow_rays,
+                st.trace_time.as_secs_f64()
+            ),
+            (Some(m), None) => format!(
                 "{} triangles (cell {:.6}), mesh {:.2} s, raster {:.2} s, shade {:.2} s",
-                r.mesh_stats.triangles,
-                r.mesh_stats.cell,
-                r.mesh_time.as_secs_f64(),
-                r.raster_time.as_secs_f64(),
-                r.shade_time.as_secs_f64()
-            );
-            let planes = aov.then(|| AovPlanes::from_gbuffer(&r.gbuffer));
-            Ok(Rendered { image: r.image, planes, summary })
-        }
+                m.triangles,
+                m.cell,
+                st.mesh_time.as_secs_f64(),
+                st.raster_time.as_secs_f64(),
+                st.shade_time.as_secs_f64()
+            ),
+            (None, None) => unreachable!("every renderer reports its figures"),
+        };
+        Ok(Rendered { image: r.image, planes: r.aov, summary })
     }
 }
 
@@ -282,14 +266,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode, String> {
     let bar = ProgressBar::new_spinner();
     bar.set_style(ProgressStyle::with_template("{spinner} {elapsed_precise} {msg}").expect("valid template"));
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
-    let progress = |stage: Stage| {
-        bar.set_message(match stage {
-            Stage::Polygonize => "polygonizing",
-            Stage::Rasterize => "rasterizing",
-            Stage::Shade => "shading",
-            Stage::Trace => "ray tracing",
-        })
-    };
+    let progress = |stage: Stage| bar.set_message(stage.describe());
     let result = renderer.render(&scene, exr_path.is_some(), &progress);
     bar.finish_and_clear();
     let Rendered { image, planes, summary } = result.map_err(|e| format!("{name}: error: {e}"))?;

@@ -292,7 +292,7 @@ fn webm_has_every_frame_at_the_size() {
 
 #[test]
 fn the_default_animation_needs_no_scene_file() {
-    let timing = softex::anim::Animation::default_animation().timing();
+    let timing = softex::Animation::default_animation().timing();
     let total = timing.frame_count(timing.fps);
     let (last, past) = ((total - 1).to_string(), total.to_string());
     let dir = tempfile::tempdir().unwrap();

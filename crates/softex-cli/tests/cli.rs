@@ -109,7 +109,7 @@ fn eval_matches_the_library() {
     let out = softex(&["eval", &example("ellipsoid-and-capsule.toml")], points);
     assert!(out.status.success());
     let src = std::fs::read_to_string(example("ellipsoid-and-capsule.toml")).unwrap();
-    let field = softex::scene::Scene::from_toml_str(&src, "x").unwrap().model.field();
+    let field = softex::Scene::from_toml_str(&src, "x").unwrap().model.field();
     for (line, p) in text(&out.stdout).lines().zip(points.lines()) {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
         let c: Vec<f64> = p.split(' ').map(|s| s.parse().unwrap()).collect();

@@ -3,10 +3,7 @@
 
 use std::time::Instant;
 
-use softex::mesh::{try_polygonize, PolygonizeOptions};
-use softex::render::pipeline::auto_cell;
-use softex::render::{rasterize, RasterOptions};
-use softex::scene::Scene;
+use softex::{auto_cell, rasterize, try_polygonize, PolygonizeOptions, RasterOptions, Scene};
 
 fn main() {
     let a: Vec<u32> = std::env::args().skip(1).filter_map(|s| s.parse().ok()).collect();

@@ -2,14 +2,10 @@
 //! texture in-betweening, rest-pose texture spaces, and located errors.
 
 use glam::{DMat3, DVec3};
-use softex::anim::Animation;
-use softex::mesh::{try_polygonize, MeshTopology, PolygonizeOptions};
-use softex::model::Field;
-use softex::render::camera::Camera;
-use softex::render::raytrace::TraceOptions;
-use softex::render::{pipeline::render_raytrace, Image};
-use softex::scene::Scene;
-use softex::texture::TextureDef;
+use softex::{
+    render_trace, try_polygonize, Animation, Camera, Field, Image, MeshTopology, PolygonizeOptions,
+    RenderRequest, RendererKind, Scene, TextureDef,
+};
 
 fn anim(src: &str) -> Animation {
     Animation::from_toml_str(src, "test.toml").unwrap_or_else(|e| panic!("{e}"))
@@ -197,11 +193,11 @@ keys = [[0.0, 1.0], [1.0, 3.0]]
         other => panic!("{other:?}"),
     }
     match s.camera.unwrap().projection {
-        softex::render::Projection::Perspective { fov_y } => assert!((fov_y - 40.0).abs() < 1e-12),
+        softex::Projection::Perspective { fov_y } => assert!((fov_y - 40.0).abs() < 1e-12),
         p => panic!("{p:?}"),
     }
     match s.lighting.lights[0] {
-        softex::render::Light::Directional { intensity, .. } => assert!((intensity - 2.0).abs() < 1e-6),
+        softex::Light::Directional { intensity, .. } => assert!((intensity - 2.0).abs() < 1e-6),
         ref l => panic!("{l:?}"),
     }
 }
@@ -246,8 +242,12 @@ fn trace(scene: &Scene, camera: Camera) -> Image {
     let mut s = scene.clone();
     s.camera = Some(camera);
     let field = s.model.try_field().unwrap();
-    let opts = TraceOptions { width: 96, height: 72, samples: 1, shadows: false, aa_threshold: 0.0 };
-    render_raytrace(&s, &field, &opts, &|_| {}).unwrap().image
+    let opts = RenderRequest::default()
+        .with_renderer(RendererKind::Raytrace)
+        .with_size(96, 72)
+        .with_samples(1)
+        .with_aa_threshold(0.0);
+    render_trace(&s, &field, &opts, &|_| {}).unwrap().image
 }
 
 fn mean_abs_diff(a: &Image, b: &Image) -> (f64, f32) {
@@ -271,7 +271,7 @@ fn group_rotation_with_following_texture_is_rigid_and_with_staying_texture_is_no
         position: pivot + r * (eye - pivot),
         look_at: pivot,
         up: r * DVec3::Y,
-        projection: softex::render::Projection::Perspective { fov_y: 40.0 },
+        projection: softex::Projection::Perspective { fov_y: 40.0 },
     };
     let mut diffs = Vec::new();
     for mode in ["follows", "stays"] {

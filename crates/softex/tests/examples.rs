@@ -1,8 +1,7 @@
 //! Every scene in `examples/` (and `examples/tutorial/`) reads, and builds at its start, middle
 //! and end.
 
-use softex::anim::Animation;
-use softex::scene::Format;
+use softex::{Animation, SceneSyntax};
 
 fn scene_files() -> Vec<std::path::PathBuf> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
@@ -27,7 +26,8 @@ fn every_example_reads_and_builds_at_start_middle_and_end() {
     for p in files {
         let name = p.display().to_string();
         let src = std::fs::read_to_string(&p).unwrap();
-        let a = Animation::parse(&src, &name, Format::from_name(&name)).unwrap_or_else(|e| panic!("{e}"));
+        let a =
+            Animation::parse(&src, &name, SceneSyntax::from_name(&name)).unwrap_or_else(|e| panic!("{e}"));
         let d = a.timing().duration;
         for t in [0.0, 0.5 * d, d] {
             let s = a.scene_at(t).unwrap_or_else(|e| panic!("{e}"));

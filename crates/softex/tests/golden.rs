@@ -6,9 +6,7 @@
 
 use std::path::PathBuf;
 
-use softex::render::image::{write_png, PngDepth};
-use softex::render::pipeline::{render_raster, RenderOptions};
-use softex::scene::Scene;
+use softex::{render_raster, write_png, PngDepth, RenderRequest, Scene};
 
 const SIZE: u32 = 64;
 
@@ -65,7 +63,7 @@ fn texture_nodes_match_their_golden_images() {
         let src = scene(tex, surface);
         let scene = Scene::from_toml_str(&src, name).unwrap_or_else(|e| panic!("{name}: {e}"));
         let field = scene.model.field();
-        let opts = RenderOptions { width: SIZE, height: SIZE, ..RenderOptions::from_scene(&scene) };
+        let opts = RenderRequest::for_scene(&scene).with_size(SIZE, SIZE);
         let img = render_raster(&scene, &field, &opts, &|_| {}).unwrap().image;
         let mut png_bytes = Vec::new();
         write_png(&img, PngDepth::Eight, false, &mut png_bytes).unwrap();

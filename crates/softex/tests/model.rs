@@ -2,8 +2,7 @@
 
 use glam::DVec3;
 use proptest::prelude::*;
-use softex::model::{Field, GridSpec, Kernel, Key, KeyShape, Model};
-use softex::texspace::{FhcMap, TextureSpaceMode};
+use softex::{FhcMap, Field, GridSpec, Kernel, Key, KeyShape, Model, TextureSpaceMode};
 
 fn vec3(r: std::ops::Range<f64>) -> impl Strategy<Value = DVec3> {
     (r.clone(), r.clone(), r).prop_map(|(x, y, z)| DVec3::new(x, y, z))

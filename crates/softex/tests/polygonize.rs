@@ -3,11 +3,10 @@
 
 use glam::DVec3;
 use proptest::prelude::*;
-use softex::mesh::{
-    polygonize, try_polygonize, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions, PolygonizeStats,
+use softex::{
+    polygonize, try_polygonize, Aabb, FhcMap, Field, GridSpec, Kernel, Key, KeyShape, Mesh, MeshTopology,
+    Model, PolygonizeError, PolygonizeOptions, PolygonizeStats, Sample, SegmentField, TextureSpaceMode,
 };
-use softex::model::{Aabb, Field, GridSpec, Kernel, Key, KeyShape, Model, Sample, SegmentField};
-use softex::texspace::{FhcMap, TextureSpaceMode};
 
 fn opts(cell: f64) -> PolygonizeOptions<'static> {
     PolygonizeOptions { cell: Some(cell), ..Default::default() }

@@ -1,8 +1,7 @@
 //! The rasterizer on meshes with known answers.
 
 use glam::{DVec3, Vec3};
-use softex::mesh::Mesh;
-use softex::render::{rasterize, shade_gbuffer, Camera, Projection, RasterOptions, ShadePoint};
+use softex::{rasterize, shade_gbuffer, Camera, Mesh, Projection, RasterOptions, ShadePoint};
 
 /// A sphere: an octahedron subdivided `level` times, projected to radius `r`; outward CCW.
 /// `fhc` is the position.
@@ -233,7 +232,7 @@ fn depth_is_resolved_per_sample() {
 #[test]
 fn rendering_is_the_same_on_one_and_two_threads() {
     let mesh = icosphere(DVec3::new(0.1, 0.0, 0.0), 0.7, 5);
-    let cam = Camera::framing(&softex::model::Aabb::new(DVec3::splat(-0.7), DVec3::splat(0.7)), 1.5);
+    let cam = Camera::framing(&softex::Aabb::new(DVec3::splat(-0.7), DVec3::splat(0.7)), 1.5);
     let view = cam.view(150, 100);
     let opts = RasterOptions { width: 150, height: 100, samples: 16 };
     let shade =
@@ -319,9 +318,8 @@ fn hidden_layers_stay_hidden_whatever_the_triangle_order() {
         for x in 0..w {
             let (a, b) = (g.pixel(x, y), r.pixel(x, y));
             // The same fragments; those at equal depth are listed by triangle index.
-            let key = |f: &softex::render::Fragment, t: u32| {
-                (t, f.coverage.to_bits(), f.depth.to_bits(), f.fhc.to_array())
-            };
+            let key =
+                |f: &softex::Fragment, t: u32| (t, f.coverage.to_bits(), f.depth.to_bits(), f.fhc.to_array());
             let mut fa: Vec<_> = a.iter().map(|f| key(f, f.triangle)).collect();
             let mut fb: Vec<_> = b.iter().map(|f| key(f, nt - 1 - f.triangle)).collect();
             fa.sort_by(|p, q| p.partial_cmp(q).unwrap());

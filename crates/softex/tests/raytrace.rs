@@ -2,32 +2,44 @@
 //! (SSIM), thread independence, shadows.
 
 use glam::{DVec3, Vec3};
-use softex::model::{Kernel, Key, KeyShape, Model};
-use softex::render::pipeline::{render_raster, render_raytrace, RenderError, RenderOptions};
-use softex::render::raytrace::{RayScratch, RayTraced, TraceOptions, Tracer, DEFAULT_AA_THRESHOLD};
-use softex::render::Image;
-use softex::scene::{Format, Scene};
+use softex::{
+    render_raster, render_trace, Image, Kernel, Key, KeyShape, Model, RayScratch, RenderError, RenderRequest,
+    RendererKind, Scene, SceneSyntax, TraceOutput, Tracer, DEFAULT_AA_THRESHOLD,
+};
 
 fn scene(src: &str) -> Scene {
     Scene::from_toml_str(src, "test.toml").unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn trace(scene: &Scene, w: u32, h: u32, samples: u32, shadows: bool) -> RayTraced {
+/// The ray tracer's request: size, samples, shadows and threshold.
+fn trace_request(w: u32, h: u32, samples: u32, shadows: bool, aa_threshold: f32) -> RenderRequest {
+    RenderRequest::default()
+        .with_renderer(RendererKind::Raytrace)
+        .with_size(w, h)
+        .with_samples(samples)
+        .with_shadows(shadows)
+        .with_aa_threshold(aa_threshold)
+}
+
+fn trace(scene: &Scene, w: u32, h: u32, samples: u32, shadows: bool) -> TraceOutput {
     trace_with(scene, w, h, samples, shadows, DEFAULT_AA_THRESHOLD)
 }
 
 /// With an antialiasing threshold (0: every pixel gets all its samples).
-fn trace_with(scene: &Scene, w: u32, h: u32, samples: u32, shadows: bool, aa_threshold: f32) -> RayTraced {
+fn trace_with(scene: &Scene, w: u32, h: u32, samples: u32, shadows: bool, aa_threshold: f32) -> TraceOutput {
     let field = scene.model.try_field().unwrap();
-    let opts = TraceOptions { width: w, height: h, samples, shadows, aa_threshold };
-    let r = render_raytrace(scene, &field, &opts, &|_| {}).unwrap();
+    let opts = trace_request(w, h, samples, shadows, aa_threshold);
+    let r = render_trace(scene, &field, &opts, &|_| {}).unwrap();
     assert_eq!(r.stats.step_limit_hits, 0, "a sub-interval ran out of steps");
     r
 }
 
 fn raster(scene: &Scene, w: u32, h: u32, samples: u32, cell: Option<f64>) -> Image {
     let field = scene.model.try_field().unwrap();
-    let opts = RenderOptions { width: w, height: h, samples, cell, ..RenderOptions::from_scene(scene) };
+    let opts = RenderRequest::for_scene(scene)
+        .with_size(w, h)
+        .with_samples(samples)
+        .with_cell(cell.or(scene.render.cell));
     render_raster(scene, &field, &opts, &|_| {}).unwrap().image
 }
 
@@ -398,7 +410,7 @@ fn gallery() -> Vec<(String, Scene)> {
     for p in names {
         let name = p.file_name().unwrap().to_string_lossy().into_owned();
         let src = std::fs::read_to_string(&p).unwrap();
-        out.push((name.clone(), Scene::parse(&src, &name, Format::from_name(&name)).unwrap()));
+        out.push((name.clone(), Scene::parse(&src, &name, SceneSyntax::from_name(&name)).unwrap()));
     }
     out
 }
@@ -432,7 +444,7 @@ fn adaptive_antialiasing_agrees_with_full_supersampling() {
         let full = trace_with(&s, w, h, samples, false, 0.0);
         let adaptive = trace(&s, w, h, samples, false);
         let score = ssim(&full.image, &adaptive.image);
-        let area = |r: &RayTraced| r.image.alpha.iter().map(|&a| f64::from(a)).sum::<f64>();
+        let area = |r: &TraceOutput| r.image.alpha.iter().map(|&a| f64::from(a)).sum::<f64>();
         let (fa, aa) = (area(&full), area(&adaptive));
         eprintln!(
             "{name}, {samples} samples: SSIM adaptive vs full {score:.4}; coverage {aa:.1} vs {fa:.1} px; rays {} vs {}",
@@ -521,24 +533,18 @@ fn sample_counts_are_validated() {
     let s = Scene::default_scene();
     let field = s.model.field();
     for n in [1, 4, 9, 16, 25, 36, 49, 64] {
-        assert!(
-            TraceOptions { width: 8, height: 8, samples: n, shadows: false, aa_threshold: 0.1 }
-                .validate()
-                .is_ok(),
-            "{n}"
-        );
+        assert!(trace_request(8, 8, n, false, 0.1).validate().is_ok(), "{n}");
     }
     for n in [0, 2, 3, 8, 10, 32, 81, 100] {
-        let opts = TraceOptions { width: 8, height: 8, samples: n, shadows: false, aa_threshold: 0.1 };
-        let e = render_raytrace(&s, &field, &opts, &|_| {}).unwrap_err();
+        let opts = trace_request(8, 8, n, false, 0.1);
+        let e = render_trace(&s, &field, &opts, &|_| {}).unwrap_err();
         assert_eq!(e, RenderError::TraceSamples(n));
         assert!(e.to_string().contains("1, 4, 9, 16, 25, 36, 49 or 64"), "{e}");
     }
     // 9 samples render (the rasterizer has no 3×3 grid).
     let r = trace_with(&s, 40, 30, 9, false, 0.0);
     assert_eq!(r.stats.primary_rays, 40 * 30 * 9);
-    let mut raster_opts = RenderOptions::from_scene(&s);
-    raster_opts.samples = 9;
+    let raster_opts = RenderRequest::for_scene(&s).with_samples(9);
     assert_eq!(raster_opts.validate(), Err(RenderError::Samples(9)));
 }
 

@@ -1,14 +1,12 @@
 //! Renders with known answers: disc area and colour, stripe counts, blend modes, edges.
 
 use glam::Vec3;
-use softex::render::pipeline::{render_raster, RenderOptions};
-use softex::render::Image;
-use softex::scene::Scene;
+use softex::{render_raster, Image, RenderRequest, Scene};
 
 fn render(src: &str, w: u32, h: u32) -> Image {
     let scene = Scene::from_toml_str(src, "test.toml").unwrap_or_else(|e| panic!("{e}"));
     let field = scene.model.try_field().unwrap();
-    let opts = RenderOptions { width: w, height: h, ..RenderOptions::from_scene(&scene) };
+    let opts = RenderRequest::for_scene(&scene).with_size(w, h);
     render_raster(&scene, &field, &opts, &|_| {}).unwrap().image
 }
 
@@ -101,13 +99,13 @@ fn coordinate_and_colour_blending_agree_on_isolated_keys_and_differ_where_they_o
 fn the_default_scene_renders() {
     let scene = Scene::default_scene();
     let field = scene.model.field();
-    let opts = RenderOptions { width: 96, height: 72, ..RenderOptions::from_scene(&scene) };
+    let opts = RenderRequest::for_scene(&scene).with_size(96, 72);
     let r = render_raster(&scene, &field, &opts, &|_| {}).unwrap();
     let covered = r.image.alpha.iter().filter(|a| **a > 0.5).count();
     assert!(covered > 96 * 72 / 8, "the droplets cover {covered} pixels");
     // One merged object (the renderer skips the polygonizer's own count).
     assert_eq!(r.mesh_stats.components, 0);
-    assert_eq!(softex::mesh::MeshTopology::analyze(&r.mesh).components, 1);
+    assert_eq!(softex::MeshTopology::analyze(&r.mesh).components, 1);
 }
 
 #[test]
@@ -120,12 +118,12 @@ fn render_settings_in_the_scene_file() {
         "t.toml",
     )
     .unwrap();
-    assert_eq!(s.render.renderer, softex::scene::RendererName::Raytrace);
+    assert_eq!(s.render.renderer, softex::RendererKind::Raytrace);
     assert_eq!((s.render.samples, s.render.shadows, s.render.aa_threshold), (9, true, Some(0.3)));
     let d = Scene::from_toml_str(base, "t.toml").unwrap().render;
     assert_eq!(
         (d.renderer, d.samples, d.shadows, d.aa_threshold),
-        (softex::scene::RendererName::Raster, 16, false, None)
+        (softex::RendererKind::Raster, 16, false, None)
     );
     for (extra, field, says) in [
         ("samples = 9\n", "render.samples", "also takes 9"),
@@ -143,10 +141,10 @@ fn render_settings_in_the_scene_file() {
 #[test]
 fn aov_planes_are_the_gbuffer_and_the_exr_holds_them() {
     use exr::prelude::{ReadChannels, ReadLayers};
-    use softex::render::aov::{write_exr, AovPlanes};
+    use softex::{write_exr, AovPlanes};
     let scene = Scene::default_scene();
     let field = scene.model.field();
-    let opts = RenderOptions { width: 64, height: 48, ..RenderOptions::from_scene(&scene) };
+    let opts = RenderRequest::for_scene(&scene).with_size(64, 48);
     let r = render_raster(&scene, &field, &opts, &|_| {}).unwrap();
     let planes = AovPlanes::from_gbuffer(&r.gbuffer);
     let (w, h) = (64u32, 48u32);

@@ -3,9 +3,7 @@
 
 use glam::DVec3;
 use proptest::prelude::*;
-use softex::model::{Kernel, KeyShape};
-use softex::scene::{json_schema, Scene, SceneError, DEFAULT_SCENE_TOML};
-use softex::texspace::TextureSpaceMode;
+use softex::{json_schema, Kernel, KeyShape, Scene, SceneError, TextureSpaceMode, DEFAULT_SCENE_TOML};
 
 const MINIMAL: &str = r#"magic = 0.5
 kernel = "wyvill"
@@ -67,7 +65,7 @@ fn the_shipped_example_files_are_valid() {
         let Some(ext) = path.extension().and_then(|e| e.to_str()) else { continue };
         if ext == "toml" || ext == "json" {
             let src = std::fs::read_to_string(&path).unwrap();
-            Scene::parse(&src, &name, softex::scene::Format::from_name(&name))
+            Scene::parse(&src, &name, softex::SceneSyntax::from_name(&name))
                 .unwrap_or_else(|e| panic!("{e}"));
             n += 1;
         }

@@ -13,22 +13,22 @@
 //!
 //! A scene that animates nothing is read once and is the same at every time.
 
-pub mod morph;
-pub mod path;
-pub mod spec;
-pub mod track;
+mod morph;
+mod path;
+mod track;
 
-use std::collections::HashMap;
 use std::sync::Arc;
 
-use glam::{DMat3, DVec3};
 use serde_json::Value;
 
+use crate::math::suggest::did_you_mean;
 use crate::math::Aabb;
-use crate::model::Key;
-use crate::scene::file::{with_constants, KeyDef, Keys, SceneFile};
-use crate::scene::{Format, Scene, SceneError, DEFAULT_SCENE_NAME};
-use spec::TrackValue;
+use crate::model::{rest_poses, RestPoses};
+use crate::scene::Scene;
+use crate::spec::anim::TrackValue;
+use crate::spec::file::SceneFile;
+use crate::spec::key::{with_constants, KeyDef, Keys};
+use crate::spec::{self, SceneError, SceneSyntax, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
 use track::Track;
 
 /// Default frames per second.
@@ -72,16 +72,6 @@ impl Timing {
     }
 }
 
-/// Where each key is at the rest time: `(position, world_from_texture)`, by key name, or by
-/// `#index` for an unnamed key.
-pub type RestPoses = HashMap<String, (DVec3, DMat3)>;
-
-/// The identity of a key for rest poses: its name, or `#index`.
-#[must_use]
-pub fn key_id(key: &Key, index: usize) -> String {
-    key.name.clone().unwrap_or_else(|| format!("#{index}"))
-}
-
 /// A scene file read once, giving the scene at any time.
 #[derive(Debug, Clone)]
 pub struct Animation {
@@ -96,7 +86,7 @@ pub struct Animation {
 struct Source {
     text: String,
     origin: String,
-    format: Format,
+    syntax: SceneSyntax,
 }
 
 #[derive(Debug, Clone)]
@@ -114,20 +104,20 @@ impl Animation {
     /// scene is also built at every keyframe and span boundary and at up to 48 frame times, so
     /// that a track that makes the scene invalid (a radius through 0) is reported here, with
     /// the time.
-    pub fn parse(src: &str, origin: &str, format: Format) -> Result<Animation, SceneError> {
-        let source = Arc::new(Source { text: src.to_string(), origin: origin.to_string(), format });
-        let at = |path: &str, message: String| Scene::error_at(src, origin, format, path, &message);
+    pub fn parse(src: &str, origin: &str, syntax: SceneSyntax) -> Result<Animation, SceneError> {
+        let source = Arc::new(Source { text: src.to_string(), origin: origin.to_string(), syntax });
+        let at = |path: &str, message: String| spec::error_at(src, origin, syntax, path, &message);
         // A first, lenient read for the parameter names, which `fhc` expressions need while
         // the strict read runs. If it fails, the strict read reports why.
         // Only a source that spells `params` (or escapes a quoted key) can declare any, so the
         // others skip that read, a whole second parse (a tenth of a 2000-key render's time),
         // until animation tracks need the document.
-        let pre = (src.contains("params") || src.contains('\\')).then(|| to_document(src, format)).flatten();
+        let pre = (src.contains("params") || src.contains('\\')).then(|| to_document(src, syntax)).flatten();
         let params = pre.as_ref().map(read_params).unwrap_or_default();
         for (name, _) in &params {
             check_param_name(name).map_err(|m| at(&format!("params.{name}"), m))?;
         }
-        let file = with_constants(constants(0.0, &params), || Scene::parse_file(src, origin, format))?;
+        let file = with_constants(constants(0.0, &params), || spec::read(src, origin, syntax))?;
         check_spans(&file, &at)?;
         let all_keys = || file.keys.0.iter().chain(file.morphs.iter().flat_map(|m| m.keys.0.iter()));
         let uses_time = all_keys().any(|k| k.uses_time);
@@ -138,7 +128,7 @@ impl Animation {
         let rest_time = file.rest_time.map_or(0.0, |r| r.0);
         if !animated {
             let duration = file.duration.map_or(0.0, |d| d.0);
-            let still = Scene::from_file(file, &at, None)?;
+            let still = spec::build(file, &at, None)?;
             return Ok(Animation {
                 source,
                 timing: Timing { duration, fps },
@@ -149,7 +139,7 @@ impl Animation {
         }
         let duration = file.duration.map_or(DEFAULT_DURATION, |d| d.0);
         let doc = pre
-            .or_else(|| to_document(src, format))
+            .or_else(|| to_document(src, syntax))
             .expect("a scene that parsed strictly also parses leniently");
         let mut tracks = Vec::with_capacity(file.tracks.len());
         for (i, spec) in file.tracks.iter().enumerate() {
@@ -177,13 +167,7 @@ impl Animation {
         };
         if has_rest {
             let rest_scene = anim.build(rest_time, None)?;
-            let poses = rest_scene
-                .model
-                .keys
-                .iter()
-                .enumerate()
-                .map(|(i, k)| (key_id(k, i), (k.position, k.world_from_texture())))
-                .collect();
+            let poses = rest_poses(&rest_scene.model.keys);
             if let Kind::Animated { rest, .. } = &mut anim.kind {
                 *rest = Some(Arc::new(poses));
             }
@@ -217,12 +201,12 @@ impl Animation {
 
     /// Parse TOML.
     pub fn from_toml_str(src: &str, origin: &str) -> Result<Animation, SceneError> {
-        Animation::parse(src, origin, Format::Toml)
+        Animation::parse(src, origin, SceneSyntax::Toml)
     }
 
     /// Parse JSON.
     pub fn from_json_str(src: &str, origin: &str) -> Result<Animation, SceneError> {
-        Animation::parse(src, origin, Format::Json)
+        Animation::parse(src, origin, SceneSyntax::Json)
     }
 
     /// The built-in default animation ([`DEFAULT_ANIMATION_TOML`]).
@@ -282,17 +266,17 @@ impl Animation {
                 path == p || path.starts_with(&format!("{p}.")) || path.starts_with(&format!("{p}["))
             });
             match by_track {
-                Some(i) => Scene::error_at(
+                Some(i) => spec::error_at(
                     &src.text,
                     &src.origin,
-                    src.format,
+                    src.syntax,
                     &format!("track[{i}]"),
                     &format!("at t = {t} s, `{path}` (set by this track): {message}"),
                 ),
-                None => Scene::error_at(
+                None => spec::error_at(
                     &src.text,
                     &src.origin,
-                    src.format,
+                    src.syntax,
                     path,
                     &format!("at t = {t} s: {message}"),
                 ),
@@ -333,15 +317,49 @@ impl Animation {
             morph::morph_texture(&mut file.textures, m, s)
                 .map_err(|e| at(&format!("texture_morph[{i}]"), format!("{}: {}", e.path, e.message)))?;
         }
-        Scene::from_file(file, &at, rest)
+        spec::build(file, &at, rest)
+    }
+}
+
+/// Parse and validate a scene (TOML or JSON); an animated scene as it is at time 0. Every
+/// error is located in `src`; `origin` names it (usually the file name).
+pub fn parse_scene(src: &str, origin: &str, syntax: SceneSyntax) -> Result<Scene, SceneError> {
+    Animation::parse(src, origin, syntax)?.scene_at(0.0)
+}
+
+/// Reading scenes. (These live here, above the scene-file layer, so that [`Scene`] itself
+/// stays plain data.)
+impl Scene {
+    /// Parse and validate `src` ([`parse_scene`]): an animated scene at time 0; see
+    /// [`Animation`] for other times.
+    pub fn parse(src: &str, origin: &str, syntax: SceneSyntax) -> Result<Scene, SceneError> {
+        parse_scene(src, origin, syntax)
+    }
+
+    /// Parse TOML.
+    pub fn from_toml_str(src: &str, origin: &str) -> Result<Scene, SceneError> {
+        parse_scene(src, origin, SceneSyntax::Toml)
+    }
+
+    /// Parse JSON.
+    pub fn from_json_str(src: &str, origin: &str) -> Result<Scene, SceneError> {
+        parse_scene(src, origin, SceneSyntax::Json)
+    }
+
+    /// The built-in default scene ([`DEFAULT_SCENE_TOML`]).
+    #[must_use]
+    pub fn default_scene() -> Scene {
+        Scene::from_toml_str(DEFAULT_SCENE_TOML, DEFAULT_SCENE_NAME).expect("the default scene is valid")
     }
 }
 
 /// The scene as a JSON value (TOML converted), or `None` if it does not parse.
-fn to_document(src: &str, format: Format) -> Option<Value> {
-    match format {
-        Format::Json => serde_json::from_str(src).ok(),
-        Format::Toml => toml::from_str::<toml::Value>(src).ok().and_then(|v| serde_json::to_value(v).ok()),
+fn to_document(src: &str, syntax: SceneSyntax) -> Option<Value> {
+    match syntax {
+        SceneSyntax::Json => serde_json::from_str(src).ok(),
+        SceneSyntax::Toml => {
+            toml::from_str::<toml::Value>(src).ok().and_then(|v| serde_json::to_value(v).ok())
+        }
     }
 }
 
@@ -450,7 +468,7 @@ fn check_spans(file: &SceneFile, at: &dyn Fn(&str, String) -> SceneError) -> Res
         }
         for (j, k) in g.keys.iter().flatten().enumerate() {
             if !known.contains(k) {
-                let hint = crate::scene::nearest_name(k, &known);
+                let hint = did_you_mean(k, known.iter().map(String::as_str));
                 return Err(at(&format!("group[{i}].keys[{j}]"), format!("no key is named `{k}`{hint}")));
             }
         }
@@ -460,5 +478,8 @@ fn check_spans(file: &SceneFile, at: &dyn Fn(&str, String) -> SceneError) -> Res
 
 fn unknown_texture(name: &str, file: &SceneFile) -> String {
     let known: Vec<String> = file.textures.keys().cloned().collect();
-    format!("no texture is named `{name}` in [textures]{}", crate::scene::nearest_name(name, &known))
+    format!(
+        "no texture is named `{name}` in [textures]{}",
+        did_you_mean(name, known.iter().map(String::as_str))
+    )
 }

@@ -4,9 +4,9 @@ use std::collections::BTreeMap;
 
 use glam::{DMat3, DQuat, DVec3};
 
-use super::spec::TextureMorphSpec;
 use crate::model::{degrees_from_rotation, euler_xyz_degrees, Kernel, KeyShape};
-use crate::scene::file::KeyDef;
+use crate::spec::anim::TextureMorphSpec;
+use crate::spec::key::KeyDef;
 use crate::texspace::FhcMap;
 use crate::texture::{inline_names, lerp_defs, MixDef, TextureDef, TextureError, TextureRef};
 

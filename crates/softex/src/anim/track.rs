@@ -3,8 +3,8 @@
 use glam::{DMat3, DQuat, DVec3};
 
 use super::path::DocPath;
-use super::spec::{Interpolation, Keyframe, TrackSpec, TrackValue};
 use crate::model::{degrees_from_rotation, euler_xyz_degrees};
+use crate::spec::anim::{Interpolation, Keyframe, TrackSpec, TrackValue};
 
 /// How a track computes its value.
 #[derive(Debug, Clone)]

@@ -27,7 +27,7 @@ use std::io::{BufWriter, Write};
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
 
-use super::{unit_normals, validate_mesh, ExportError, Format, BUFFER_BYTES};
+use super::{unit_normals, validate_mesh, ExportError, MeshFormat, BUFFER_BYTES};
 use crate::mesh::Mesh;
 
 /// The custom attribute holding `<f,h,c>`.
@@ -217,7 +217,7 @@ pub fn write_glb<W: Write>(mesh: &Mesh, w: W) -> Result<(), ExportError> {
     let bin_len: u64 = views.iter().map(|v| v.len).sum();
     let total = 12 + 8 + json_bytes.len() as u64 + if drawable { 8 + bin_len } else { 0 };
     let total = u32::try_from(total).map_err(|_| ExportError::TooLarge {
-        format: Format::Glb,
+        format: MeshFormat::Glb,
         message: format!("{total} bytes; a GLB file holds at most {} bytes", u32::MAX),
     })?;
 

@@ -6,17 +6,17 @@
 //!
 //! | format | `<f,h,c>` | colour |
 //! | --- | --- | --- |
-//! | [PLY](ply) | float properties `f h c` | `red green blue` (uchar, the mesh's sRGB bytes) |
-//! | [OBJ](obj) | `vt f h c` (OBJ's optional third texture component) | `v x y z r g b` (0..1, sRGB) |
-//! | [GLB](gltf) | attribute `_FHC` (float VEC3), and `(f, h)` as `TEXCOORD_0` | `COLOR_0`, linear float VEC3 |
+//! | PLY | float properties `f h c` | `red green blue` (uchar, the mesh's sRGB bytes) |
+//! | OBJ | `vt f h c` (OBJ's optional third texture component) | `v x y z r g b` (0..1, sRGB) |
+//! | GLB | attribute `_FHC` (float VEC3), and `(f, h)` as `TEXCOORD_0` | `COLOR_0`, linear float VEC3 |
 //!
 //! Writers buffer internally, so any [`Write`] will do; they call [`validate_mesh`] first and
-//! write nothing when it fails. Use [`write_mesh`] with a [`Format`] (usually from
-//! [`Format::from_path`]) or call a format's writer directly.
+//! write nothing when it fails. Use [`write_mesh`] with a [`MeshFormat`] (usually from
+//! [`MeshFormat::from_path`]) or call a format's writer directly.
 
-pub mod gltf;
-pub mod obj;
-pub mod ply;
+mod gltf;
+mod obj;
+mod ply;
 
 use std::fmt;
 use std::io::{self, Write};
@@ -33,7 +33,7 @@ const NORMAL_LENGTH_TOLERANCE: f32 = 1e-4;
 
 /// A mesh file format, chosen by file extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Format {
+pub enum MeshFormat {
     /// Stanford PLY (binary little-endian, or ASCII): `.ply`.
     Ply,
     /// Wavefront OBJ: `.obj`.
@@ -42,30 +42,30 @@ pub enum Format {
     Glb,
 }
 
-impl Format {
+impl MeshFormat {
     /// Every format, in the order error messages list them.
-    pub const ALL: [Format; 3] = [Format::Ply, Format::Obj, Format::Glb];
+    pub const ALL: [MeshFormat; 3] = [MeshFormat::Ply, MeshFormat::Obj, MeshFormat::Glb];
 
     /// The file extension, without the dot (`"ply"`, `"obj"`, `"glb"`).
     #[must_use]
     pub fn extension(self) -> &'static str {
         match self {
-            Format::Ply => "ply",
-            Format::Obj => "obj",
-            Format::Glb => "glb",
+            MeshFormat::Ply => "ply",
+            MeshFormat::Obj => "obj",
+            MeshFormat::Glb => "glb",
         }
     }
 
     /// The format for an extension (without the dot), any case; `None` if unknown.
     #[must_use]
-    pub fn from_extension(ext: &str) -> Option<Format> {
-        Format::ALL.into_iter().find(|f| f.extension().eq_ignore_ascii_case(ext))
+    pub fn from_extension(ext: &str) -> Option<MeshFormat> {
+        MeshFormat::ALL.into_iter().find(|f| f.extension().eq_ignore_ascii_case(ext))
     }
 
     /// The format for a path's extension, any case (`out.PLY` is PLY).
-    pub fn from_path(path: &Path) -> Result<Format, UnknownFormat> {
+    pub fn from_path(path: &Path) -> Result<MeshFormat, UnknownFormat> {
         let ext = path.extension().map(|e| e.to_string_lossy().into_owned());
-        match ext.as_deref().and_then(Format::from_extension) {
+        match ext.as_deref().and_then(MeshFormat::from_extension) {
             Some(f) => Ok(f),
             None => Err(UnknownFormat { path: path.display().to_string(), extension: ext }),
         }
@@ -74,7 +74,7 @@ impl Format {
     /// The allowed extensions as error messages list them: `.ply, .obj or .glb`.
     #[must_use]
     pub fn allowed_list() -> String {
-        let exts: Vec<String> = Format::ALL.iter().map(|f| format!(".{}", f.extension())).collect();
+        let exts: Vec<String> = MeshFormat::ALL.iter().map(|f| format!(".{}", f.extension())).collect();
         match exts.split_last() {
             Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
             _ => exts.join(""),
@@ -82,12 +82,12 @@ impl Format {
     }
 }
 
-impl fmt::Display for Format {
+impl fmt::Display for MeshFormat {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
-            Format::Ply => "PLY",
-            Format::Obj => "OBJ",
-            Format::Glb => "glTF binary (GLB)",
+            MeshFormat::Ply => "PLY",
+            MeshFormat::Obj => "OBJ",
+            MeshFormat::Glb => "glTF binary (GLB)",
         })
     }
 }
@@ -110,7 +110,7 @@ impl UnknownFormat {
             Some(e) => format!("unknown mesh format `.{e}`"),
             None => "no file extension to choose the mesh format by".to_string(),
         };
-        format!("{what}; the output must end in {}", Format::allowed_list())
+        format!("{what}; the output must end in {}", MeshFormat::allowed_list())
     }
 
     fn message(&self) -> String {
@@ -148,7 +148,7 @@ pub enum ExportError {
     #[error("mesh too large for {format}: {message}")]
     TooLarge {
         /// The format whose limit was hit.
-        format: Format,
+        format: MeshFormat,
         /// Which limit, and the size.
         message: String,
     },
@@ -157,14 +157,14 @@ pub enum ExportError {
 /// Write `mesh` in `format` to `w` (see the module docs for what each format holds).
 pub fn write_mesh<W: Write>(
     mesh: &Mesh,
-    format: Format,
+    format: MeshFormat,
     options: &ExportOptions,
     w: W,
 ) -> Result<(), ExportError> {
     match format {
-        Format::Ply => ply::write_ply(mesh, options.ply_encoding, w),
-        Format::Obj => obj::write_obj(mesh, w),
-        Format::Glb => gltf::write_glb(mesh, w),
+        MeshFormat::Ply => ply::write_ply(mesh, options.ply_encoding, w),
+        MeshFormat::Obj => obj::write_obj(mesh, w),
+        MeshFormat::Glb => gltf::write_glb(mesh, w),
     }
 }
 
@@ -391,14 +391,14 @@ mod tests {
 
     #[test]
     fn format_from_path() {
-        assert_eq!(Format::from_path(Path::new("a/b.ply")).unwrap(), Format::Ply);
-        assert_eq!(Format::from_path(Path::new("B.OBJ")).unwrap(), Format::Obj);
-        assert_eq!(Format::from_path(Path::new("x.y.GlB")).unwrap(), Format::Glb);
-        let e = Format::from_path(Path::new("out.stl")).unwrap_err().to_string();
+        assert_eq!(MeshFormat::from_path(Path::new("a/b.ply")).unwrap(), MeshFormat::Ply);
+        assert_eq!(MeshFormat::from_path(Path::new("B.OBJ")).unwrap(), MeshFormat::Obj);
+        assert_eq!(MeshFormat::from_path(Path::new("x.y.GlB")).unwrap(), MeshFormat::Glb);
+        let e = MeshFormat::from_path(Path::new("out.stl")).unwrap_err().to_string();
         assert_eq!(e, "out.stl: unknown mesh format `.stl`; the output must end in .ply, .obj or .glb");
-        let e = Format::from_path(Path::new("out")).unwrap_err().to_string();
+        let e = MeshFormat::from_path(Path::new("out")).unwrap_err().to_string();
         assert!(e.contains("no file extension") && e.contains(".ply, .obj or .glb"), "{e}");
-        assert!(Format::from_path(Path::new(".ply")).is_err(), "a dot file has no extension");
+        assert!(MeshFormat::from_path(Path::new(".ply")).is_err(), "a dot file has no extension");
     }
 
     #[test]
@@ -420,7 +420,7 @@ mod tests {
         assert!(validate_mesh(&m).unwrap_err().to_string().contains("triangle 3"));
         // Writers refuse too, and write nothing.
         let mut out = Vec::new();
-        assert!(write_mesh(&m, Format::Glb, &ExportOptions::default(), &mut out).is_err());
+        assert!(write_mesh(&m, MeshFormat::Glb, &ExportOptions::default(), &mut out).is_err());
         assert!(out.is_empty());
     }
 
@@ -471,10 +471,10 @@ mod fixtures {
         ];
         for (name, mesh) in &meshes {
             let files = [
-                ("ply", Format::Ply, PlyEncoding::BinaryLittleEndian),
-                ("ascii.ply", Format::Ply, PlyEncoding::Ascii),
-                ("obj", Format::Obj, PlyEncoding::default()),
-                ("glb", Format::Glb, PlyEncoding::default()),
+                ("ply", MeshFormat::Ply, PlyEncoding::BinaryLittleEndian),
+                ("ascii.ply", MeshFormat::Ply, PlyEncoding::Ascii),
+                ("obj", MeshFormat::Obj, PlyEncoding::default()),
+                ("glb", MeshFormat::Glb, PlyEncoding::default()),
             ];
             for (ext, format, ply_encoding) in files {
                 let mut out = Vec::new();

@@ -169,6 +169,13 @@ impl Key {
         Ok(())
     }
 
+    /// The key's identity across times and frames: its name, or `#index` for an unnamed key
+    /// at `index`.
+    #[must_use]
+    pub fn id(&self, index: usize) -> String {
+        self.name.clone().unwrap_or_else(|| format!("#{index}"))
+    }
+
     /// The key's own rotation `Rz·Ry·Rx`, without its body's.
     #[must_use]
     pub fn own_rotation(&self) -> DMat3 {

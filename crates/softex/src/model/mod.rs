@@ -7,11 +7,13 @@ mod field;
 mod index;
 mod kernel;
 mod key;
+mod rigid;
 
 pub use field::{Field, GridSpec, KeyReach, Sample, SegmentField};
 pub use index::KeyIndex;
 pub use kernel::{Kernel, BLINN_EXPONENT};
 pub use key::{degrees_from_rotation, euler_xyz_degrees, Key, KeyShape, KeyShapeName, TextureFrame};
+pub use rigid::{apply_groups, rest_poses, GroupConflict, RestPoses, RigidGroup};
 
 use glam::DVec3;
 

@@ -9,7 +9,8 @@
 
 use exr::prelude::*;
 
-use super::{GBuffer, Image};
+use super::image::Image;
+use super::raster::GBuffer;
 
 /// Per-pixel attribute planes, one value (or vector) per pixel.
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -1,7 +1,7 @@
 //! The ray tracer: rays against the exact iso-surface `F = magic`, no mesh.
 //!
 //! It shares everything but visibility with the rasterizer: the scene, camera ([`View::ray`]),
-//! lights, textures and the one shading function ([`super::surface::Surface::shade`]), which it
+//! lights, textures and the one shading function ([`Surface::shade`](crate::Surface::shade)), which it
 //! calls at the exact hit with the analytic normal `−∇F/|∇F|`, `<f,h,c>` from
 //! [`Field::sample`] and the tangential Jacobian `∂<f,h,c>/∂P` by central differences. Its
 //! output (image with coverage alpha, and [`AovPlanes`]) is what the rasterizer is checked
@@ -59,7 +59,7 @@
 //!
 //! Antialiasing is adaptive, as POV-Ray's: a first pass traces every pixel's centre ray; the
 //! pixels whose centre sample differs from one of its four neighbours' by more than
-//! [`TraceOptions::aa_threshold`] (silhouettes, texture edges, shadow edges; both pixels of
+//! [`RenderRequest::aa_threshold`] (silhouettes, texture edges, shadow edges; both pixels of
 //! each such pair), and those whose centre ray missed by less than a pixel
 //! ([`Tracer::first_hit_near`]: the pixels just outside a silhouette, thin parts and slivers
 //! between pixel centres), get a second pass. It first traces the four corner samples of the
@@ -85,17 +85,18 @@ use glam::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
 
 use super::aov::AovPlanes;
-use super::bvh::{Bvh, Walk};
-use super::pipeline::{per_key_fhc, RenderError, RenderOptions};
-use super::surface::{Bump, SurfacePoint};
-use super::{Image, View};
+use super::image::{linear_to_srgb, Image};
+use super::request::{RenderError, RenderRequest, Stage};
+use crate::camera::View;
 use crate::math::hash::splitmix64 as splitmix;
 use crate::math::Aabb;
 use crate::model::{Field, Kernel, KeyShape, Model, BLINN_EXPONENT};
+use crate::scene::RendererKind;
 use crate::scene::Scene;
+use crate::shading::{per_key_fhc, Bump, SurfacePoint};
+pub use bvh::{Bvh, Walk};
 
-/// Samples per pixel the ray tracer accepts: `n²` for `n = 1..=8`.
-pub const SUPPORTED_TRACE_SAMPLES: [u32; 8] = [1, 4, 9, 16, 25, 36, 49, 64];
+mod bvh;
 
 /// Most safe steps in one sub-interval before it is reported as hit (a safety net: steps
 /// shrink only near the surface, so real rays take a few to a few tens).
@@ -641,59 +642,6 @@ impl Tracer {
     }
 }
 
-/// Default of [`TraceOptions::aa_threshold`]: supersample where a pixel's neighbourhood
-/// differs by more than 0.1 (sRGB R + G + B + alpha), about a tenth of POV-Ray's default 0.3.
-pub const DEFAULT_AA_THRESHOLD: f32 = 0.1;
-
-/// Options of the ray tracer.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TraceOptions {
-    /// Image width, pixels.
-    pub width: u32,
-    /// Image height, pixels.
-    pub height: u32,
-    /// Samples per pixel: one of [`SUPPORTED_TRACE_SAMPLES`] (`n²`, an `n × n` jittered grid).
-    pub samples: u32,
-    /// Hard shadows: a shadow ray from every shaded point to every light.
-    pub shadows: bool,
-    /// Adaptive antialiasing (with `samples > 1`): a pixel is supersampled where its centre
-    /// sample and a 4-neighbour's differ by more than this (the sum of `|Δ|` over sRGB-encoded
-    /// R, G, B and alpha, 0 to 4) or its centre ray passes near the surface, adaptively within
-    /// the pixel (four corners, then the middle row and column, then the quarters whose
-    /// corners disagree); elsewhere its centre sample is the pixel. `0` gives every pixel all
-    /// `n × n` samples.
-    pub aa_threshold: f32,
-}
-
-impl TraceOptions {
-    /// The size and sample count of `opts` (the rasterizer's options), with `shadows` and the
-    /// default [`TraceOptions::aa_threshold`].
-    #[must_use]
-    pub fn from_render(opts: &RenderOptions, shadows: bool) -> TraceOptions {
-        TraceOptions {
-            width: opts.width,
-            height: opts.height,
-            samples: opts.samples,
-            shadows,
-            aa_threshold: DEFAULT_AA_THRESHOLD,
-        }
-    }
-
-    /// Check sizes, sample counts and the threshold.
-    pub fn validate(&self) -> Result<(), RenderError> {
-        if !crate::scene::image_size_ok(self.width, self.height) {
-            return Err(RenderError::Size { width: self.width, height: self.height });
-        }
-        if !SUPPORTED_TRACE_SAMPLES.contains(&self.samples) {
-            return Err(RenderError::TraceSamples(self.samples));
-        }
-        if !(self.aa_threshold >= 0.0 && self.aa_threshold.is_finite()) {
-            return Err(RenderError::AaThreshold(self.aa_threshold));
-        }
-        Ok(())
-    }
-}
-
 /// Counts from one ray-traced image.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct TraceStats {
@@ -724,7 +672,7 @@ impl TraceStats {
 
 /// A finished ray-traced image and what it took.
 #[derive(Debug, Clone)]
-pub struct RayTraced {
+pub struct TraceOutput {
     /// The image (linear RGB, coverage alpha: the fraction of samples that hit).
     pub image: Image,
     /// Per-pixel attributes of the hit sample nearest each pixel centre (for `--aov`).
@@ -810,7 +758,7 @@ fn sample_offset(x: u32, y: u32, n: u32, i: u32, j: u32, px: &[u8; 8], py: &[u8;
     (fx, fy)
 }
 
-/// `n` with `n² = samples` (samples one of [`SUPPORTED_TRACE_SAMPLES`]).
+/// `n` with `n² = samples` (samples one of the ray tracer's [`RendererKind::supported_samples`]).
 fn grid_side(samples: u32) -> u32 {
     (1..=8).find(|n| n * n == samples).unwrap_or(1)
 }
@@ -881,7 +829,7 @@ impl Context<'_> {
         let color = scene.surface.shade(
             &sp,
             &scene.lighting,
-            |visit| per_key_fhc(scene, field, p, visit),
+            |visit| per_key_fhc(&scene.model.keys, field, p, visit),
             |l, dist| {
                 if !shadows {
                     return false;
@@ -1181,19 +1129,19 @@ type TracedSample = (f64, f64, Option<(Vec3, HitAttributes)>);
 
 /// The sRGB-encoded colour and alpha of a pixel, for contrast tests.
 fn encoded(p: &Pixel) -> [f32; 4] {
-    let c = p.color.to_array().map(super::image::linear_to_srgb);
+    let c = p.color.to_array().map(linear_to_srgb);
     [c[0], c[1], c[2], p.alpha]
 }
 
-/// Ray-trace `scene` (assumes `opts` is valid, see [`TraceOptions::validate`]; `field` is the
+/// Ray-trace `scene` (assumes `opts` is valid, see [`RenderRequest::validate`]; `field` is the
 /// scene model's field, used for shading).
 ///
 /// Two passes over 16×16 tiles in parallel: every pixel's centre sample (4×4 blocks of pixels
 /// sharing one recorded walk of the key hierarchy), then (with more than one sample) the `n × n` jittered samples of the pixels picked by
-/// [`TraceOptions::aa_threshold`] from the first pass. Each pixel depends only on the scene,
+/// [`RenderRequest::aa_threshold`] from the first pass. Each pixel depends only on the scene,
 /// the options and its position, never on threads or the order of tiles.
 #[must_use]
-pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTraced {
+pub fn trace_image(scene: &Scene, field: &Field, opts: &RenderRequest) -> TraceOutput {
     let started = Instant::now();
     let (width, height) = (opts.width, opts.height);
     let view = scene.camera_for(width, height).view(width, height);
@@ -1360,7 +1308,21 @@ pub fn trace_image(scene: &Scene, field: &Field, opts: &TraceOptions) -> RayTrac
         depth: pixels.par_iter().map(|p| p.aov.map_or(f32::INFINITY, |a| a.depth)).collect(),
         coverage: image.alpha.clone(),
     };
-    RayTraced { image, aov, stats, trace_time: started.elapsed() }
+    TraceOutput { image, aov, stats, trace_time: started.elapsed() }
+}
+
+/// Render `scene` with the ray tracer: rays against the exact iso-surface, shaded at each hit
+/// by the same [`Surface::shade`](crate::Surface::shade) as the rasterizer, no mesh.
+pub fn render_trace(
+    scene: &Scene,
+    field: &Field,
+    req: &RenderRequest,
+    progress: &(dyn Fn(Stage) + Sync),
+) -> Result<TraceOutput, RenderError> {
+    let req = RenderRequest { renderer: RendererKind::Raytrace, ..*req };
+    req.validate()?;
+    progress(Stage::Trace);
+    Ok(trace_image(scene, field, &req))
 }
 
 #[cfg(test)]

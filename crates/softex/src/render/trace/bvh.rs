@@ -55,15 +55,11 @@ impl Bvh {
         Bvh { nodes, items, boxes }
     }
 
-    /// Number of nodes.
-    #[must_use]
-    pub fn node_count(&self) -> usize {
-        self.nodes.len()
-    }
-
     /// Append to `out` every item whose box the ray `origin + s·dir`, `s ∈ [s_min, s_max]`,
     /// meets (a ray touching a box's face, or lying in its plane, counts as meeting it), in
     /// the order of [`Bvh::walk`]. `dir` need not be unit length; components may be zero.
+    /// (The tests' view of a walk.)
+    #[cfg(test)]
     pub fn collect(&self, origin: DVec3, dir: DVec3, s_min: f64, s_max: f64, out: &mut Vec<u32>) {
         self.walk(origin, dir, s_min, s_max, |event| {
             if let Walk::Item(i) = event {

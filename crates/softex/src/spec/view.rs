@@ -3,9 +3,10 @@
 use schemars::JsonSchema;
 use serde::Deserialize;
 
+use crate::camera::{Camera, Projection, DEFAULT_FOV_Y};
 use crate::de::{Finite, NonNegative, Positive, Vec3};
-use crate::render::surface::{BlendMode, TextureAt};
-use crate::render::{Camera, Light, Lighting, Projection};
+use crate::scene::RendererKind;
+use crate::shading::{BlendMode, Light, Lighting, TextureAt};
 use crate::texture::{Color, TextureRef};
 
 /// `[camera]`. Without it, a camera frames every key's surface (see `Camera::framing`).
@@ -51,7 +52,7 @@ impl CameraSpec {
     pub fn to_camera(&self) -> Result<Camera, String> {
         let projection = match (self.projection, self.fov, self.height) {
             (ProjectionName::Perspective, fov, None) => {
-                Projection::Perspective { fov_y: fov.map_or(crate::render::camera::DEFAULT_FOV_Y, |f| f.0) }
+                Projection::Perspective { fov_y: fov.map_or(DEFAULT_FOV_Y, |f| f.0) }
             }
             (ProjectionName::Orthographic, None, Some(h)) => Projection::Orthographic { height: h.0 },
             (ProjectionName::Perspective, _, Some(_)) => {
@@ -147,7 +148,8 @@ pub struct RenderSpec {
     /// Image height in pixels. Default 480.
     #[serde(default)]
     pub height: Option<u32>,
-    /// Sub-samples per pixel (1, 4, 16 or 64). Default 16 (4×4).
+    /// Sub-samples per pixel: the rasterizer takes 1, 4, 16 or 64 (n×n for n = 1, 2, 4, 8), the
+    /// ray tracer n×n for n = 1 to 8. Default 16 (4×4).
     #[serde(default)]
     pub samples: Option<u32>,
     /// Polygonizer cell size for the rasterizer. Default: chosen from the smallest key.
@@ -156,7 +158,7 @@ pub struct RenderSpec {
     /// `"raster"` (default: the paper's pipeline) or `"raytrace"` (rays against the exact
     /// iso-surface).
     #[serde(default)]
-    pub renderer: Option<RendererName>,
+    pub renderer: Option<RendererKind>,
     /// Hard shadows from every light (ray tracer only). Default false.
     #[serde(default)]
     pub shadows: Option<bool>,
@@ -164,28 +166,6 @@ pub struct RenderSpec {
     /// Default 0.1.
     #[serde(default)]
     pub aa_threshold: Option<NonNegative>,
-}
-
-/// Which renderer draws the image.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, JsonSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum RendererName {
-    /// Polygonize, rasterize into an A-buffer, texture and shade it afterwards.
-    #[default]
-    Raster,
-    /// Intersect rays with the exact iso-surface; the same shading.
-    Raytrace,
-}
-
-impl RendererName {
-    /// The name used in scene files and on the command line.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            RendererName::Raster => "raster",
-            RendererName::Raytrace => "raytrace",
-        }
-    }
 }
 
 /// Lighting from the scene's lights and ambient term, or the documented defaults.

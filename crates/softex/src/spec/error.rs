@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use super::file::EXPR_COL_MARK;
+use super::key::EXPR_COL_MARK;
 use crate::de::ELEMENT_MARK;
 
 /// A scene that could not be read: where, which field, and why.

@@ -23,104 +23,20 @@
 //! The result, a [`GBuffer`], holds per pixel exactly what deferred shading needs; textures and
 //! lighting are applied afterwards, once per fragment (Perlin 1985, as the paper does).
 
-use glam::{DVec3, Vec3};
+use glam::DVec3;
 use rayon::prelude::*;
 
-use super::camera::View;
+use super::gbuffer::{Fragment, GBuffer, TileFragments, TILE};
+use crate::camera::View;
 use crate::mesh::Mesh;
+use crate::scene::RendererKind;
 
-/// Tile edge length in pixels.
-pub const TILE: usize = 16;
 /// Sub-pixel precision of snapped screen coordinates: 1/256 pixel.
 const SUBPIXEL_BITS: u32 = 8;
 const ONE: i64 = 1 << SUBPIXEL_BITS;
 /// Triangles reaching beyond this many pixels outside the image are clipped to it in 2D first,
 /// which keeps the integer edge functions far from overflow.
 const GUARD_BAND: f64 = 8192.0;
-
-/// One visible piece of a pixel: the part of one triangle that wins some of its sub-samples.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Fragment {
-    /// Index of the mesh triangle.
-    pub triangle: u32,
-    /// Fraction of the pixel's sub-samples this fragment covers, in (0, 1]: `mask`'s bits over
-    /// the sample count.
-    pub coverage: f32,
-    /// The pixel's sub-samples it covers (its A-buffer coverage mask): bit `i + n·j` for the
-    /// sub-sample in column `i`, row `j` (down) of the pixel's `n × n` grid. The masks of one
-    /// pixel's fragments are disjoint.
-    pub mask: u64,
-    /// View depth (distance along the viewing direction).
-    pub depth: f32,
-    /// World position, interpolated.
-    pub position: Vec3,
-    /// Normal, interpolated and normalised.
-    pub normal: Vec3,
-    /// `<f,h,c>`, interpolated.
-    pub fhc: Vec3,
-    /// Vertex colour (linear RGB 0..1), interpolated, when the mesh has colours.
-    pub color: Option<Vec3>,
-}
-
-/// Per-pixel fragment lists, front to back (the A-buffer / G-buffer).
-///
-/// Stored as the rasterizer made them, one block per [`TILE`]×[`TILE`] tile: each tile's
-/// fragments in raster order within the tile, exactly sized, so the buffer is written once and
-/// never copied or regrown.
-#[derive(Debug, Clone, Default)]
-pub struct GBuffer {
-    /// Image width in pixels.
-    pub width: u32,
-    /// Image height in pixels.
-    pub height: u32,
-    /// Sub-samples per pixel.
-    pub samples: u32,
-    /// Tiles per image row.
-    tiles_x: usize,
-    /// Row-major over tiles.
-    tiles: Vec<TileFragments>,
-}
-
-/// One tile's fragments: local pixel `l` (row-major within the tile) owns
-/// `fragments[start[l]..start[l + 1]]`; an empty tile has no `start`.
-#[derive(Debug, Clone, Default)]
-struct TileFragments {
-    start: Box<[u32]>,
-    fragments: Box<[Fragment]>,
-}
-
-impl GBuffer {
-    /// The fragments of pixel `(x, y)`, nearest first.
-    ///
-    /// # Panics
-    /// If `(x, y)` is outside the image.
-    #[must_use]
-    #[inline]
-    pub fn pixel(&self, x: u32, y: u32) -> &[Fragment] {
-        assert!(x < self.width && y < self.height, "pixel ({x}, {y}) outside {}×{}", self.width, self.height);
-        let (x, y) = (x as usize, y as usize);
-        let tile = &self.tiles[x / TILE + self.tiles_x * (y / TILE)];
-        if tile.start.is_empty() {
-            return &[];
-        }
-        let x0 = x - x % TILE;
-        let tw = TILE.min(self.width as usize - x0);
-        let l = (x - x0) + tw * (y % TILE);
-        &tile.fragments[tile.start[l] as usize..tile.start[l + 1] as usize]
-    }
-
-    /// Every fragment, tile by tile (row-major over [`TILE`]-pixel tiles, raster order within
-    /// each).
-    pub fn fragments(&self) -> impl Iterator<Item = &Fragment> + '_ {
-        self.tiles.iter().flat_map(|t| t.fragments.iter())
-    }
-
-    /// Fraction of pixel `(x, y)` covered by the surface.
-    #[must_use]
-    pub fn coverage(&self, x: u32, y: u32) -> f32 {
-        self.pixel(x, y).iter().map(|f| f.coverage).sum::<f32>().min(1.0)
-    }
-}
 
 /// Rasterizer settings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -138,9 +54,6 @@ impl Default for RasterOptions {
         RasterOptions { width: 640, height: 480, samples: 16 }
     }
 }
-
-/// Sub-samples per pixel the rasterizer supports.
-pub const SUPPORTED_SAMPLES: [u32; 4] = [1, 4, 16, 64];
 
 /// A vertex projected to the screen: all that coverage and depth need (kept small: there is
 /// one per mesh vertex).
@@ -241,11 +154,11 @@ struct ChunkBins {
 /// Rasterize `mesh` as seen through `view` into a G-buffer.
 ///
 /// # Panics
-/// If `opts.samples` is not one of [`SUPPORTED_SAMPLES`] or the size is zero (the caller
+/// If `opts.samples` is not one the rasterizer supports ([`RendererKind::supported_samples`]) or the size is zero (the caller
 /// validates user input first).
 #[must_use]
 pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
-    assert!(SUPPORTED_SAMPLES.contains(&opts.samples), "unsupported sample count {}", opts.samples);
+    assert!(RendererKind::Raster.supports_samples(opts.samples), "unsupported sample count {}", opts.samples);
     assert!(opts.width > 0 && opts.height > 0, "empty image");
     let (verts, tris) = setup_triangles(mesh, view, opts);
     let (w, h) = (opts.width as usize, opts.height as usize);

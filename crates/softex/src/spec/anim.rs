@@ -8,7 +8,9 @@ use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
 
-use crate::scene::file::{Finite, Keys, Positive, Vec3};
+use super::key::Keys;
+use crate::de::{Finite, Positive, Vec3};
+use crate::model::{RigidGroup, TextureFrame};
 use crate::texture::{Color, TextureRef};
 
 /// How a keyframed track moves between its keys.
@@ -343,4 +345,21 @@ pub struct TextureMorphSpec {
     /// `"linear"` (default, the paper's formula) or `"smooth"`.
     #[serde(default = "linear")]
     pub easing: Easing,
+}
+
+impl GroupSpec {
+    /// The group as the model applies it.
+    #[must_use]
+    pub fn to_rigid(&self) -> RigidGroup {
+        RigidGroup {
+            keys: self.keys.clone(),
+            pivot: self.pivot.0,
+            rotation: self.rotation.0,
+            translation: self.translation.0,
+            texture_frame: match self.texture {
+                GroupTexture::Follows => TextureFrame::Key,
+                GroupTexture::Stays => TextureFrame::Unrotated,
+            },
+        }
+    }
 }

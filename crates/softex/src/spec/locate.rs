@@ -4,7 +4,7 @@
 use toml::de::{DeArray, DeTable, DeValue};
 
 use super::error::Spot;
-use super::Format;
+use super::SceneSyntax;
 
 /// Path segments: `a.b[2].c` → `[Key(a), Key(b), Index(2), Key(c)]`.
 #[derive(Debug, PartialEq)]
@@ -30,11 +30,11 @@ fn segments(path: &str) -> Vec<Seg<'_>> {
 }
 
 /// The span of the value at `path`, or of its nearest existing ancestor.
-pub(crate) fn locate(src: &str, format: Format, path: &str) -> Option<Spot> {
+pub(crate) fn locate(src: &str, format: SceneSyntax, path: &str) -> Option<Spot> {
     let segs = segments(path);
     let range = match format {
-        Format::Toml => locate_toml(src, &segs)?,
-        Format::Json => locate_json(src, &segs)?,
+        SceneSyntax::Toml => locate_toml(src, &segs)?,
+        SceneSyntax::Json => locate_json(src, &segs)?,
     };
     let text = src.get(range.clone())?;
     Some(Spot { start: range.start, len_chars: text.lines().next().unwrap_or("").chars().count().max(1) })
@@ -182,7 +182,7 @@ fn array_element(b: &[u8], i: usize, n: usize) -> Option<usize> {
 mod tests {
     use super::*;
 
-    fn text<'a>(src: &'a str, format: Format, path: &str) -> &'a str {
+    fn text<'a>(src: &'a str, format: SceneSyntax, path: &str) -> &'a str {
         let s = locate(src, format, path).unwrap();
         let end = src[s.start..].char_indices().nth(s.len_chars).map_or(src.len(), |(i, _)| s.start + i);
         &src[s.start..end]
@@ -191,13 +191,13 @@ mod tests {
     #[test]
     fn finds_values_by_path() {
         let toml = "[textures.stone]\ntype = \"mix\"\nby = \"grian\"\n[[key]]\nposition = [0, 1, 2]\n";
-        assert_eq!(text(toml, Format::Toml, "textures.stone.by"), "\"grian\"");
-        assert_eq!(text(toml, Format::Toml, "key[0].position[2]"), "2");
+        assert_eq!(text(toml, SceneSyntax::Toml, "textures.stone.by"), "\"grian\"");
+        assert_eq!(text(toml, SceneSyntax::Toml, "key[0].position[2]"), "2");
         let json =
             r#"{"textures": {"stone": {"type": "mix", "by": "grian"}}, "key": [{"position": [0, 1, 2]}]}"#;
-        assert_eq!(text(json, Format::Json, "textures.stone.by"), "\"grian\"");
-        assert_eq!(text(json, Format::Json, "key[0].position[1]"), "1");
+        assert_eq!(text(json, SceneSyntax::Json, "textures.stone.by"), "\"grian\"");
+        assert_eq!(text(json, SceneSyntax::Json, "key[0].position[1]"), "1");
         // A missing leaf falls back to its parent.
-        assert!(text(json, Format::Json, "textures.stone.nope").starts_with("{\"type\""));
+        assert!(text(json, SceneSyntax::Json, "textures.stone.nope").starts_with("{\"type\""));
     }
 }

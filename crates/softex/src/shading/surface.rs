@@ -6,6 +6,7 @@ use schemars::JsonSchema;
 use serde::Deserialize;
 
 use super::light::{blinn_phong, Finish, Lighting};
+use crate::model::{Field, Key};
 use crate::texture::{TextureId, TextureLibrary};
 
 /// How the textures of several keys combine where their fields overlap (`[surface] blend`).
@@ -163,5 +164,18 @@ impl Surface {
             n = -n;
         }
         blinn_phong(albedo, n, p.position, p.to_eye, lighting, &self.finish, shadowed)
+    }
+}
+
+/// Visit `(key, Q⁺, key's own <f,h,c>)` for the keys contributing positively at `p`, through
+/// the field's index: what [`Surface::albedo`] needs in [`BlendMode::Colours`]. `keys` are the
+/// model's keys, `field` compiled from them.
+pub fn per_key_fhc(keys: &[Key], field: &Field, p: DVec3, visit: &mut dyn FnMut(usize, f64, DVec3)) {
+    for &i in field.index().candidates(p) {
+        let key = &keys[i as usize];
+        let q = key.contribution(p);
+        if q > 0.0 {
+            visit(i as usize, q, key.fhc.eval(key.texture_from_world(p)));
+        }
     }
 }

@@ -1,0 +1,129 @@
+//! The paper's pipeline: scene → polygonize → A-buffer → deferred shading → image.
+//!
+//! [`rasterize`] scans a mesh into a [`GBuffer`] of antialiased fragments (module
+//! `rasterize`: the algorithm); [`shade_gbuffer`] then textures and lights every visible
+//! fragment once, compositing fragments by coverage over the background (module `gbuffer`).
+
+mod gbuffer;
+mod rasterize;
+
+pub use gbuffer::{shade_gbuffer, triangle_jacobian, Fragment, GBuffer, ShadePoint, Shader};
+pub use rasterize::{rasterize, RasterOptions};
+
+use std::time::{Duration, Instant};
+
+use glam::{DMat3, DVec3, Vec3};
+
+use super::image::{linear_to_srgb8, Image};
+use super::request::{RenderError, RenderRequest, Stage};
+use crate::camera::View;
+use crate::mesh::{polygonize, ColorFn, Mesh, PolygonizeOptions, PolygonizeStats};
+use crate::model::Field;
+use crate::scene::{RendererKind, Scene};
+use crate::shading::{per_key_fhc, Bump, SurfacePoint, TextureAt};
+
+/// A finished raster render and what it took: the image with the A-buffer it was shaded from
+/// and the mesh that was rasterized.
+#[derive(Debug, Clone)]
+pub struct RasterOutput {
+    /// The image (linear RGB, coverage alpha).
+    pub image: Image,
+    /// The A-buffer it was shaded from (for AOVs).
+    pub gbuffer: GBuffer,
+    /// The mesh that was rasterized.
+    pub mesh: Mesh,
+    /// Polygonizer statistics.
+    pub mesh_stats: PolygonizeStats,
+    /// Time spent polygonizing.
+    pub mesh_time: Duration,
+    /// Time spent rasterizing.
+    pub raster_time: Duration,
+    /// Time spent shading.
+    pub shade_time: Duration,
+}
+
+/// Render `scene` with the rasterizer: polygonize (vertex colours when the surface asks for
+/// them), rasterize into an A-buffer, then texture and light every fragment once.
+pub fn render_raster(
+    scene: &Scene,
+    field: &Field,
+    req: &RenderRequest,
+    progress: &(dyn Fn(Stage) + Sync),
+) -> Result<RasterOutput, RenderError> {
+    let req = RenderRequest { renderer: RendererKind::Raster, ..*req };
+    req.validate()?;
+    let opts = &req;
+    let surface = &scene.surface;
+    progress(Stage::Polygonize);
+    let t0 = Instant::now();
+    let vertex_color = |fhc: DVec3, _p: DVec3| -> [u8; 3] {
+        let c = surface.textures.color(surface.color, fhc);
+        c.to_array().map(linear_to_srgb8)
+    };
+    let camera = scene.camera_for(opts.width, opts.height);
+    let view = camera.view(opts.width, opts.height);
+    let popts = PolygonizeOptions {
+        cell: opts.cell.or_else(|| auto_cell(scene, field, &view)),
+        max_triangles: opts.max_triangles,
+        max_cells: opts.max_cells,
+        color: (surface.texture_at == TextureAt::Vertex).then_some(&vertex_color as &ColorFn),
+        // Drawing needs no component count (a union-find over every triangle).
+        count_components: false,
+        ..PolygonizeOptions::default()
+    };
+    let mut mesh = Mesh::default();
+    let mesh_stats = polygonize(field, &popts, &mut mesh)?;
+    let mesh_time = t0.elapsed();
+
+    progress(Stage::Rasterize);
+    let t1 = Instant::now();
+    let gbuffer = rasterize(
+        &mesh,
+        &view,
+        &RasterOptions { width: opts.width, height: opts.height, samples: opts.samples },
+    );
+    let raster_time = t1.elapsed();
+
+    progress(Stage::Shade);
+    let t2 = Instant::now();
+    let bumps = surface.bump != Bump::None;
+    let shade = |sp: &ShadePoint<'_>| -> Vec3 {
+        let f = sp.fragment;
+        let p = SurfacePoint {
+            position: f.position.as_dvec3(),
+            normal: f.normal.as_dvec3(),
+            fhc: f.fhc.as_dvec3(),
+            jacobian: if bumps { sp.jacobian() } else { DMat3::ZERO },
+            to_eye: sp.to_eye,
+            vertex_color: f.color.filter(|_| surface.texture_at == TextureAt::Vertex),
+        };
+        surface.shade(
+            &p,
+            &scene.lighting,
+            |visit| per_key_fhc(&scene.model.keys, field, p.position, visit),
+            |_, _| false,
+        )
+    };
+    let image = shade_gbuffer(&gbuffer, &mesh, &view, scene.background, &shade);
+    let shade_time = t2.elapsed();
+    Ok(RasterOutput { image, gbuffer, mesh, mesh_stats, mesh_time, raster_time, shade_time })
+}
+
+/// The cell size for rasterizing, from the pixel footprint at the surface's distance and the
+/// curvature of the smallest key: a chord of length `c` across a sphere of radius `r` strays
+/// `c²/8r` from it, and marching-cubes triangle edges span up to about 1.7 cells, so cells of
+/// `√(8·r·0.1)/1.7` pixels keep silhouettes within 0.1 pixel of the true surface (`r` is the
+/// smallest key's own sphere, `R·min(axes)/2`, in pixels). The cell is
+/// kept between 1 and 6 pixels (6 keeps the linear interpolation of `<f,h,c>` across a triangle
+/// invisible) and between 1/32 of the polygonizer's default and that default.
+#[must_use]
+pub fn auto_cell(scene: &Scene, field: &Field, view: &View) -> Option<f64> {
+    let base = PolygonizeOptions::default_cell(field)?;
+    let b = scene.model.surface_bounds();
+    let distance = if view.ortho { 1.0 } else { (b.center() - view.eye).dot(view.forward).max(1e-9) };
+    let pixel = 2.0 * view.half_h * distance / view.height;
+    // The polygonizer's default is R·min(axes)/8; the key's own sphere has radius R·min(axes)/2.
+    let radius_px = 4.0 * base / pixel;
+    let cell_px = ((8.0 * radius_px * 0.1).sqrt() / 1.7).clamp(1.0, 6.0);
+    Some((cell_px * pixel).clamp(base / 32.0, base))
+}
