@@ -11,9 +11,9 @@
 //! outside it have `F = 0`.
 //!
 //! Timed, end to end ("keys in, indexed mesh with normals and `<f,h,c>` out"): `Model::field`
-//! (compiling the keys) then `polygonize` into a reused [`Mesh`], in a rayon pool of
+//! (compiling the keys) then `polygonize_into` a reused [`Mesh`], in a rayon pool of
 //! `--threads` threads; `--warmup` untimed runs, then `--reps` timed ones, medians reported
-//! (`polygonize` alone too, and the CPU time the process's threads got in each run).
+//! (`polygonize_into` alone too, and the CPU time the process's threads got in each run).
 //!
 //! Prints one JSON object: timings, triangles/s, the [`PolygonizeStats`], the largest
 //! `|F(v) − magic|` over the vertices (f64 field at the f32 positions) and the largest
@@ -33,7 +33,7 @@ use clap::Parser;
 use glam::DVec3;
 use rayon::prelude::*;
 use serde_json::json;
-use softex::mesh::{polygonize, Mesh, PolygonizeOptions, PolygonizeStats};
+use softex::mesh::{polygonize_into, Mesh, PolygonizeOptions, PolygonizeStats};
 use softex::model::Aabb;
 use softex::scene::Scene;
 
@@ -178,7 +178,7 @@ fn main() -> Result<()> {
         Scene::from_toml_str(&src, &args.scene.display().to_string()).map_err(|e| anyhow::anyhow!("{e}"))?;
     let h = 1.0 / (args.res - 1) as f64;
     let bounds = aligned_bounds(&scene.model.field().bounds(), h, args.res);
-    let opts = PolygonizeOptions { cell: Some(h), bounds: Some(bounds), ..PolygonizeOptions::default() };
+    let opts = PolygonizeOptions::DEFAULT.with_cell(h).with_bounds(bounds);
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
@@ -195,7 +195,7 @@ fn main() -> Result<()> {
             let t0 = Instant::now();
             let field = scene.model.field();
             let t1 = Instant::now();
-            stats = polygonize(&field, &opts, &mut mesh).context("polygonize")?;
+            stats = polygonize_into(&field, &opts, &mut mesh).context("polygonize")?;
             let t2 = Instant::now();
             let c2 = cpu_time();
             if rep >= args.warmup {

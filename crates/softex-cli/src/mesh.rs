@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use softex::export::{self, ExportOptions, Format, PlyEncoding};
-use softex::mesh::{try_polygonize, PolygonizeError, PolygonizeOptions};
+use softex::mesh::{polygonize, PolygonizeError, PolygonizeOptions};
 
 use crate::atomic::{self, AtomicFile};
 
@@ -101,18 +101,20 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     let vertex_color = |fhc: glam::DVec3, _p: glam::DVec3| -> [u8; 3] {
         surface.textures.color(surface.color, fhc).to_array().map(softex::render::image::linear_to_srgb8)
     };
-    let mut opts = PolygonizeOptions {
-        cell: args.cell,
-        color: args.colors.then_some(&vertex_color as &softex::mesh::ColorFn),
-        ..PolygonizeOptions::default()
-    };
+    let mut opts = PolygonizeOptions::DEFAULT;
+    if let Some(cell) = args.cell {
+        opts = opts.with_cell(cell);
+    }
+    if args.colors {
+        opts = opts.with_color(&vertex_color);
+    }
     if let Some(n) = args.max_triangles {
-        opts.max_triangles = n;
+        opts = opts.with_max_triangles(n);
     }
     if let Some(n) = args.max_cells {
-        opts.max_cells = n;
+        opts = opts.with_max_cells(n);
     }
-    let (mesh, stats) = try_polygonize(&field, &opts).map_err(|e| polygonize_error(&e))?;
+    let (mesh, stats) = polygonize(&field, &opts).map_err(|e| polygonize_error(&e))?;
     if mesh.triangle_count() == 0 {
         eprintln!(
             "{name}: warning: the mesh is empty: the field reaches magic = {} nowhere at this resolution \

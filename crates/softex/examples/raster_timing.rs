@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use softex::mesh::{try_polygonize, PolygonizeOptions};
+use softex::mesh::{polygonize, PolygonizeOptions};
 use softex::render::pipeline::auto_cell;
 use softex::render::{rasterize, RasterOptions};
 use softex::scene::Scene;
@@ -15,7 +15,8 @@ fn main() {
     let field = scene.model.field();
     let view = scene.camera_for(w, h).view(w, h);
     let cell = auto_cell(&scene, &field, &view);
-    let (mesh, stats) = try_polygonize(&field, &PolygonizeOptions { cell, ..Default::default() }).unwrap();
+    let opts = cell.map_or(PolygonizeOptions::DEFAULT, |c| PolygonizeOptions::DEFAULT.with_cell(c));
+    let (mesh, stats) = polygonize(&field, &opts).unwrap();
     let opts = RasterOptions { width: w, height: h, samples: s };
     let mut best = f64::INFINITY;
     for _ in 0..5 {

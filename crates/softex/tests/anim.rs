@@ -3,7 +3,7 @@
 
 use glam::{DMat3, DVec3};
 use softex::anim::Animation;
-use softex::mesh::{try_polygonize, MeshTopology, PolygonizeOptions};
+use softex::mesh::{polygonize, MeshTopology, PolygonizeOptions};
 use softex::model::Field;
 use softex::render::camera::Camera;
 use softex::render::raytrace::TraceOptions;
@@ -335,8 +335,8 @@ fn sphere_morphs_into_a_torus_closed_at_every_frame_with_one_change_of_genus() {
     for k in 0..=frames {
         let s = at(&a, k as f64 / 12.0);
         let field = s.model.try_field().unwrap();
-        let opts = PolygonizeOptions { cell: Some(0.05), ..Default::default() };
-        let (mesh, _) = try_polygonize(&field, &opts).unwrap();
+        let opts = PolygonizeOptions::DEFAULT.with_cell(0.05);
+        let (mesh, _) = polygonize(&field, &opts).unwrap();
         let t = MeshTopology::analyze(&mesh);
         assert!(t.is_clean_closed_manifold(), "frame {k}: {t:?}");
         assert_eq!(t.components, 1, "frame {k}");
@@ -660,11 +660,8 @@ fn the_default_animation_splits() {
     assert!(a.is_animated());
     let count = |t: f64| {
         let s = at(&a, t);
-        let (m, _) = try_polygonize(
-            &s.model.try_field().unwrap(),
-            &PolygonizeOptions { cell: Some(0.08), ..Default::default() },
-        )
-        .unwrap();
+        let (m, _) =
+            polygonize(&s.model.try_field().unwrap(), &PolygonizeOptions::DEFAULT.with_cell(0.08)).unwrap();
         MeshTopology::analyze(&m).components
     };
     assert_eq!(count(0.0), 1);

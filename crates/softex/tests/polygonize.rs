@@ -4,17 +4,17 @@
 use glam::DVec3;
 use proptest::prelude::*;
 use softex::mesh::{
-    polygonize, try_polygonize, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions, PolygonizeStats,
+    polygonize, polygonize_into, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions, PolygonizeStats,
 };
 use softex::model::{Aabb, Field, GridSpec, Kernel, Key, KeyShape, Model, Sample, SegmentField};
 use softex::texspace::{FhcMap, TextureSpaceMode};
 
 fn opts(cell: f64) -> PolygonizeOptions<'static> {
-    PolygonizeOptions { cell: Some(cell), ..Default::default() }
+    PolygonizeOptions::DEFAULT.with_cell(cell)
 }
 
 fn mesh(field: &Field, cell: f64) -> (Mesh, PolygonizeStats, MeshTopology) {
-    let (m, s) = try_polygonize(field, &opts(cell)).unwrap();
+    let (m, s) = polygonize(field, &opts(cell)).unwrap();
     let t = MeshTopology::analyze(&m);
     (m, s, t)
 }
@@ -59,7 +59,7 @@ fn one_key_is_a_sphere() {
 fn the_default_cell_resolves_the_smallest_key() {
     let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0), Key::new(DVec3::new(3.0, 0.0, 0.0), 0.4)]).field();
     assert_eq!(PolygonizeOptions::default_cell(&f), Some(0.05));
-    let (m, s) = try_polygonize(&f, &PolygonizeOptions::default()).unwrap();
+    let (m, s) = polygonize(&f, &PolygonizeOptions::default()).unwrap();
     assert_eq!(s.cell, 0.05);
     let t = MeshTopology::analyze(&m);
     assert_clean(&m, &s, &t);
@@ -169,8 +169,8 @@ fn weak_keys_make_an_object_together() {
     // No key centre is inside: only the bound search can find it.
     assert_eq!(s.seeds, 0);
     assert!(s.search_seeds >= 1);
-    let centres_only = PolygonizeOptions { complete_search: false, ..opts(0.02) };
-    let (m, _) = try_polygonize(&f, &centres_only).unwrap();
+    let centres_only = opts(0.02).with_complete_search(false);
+    let (m, _) = polygonize(&f, &centres_only).unwrap();
     assert_eq!(m.triangle_count(), 0);
 }
 
@@ -210,8 +210,8 @@ fn separate_objects_starting_in_processed_bricks_are_found() {
     let (m, s, t) = mesh(&f, 0.02);
     assert_clean(&m, &s, &t);
     assert_eq!(t.components, 8, "{t:?}");
-    let centres_only = PolygonizeOptions { complete_search: false, ..opts(0.02) };
-    let (mc, sc) = try_polygonize(&f, &centres_only).unwrap();
+    let centres_only = opts(0.02).with_complete_search(false);
+    let (mc, sc) = polygonize(&f, &centres_only).unwrap();
     // Some walks were skipped (else this would not test the skip)...
     assert!(sc.seeds < 8, "{sc:?}");
     // ...and nothing was lost.
@@ -257,7 +257,7 @@ proptest! {
     #[test]
     fn random_scenes_are_clean_closed_manifolds(m in scene(1..6, true), cell in 0.04f64..0.09) {
         let f = m.field();
-        let (mesh, s) = try_polygonize(&f, &opts(cell)).unwrap();
+        let (mesh, s) = polygonize(&f, &opts(cell)).unwrap();
         let t = MeshTopology::analyze(&mesh);
         prop_assert!(t.is_clean_closed_manifold(), "{t:?}");
         prop_assert_eq!(s.components, t.components);
@@ -269,7 +269,7 @@ proptest! {
     #[test]
     fn positive_scenes_have_outward_components(m in scene(1..4, false), cell in 0.04f64..0.09) {
         let f = m.field();
-        let (mesh, _) = try_polygonize(&f, &opts(cell)).unwrap();
+        let (mesh, _) = polygonize(&f, &opts(cell)).unwrap();
         let t = MeshTopology::analyze(&mesh);
         prop_assert!(t.is_clean_closed_manifold(), "{t:?}");
         prop_assert!(t.component_volume.iter().all(|&v| v > 0.0), "{:?}", t.component_volume);
@@ -477,8 +477,8 @@ fn colours_come_from_the_hook() {
         let c = |x: f64| ((x.sin() * 0.5 + 0.5) * 255.0) as u8;
         [c(fhc.x * 5.0), c(fhc.y * 5.0), c(p.z * 5.0)]
     };
-    let o = PolygonizeOptions { color: Some(&paint), ..opts(0.05) };
-    let (m, _) = try_polygonize(&f, &o).unwrap();
+    let o = opts(0.05).with_color(&paint);
+    let (m, _) = polygonize(&f, &o).unwrap();
     let colors = m.colors.as_ref().expect("colours requested");
     assert_eq!(colors.len(), m.vertex_count());
     for ((c, fhc), p) in colors.iter().zip(&m.fhc).zip(&m.positions) {
@@ -486,14 +486,14 @@ fn colours_come_from_the_hook() {
         assert_eq!(*c, want, "fhc {fhc:?}");
     }
     // Without the hook there are no colours.
-    let (m, _) = try_polygonize(&f, &opts(0.05)).unwrap();
+    let (m, _) = polygonize(&f, &opts(0.05)).unwrap();
     assert!(m.colors.is_none());
 }
 
 #[test]
 fn the_output_buffer_is_reused_and_reset() {
     let f = textured_scene();
-    let (fresh, _) = try_polygonize(&f, &opts(0.05)).unwrap();
+    let (fresh, _) = polygonize(&f, &opts(0.05)).unwrap();
     let mut out = Mesh {
         positions: vec![[9.0; 3]; 5],
         normals: vec![[9.0; 3]; 5],
@@ -501,7 +501,7 @@ fn the_output_buffer_is_reused_and_reset() {
         colors: Some(vec![[1; 3]; 5]),
         triangles: vec![[0, 1, 2]; 7],
     };
-    polygonize(&f, &opts(0.05), &mut out).unwrap();
+    polygonize_into(&f, &opts(0.05), &mut out).unwrap();
     assert_eq!(out, fresh);
 }
 
@@ -510,7 +510,7 @@ fn the_same_mesh_on_one_and_two_threads() {
     let f = random_scene(150, 0.12, 3);
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| try_polygonize(&f, &opts(1.0 / 96.0)).unwrap())
+        pool.install(|| polygonize(&f, &opts(1.0 / 96.0)).unwrap())
     };
     let (a, sa) = run(1);
     let (b, sb) = run(2);
@@ -525,8 +525,8 @@ fn the_same_mesh_on_one_and_two_threads() {
 fn a_clip_box_caps_the_surface() {
     let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0)]).field();
     let clip = Aabb::new(DVec3::new(-1.0, -1.0, -0.2), DVec3::new(0.3, 1.0, 1.0));
-    let o = PolygonizeOptions { bounds: Some(clip), ..opts(0.04) };
-    let (m, s) = try_polygonize(&f, &o).unwrap();
+    let o = opts(0.04).with_bounds(clip);
+    let (m, s) = polygonize(&f, &o).unwrap();
     let t = MeshTopology::analyze(&m);
     assert_clean(&m, &s, &t);
     assert_eq!(t.components, 1);
@@ -560,9 +560,8 @@ fn lattice_corners_exactly_on_the_surface() {
     model.magic = 0.5625;
     let f = model.field();
     assert_eq!(f.value(DVec3::new(0.5, 0.0, 0.0)), 0.5625);
-    let o =
-        PolygonizeOptions { bounds: Some(Aabb::new(DVec3::splat(-1.0), DVec3::splat(1.0))), ..opts(0.125) };
-    let (m, s) = try_polygonize(&f, &o).unwrap();
+    let o = opts(0.125).with_bounds(Aabb::new(DVec3::splat(-1.0), DVec3::splat(1.0)));
+    let (m, s) = polygonize(&f, &o).unwrap();
     let t = MeshTopology::analyze(&m);
     assert_clean(&m, &s, &t);
     assert_eq!(t.euler_characteristic, 2);
@@ -575,13 +574,13 @@ fn lattice_corners_exactly_on_the_surface() {
 #[test]
 fn caps_on_work_are_errors_naming_the_option() {
     let f = random_scene(50, 0.15, 2);
-    let o = PolygonizeOptions { max_cells: 100_000, ..opts(1.0 / 256.0) };
-    let e = try_polygonize(&f, &o).unwrap_err();
+    let o = opts(1.0 / 256.0).with_max_cells(100_000);
+    let e = polygonize(&f, &o).unwrap_err();
     assert!(matches!(e, PolygonizeError::TooManyCells { limit: 100_000, .. }), "{e:?}");
     let msg = e.to_string();
     assert!(msg.contains("max_cells"), "{msg}");
-    let o = PolygonizeOptions { max_triangles: 10_000, ..opts(1.0 / 128.0) };
-    let e = try_polygonize(&f, &o).unwrap_err();
+    let o = opts(1.0 / 128.0).with_max_triangles(10_000);
+    let e = polygonize(&f, &o).unwrap_err();
     assert!(e.to_string().contains("max_triangles"), "{e}");
     if let PolygonizeError::TooManyTriangles { estimate, .. } = e {
         assert!(estimate > 10_000);
@@ -594,27 +593,27 @@ fn caps_on_work_are_errors_naming_the_option() {
 fn invalid_options_are_errors() {
     let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0)]).field();
     for cell in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        assert!(matches!(try_polygonize(&f, &opts(cell)), Err(PolygonizeError::InvalidCell { .. })));
+        assert!(matches!(polygonize(&f, &opts(cell)), Err(PolygonizeError::InvalidCell { .. })));
     }
-    let o = PolygonizeOptions { bounds: Some(Aabb::EMPTY), ..opts(0.1) };
-    assert!(matches!(try_polygonize(&f, &o), Err(PolygonizeError::InvalidBounds { .. })));
+    let o = opts(0.1).with_bounds(Aabb::EMPTY);
+    assert!(matches!(polygonize(&f, &o), Err(PolygonizeError::InvalidBounds { .. })));
     let far = Model::new(vec![Key::new(DVec3::splat(1e6), 1.0)]).field();
-    assert!(matches!(try_polygonize(&far, &opts(1e-3)), Err(PolygonizeError::BelowPrecision { .. })));
+    assert!(matches!(polygonize(&far, &opts(1e-3)), Err(PolygonizeError::BelowPrecision { .. })));
 }
 
 #[test]
 fn empty_models_and_boxes_give_empty_meshes() {
     let f = Model::new(vec![]).field();
-    let (m, s) = try_polygonize(&f, &PolygonizeOptions::default()).unwrap();
+    let (m, s) = polygonize(&f, &PolygonizeOptions::default()).unwrap();
     assert_eq!(m.triangle_count(), 0);
     assert_eq!(s.vertices, 0);
     let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0)]).field();
-    let o = PolygonizeOptions { bounds: Some(Aabb::new(DVec3::splat(5.0), DVec3::splat(6.0))), ..opts(0.1) };
-    let (m, _) = try_polygonize(&f, &o).unwrap();
+    let o = opts(0.1).with_bounds(Aabb::new(DVec3::splat(5.0), DVec3::splat(6.0)));
+    let (m, _) = polygonize(&f, &o).unwrap();
     assert_eq!(m.triangle_count(), 0);
     // A key too weak to reach magic anywhere.
     let f = Model::new(vec![Key::new(DVec3::ZERO, 1.0).with_strength(0.4)]).field();
-    let (m, s) = try_polygonize(&f, &opts(0.05)).unwrap();
+    let (m, s) = polygonize(&f, &opts(0.05)).unwrap();
     assert_eq!(m.triangle_count(), 0);
     assert_eq!(s.search_seeds, 0);
 }
@@ -650,17 +649,16 @@ fn timing_random_scenes() {
         let field = random_scene(n, radius, 1);
         for cell in [1.0 / 128.0, 1.0 / 256.0] {
             for complete in [true, false] {
-                let opts =
-                    PolygonizeOptions { cell: Some(cell), complete_search: complete, ..Default::default() };
+                let opts = PolygonizeOptions::DEFAULT.with_cell(cell).with_complete_search(complete);
                 let mut m = Mesh::default();
-                pool.install(|| polygonize(&field, &opts, &mut m).unwrap());
+                pool.install(|| polygonize_into(&field, &opts, &mut m).unwrap());
                 let reps = 8;
                 let mut best = f64::INFINITY;
                 let mut cpu = f64::INFINITY;
                 let mut stats = None;
                 for _ in 0..reps {
                     let (t0, c0) = (std::time::Instant::now(), cpu_seconds());
-                    let s = pool.install(|| polygonize(&field, &opts, &mut m).unwrap());
+                    let s = pool.install(|| polygonize_into(&field, &opts, &mut m).unwrap());
                     best = best.min(t0.elapsed().as_secs_f64());
                     cpu = cpu.min(cpu_seconds() - c0);
                     stats = Some(s);

@@ -1,15 +1,15 @@
 //! Polygon meshes of soft objects: the polygonizer and the indexed mesh it produces.
 //!
-//! [`polygonize()`] (algorithm and guarantees: module [`mod@polygonize`]) turns a
-//! [`Field`](crate::model::Field) into a closed, oriented, 2-manifold [`Mesh`] whose vertices lie
-//! on `F = magic` and carry analytic normals and `<f,h,c>`; [`topology`] checks such meshes.
+//! [`polygonize()`] (or [`polygonize_into()`], into a mesh the caller reuses; algorithm and
+//! guarantees: module [`mod@polygonize`]) turns a [`Field`](crate::model::Field) into a closed,
+//! oriented, 2-manifold [`Mesh`] whose vertices lie on `F = magic` and carry analytic normals and
+//! `<f,h,c>`; [`topology`] checks such meshes.
 
 pub mod polygonize;
-mod tables;
 pub mod topology;
 
 pub use polygonize::{
-    polygonize, try_polygonize, ColorFn, PolygonizeError, PolygonizeOptions, PolygonizeStats,
+    polygonize, polygonize_into, ColorFn, PolygonizeError, PolygonizeOptions, PolygonizeStats,
 };
 pub use topology::MeshTopology;
 

@@ -142,8 +142,7 @@ pub fn render_raster(
         count_components: false,
         ..PolygonizeOptions::default()
     };
-    let mut mesh = Mesh::default();
-    let mesh_stats = polygonize(field, &popts, &mut mesh)?;
+    let (mesh, mesh_stats) = polygonize(field, &popts)?;
     let mesh_time = t0.elapsed();
 
     progress(Stage::Rasterize);

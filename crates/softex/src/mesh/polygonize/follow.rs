@@ -1,0 +1,184 @@
+//! Surface following: `Ctx::run` (seed rounds, then the bound search), `Ctx::follow` (parallel
+//! waves of bricks across faces with a sign change), and `Budget`, the caps on cells and
+//! triangles: the one place the `TooMany*` errors are built.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::brick::{BrickData, Scratch};
+use super::lattice::{brick_id, Ctx, B};
+use super::{PolygonizeError, PolygonizeOptions, PolygonizeStats};
+use crate::math::hash::FxMap;
+
+/// Lattice cells in a brick.
+const BRICK_CELLS: u64 = (B * B * B) as u64;
+
+/// The caps on sampled lattice cells and on triangles ([`PolygonizeOptions::max_cells`],
+/// [`PolygonizeOptions::max_triangles`]) at one cell size, and the errors past them.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Budget {
+    cell: f64,
+    max_cells: u64,
+    max_triangles: u64,
+}
+
+impl Budget {
+    /// The caps of `opts` at cell size `cell`.
+    pub(super) fn new(opts: &PolygonizeOptions, cell: f64) -> Budget {
+        Budget { cell, max_cells: opts.max_cells, max_triangles: opts.max_triangles }
+    }
+
+    fn too_many_cells(&self, estimate: u64) -> PolygonizeError {
+        PolygonizeError::TooManyCells { cell: self.cell, limit: self.max_cells, estimate }
+    }
+
+    fn too_many_triangles(&self, estimate: u64) -> PolygonizeError {
+        PolygonizeError::TooManyTriangles { cell: self.cell, limit: self.max_triangles, estimate }
+    }
+
+    /// A lattice axis of `cells` cells (in a clip box of `size`) is past what any cap allows
+    /// (more than 2^24 cells).
+    pub(super) fn check_axis(&self, cells: f64, size: DVec3) -> Result<(), PolygonizeError> {
+        if cells > (1u64 << 24) as f64 {
+            let h = self.cell;
+            let estimate = (size.x / h) * (size.y / h) * (size.z / h);
+            return Err(self.too_many_cells(estimate.min(u64::MAX as f64) as u64));
+        }
+        Ok(())
+    }
+
+    /// Past the cell cap after `visited` cells, with `pending` bricks still to do.
+    fn check_cells(&self, visited: u64, pending: usize) -> Result<(), PolygonizeError> {
+        if visited > self.max_cells {
+            return Err(self.too_many_cells(visited + pending as u64 * BRICK_CELLS));
+        }
+        Ok(())
+    }
+
+    /// Past the triangle cap with `tris` triangles in `bricks` bricks, `pending` still to do
+    /// (the estimate extrapolates the mean per brick).
+    fn check_triangles(&self, tris: u64, bricks: usize, pending: usize) -> Result<(), PolygonizeError> {
+        if tris > self.max_triangles {
+            let per = tris as f64 / bricks.max(1) as f64;
+            return Err(self.too_many_triangles((per * (bricks + pending) as f64) as u64));
+        }
+        Ok(())
+    }
+
+    /// More vertices than `u32` indices can number (`triangles` in the mesh).
+    pub(super) fn check_vertices(&self, vertices: usize, triangles: usize) -> Result<(), PolygonizeError> {
+        if vertices > u32::MAX as usize {
+            return Err(self.too_many_triangles(triangles as u64));
+        }
+        Ok(())
+    }
+
+    /// How many of `pending` bricks the next wave may take: what the cell cap still allows
+    /// after `visited` cells (an error if nothing), and the triangle cap after `tris`
+    /// triangles at `densest` triangles a brick.
+    fn wave(&self, visited: u64, tris: u64, densest: u64, pending: usize) -> Result<usize, PolygonizeError> {
+        let room = self.max_cells.saturating_sub(visited) / BRICK_CELLS;
+        if room == 0 {
+            return Err(self.too_many_cells(visited + pending as u64 * BRICK_CELLS));
+        }
+        let tri_room = self.max_triangles.saturating_sub(tris) / densest + 1;
+        Ok((room.min(tri_room) as usize).min(pending))
+    }
+}
+
+impl Ctx<'_> {
+    /// Seed, follow the surface, and return the processed bricks sorted by lattice coordinates.
+    ///
+    /// Key-centre walks run in rounds of doubling size (1, 2, 4, … keys, in key order), each
+    /// followed before the next; a key whose walk would start in a processed brick with a
+    /// crossed cell is dropped unwalked. That loses nothing: if its start corner is outside,
+    /// its walk seeds nothing; if inside, a lattice path inside that brick from it to an outside
+    /// corner crosses the boundary of its inside component there, so that component is already
+    /// being followed, and the walk's brick is in the closure anyway. The processed set, hence
+    /// the mesh, is the one every walk would give.
+    pub(super) fn run(&self, stats: &mut PolygonizeStats) -> Result<Vec<BrickData>, PolygonizeError> {
+        let mut done: FxMap<u64, usize> = FxMap::default();
+        let mut bricks: Vec<BrickData> = Vec::new();
+        let mut rest: Vec<usize> =
+            (0..self.reaches.len()).filter(|&k| self.reaches[k].strength > 0.0).collect();
+        let mut round = 1;
+        while !rest.is_empty() {
+            let take: Vec<usize> = rest.drain(..round.min(rest.len())).collect();
+            let seeds = self.centre_seeds(&take, stats);
+            stats.seeds += seeds.len();
+            self.follow(seeds, &mut done, &mut bricks, stats)?;
+            rest.retain(|&k| {
+                let b = self.walk_start(self.reaches[k].center).1;
+                done.get(&brick_id(b)).is_none_or(|&i| bricks[i].cells.is_empty())
+            });
+            round *= 2;
+        }
+        if self.opts.complete_search {
+            let more = self.search_seeds(&done, stats);
+            stats.search_seeds = more.len();
+            self.budget.check_cells(stats.cells_visited, 0)?;
+            let tris: u64 = bricks.iter().map(|b| u64::from(b.triangles)).sum();
+            self.budget.check_triangles(tris, bricks.len(), 0)?;
+            self.follow(more, &mut done, &mut bricks, stats)?;
+        }
+        bricks.sort_unstable_by_key(|d| (d.coord[2], d.coord[1], d.coord[0]));
+        Ok(bricks)
+    }
+
+    /// Surface following from `frontier` in parallel waves.
+    fn follow(
+        &self,
+        mut frontier: Vec<[usize; 3]>,
+        done: &mut FxMap<u64, usize>,
+        bricks: &mut Vec<BrickData>,
+        stats: &mut PolygonizeStats,
+    ) -> Result<(), PolygonizeError> {
+        frontier.retain(|b| !done.contains_key(&brick_id(*b)));
+        frontier.sort_unstable_by_key(|b| (b[2], b[1], b[0]));
+        frontier.dedup();
+        let mut queued: FxMap<u64, ()> = frontier.iter().map(|b| (brick_id(*b), ())).collect();
+        let mut tris: u64 = bricks.iter().map(|b| u64::from(b.triangles)).sum();
+        while !frontier.is_empty() {
+            // Bound the work of one batch by what the caps still allow, triangles at the densest
+            // brick seen so far (at first, two triangles per cell of a brick face).
+            let densest =
+                bricks.iter().map(|b| u64::from(b.triangles)).max().unwrap_or(0).max(2 * (B * B) as u64);
+            let take = self.budget.wave(stats.cells_visited, tris, densest, frontier.len())?;
+            let batch: Vec<[usize; 3]> = frontier.drain(..take).collect();
+            let results: Vec<BrickData> =
+                batch.par_iter().map_init(Scratch::default, |s, &b| self.process_brick(b, s)).collect();
+            let mut next = Vec::new();
+            for d in results {
+                stats.cells_visited += d.cells_visited;
+                stats.corner_evaluations += d.corner_evals;
+                stats.vertex_evaluations += d.verts.evals;
+                tris += u64::from(d.triangles);
+                for a in 0..3 {
+                    for side in 0..2 {
+                        if d.neighbours & (1 << (2 * a + side)) != 0 {
+                            let mut nb = d.coord;
+                            if side == 0 {
+                                nb[a] -= 1;
+                            } else {
+                                nb[a] += 1;
+                            }
+                            let id = brick_id(nb);
+                            if !done.contains_key(&id) && !queued.contains_key(&id) {
+                                queued.insert(id, ());
+                                next.push(nb);
+                            }
+                        }
+                    }
+                }
+                done.insert(brick_id(d.coord), bricks.len());
+                bricks.push(d);
+            }
+            let pending = frontier.len() + next.len();
+            self.budget.check_triangles(tris, bricks.len(), pending)?;
+            self.budget.check_cells(stats.cells_visited, pending)?;
+            next.sort_unstable_by_key(|b| (b[2], b[1], b[0]));
+            frontier.extend(next);
+        }
+        Ok(())
+    }
+}

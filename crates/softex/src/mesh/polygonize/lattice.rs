@@ -1,0 +1,234 @@
+//! The lattice and what every phase shares: the context (`Ctx`: lattice, clip box, `δ`,
+//! margins, key reaches), the coarse key bins, and the one test of which keys may matter in a box.
+
+use glam::DVec3;
+
+use super::follow::Budget;
+use super::{PolygonizeError, PolygonizeOptions};
+use crate::math::hash::FxMap;
+use crate::math::Aabb;
+use crate::model::{Field, GridSpec, KeyReach};
+
+/// Brick edge, in cells.
+pub(super) const B: usize = 16;
+/// Octree leaf and vertex key-list bin edge, in cells.
+pub(super) const LEAF: usize = 4;
+/// Bins per brick edge.
+pub(super) const SUB: usize = B / LEAF;
+
+/// The hash key of brick (or bin) coordinates `b`.
+pub(super) fn brick_id(b: [usize; 3]) -> u64 {
+    (b[0] as u64) | ((b[1] as u64) << 21) | ((b[2] as u64) << 42)
+}
+
+/// Everything the phases share: the field and options, the lattice laid over the clip box, the
+/// keys' conservative reaches and their coarse bins.
+pub(super) struct Ctx<'a> {
+    pub(super) field: &'a Field,
+    pub(super) opts: &'a PolygonizeOptions<'a>,
+    pub(super) magic: f64,
+    /// Global lattice: point `g` is `grid.point(g)`; corners with an index 0 or `n − 1` lie
+    /// outside the clip box.
+    pub(super) grid: GridSpec,
+    pub(super) n: [usize; 3],
+    /// Bricks per axis.
+    pub(super) nb: [usize; 3],
+    pub(super) clip: Aabb,
+    pub(super) h: f64,
+    /// Smallest edge parameter (and 1 − largest).
+    pub(super) delta: f64,
+    /// Slack for box tests against key supports (covers `f32` rounding of positions).
+    margin: f64,
+    pub(super) reaches: Vec<KeyReach>,
+    bins: KeyBins,
+    /// The caps on cells and triangles, and the errors past them.
+    pub(super) budget: Budget,
+}
+
+/// Keys listed by coarse bins of `2^shift` bricks per axis.
+struct KeyBins {
+    shift: u32,
+    ranges: FxMap<u64, (u32, u32)>,
+    keys: Vec<u32>,
+}
+
+/// One `f32` ulp at `|x|` (at least the smallest normal's).
+fn ulp32(x: f64) -> f64 {
+    let f = (x.abs() as f32).clamp(f32::MIN_POSITIVE, f32::MAX / 2.0);
+    f64::from(f32::from_bits(f.to_bits() + 1)) - f64::from(f)
+}
+
+impl<'a> Ctx<'a> {
+    /// Lay the lattice over `clip` at spacing `h`: one corner outside the box on each side,
+    /// the rest centred in it; then `δ`, the margin and the key bins.
+    pub(super) fn new(
+        field: &'a Field,
+        opts: &'a PolygonizeOptions<'a>,
+        clip: Aabb,
+        h: f64,
+    ) -> Result<Ctx<'a>, PolygonizeError> {
+        let budget = Budget::new(opts, h);
+        let size = clip.size();
+        let mut n = [0usize; 3];
+        let mut origin = DVec3::ZERO;
+        for a in 0..3 {
+            let cells = (size[a] / h).floor();
+            budget.check_axis(cells, size)?;
+            let n_in = cells as usize + 1;
+            let slack = size[a] - (n_in - 1) as f64 * h;
+            origin[a] = clip.min[a] + 0.5 * slack - h;
+            n[a] = n_in + 2;
+        }
+        let grid = GridSpec { origin, spacing: DVec3::splat(h), dims: n };
+        let far = grid.point(n[0] - 1, n[1] - 1, n[2] - 1).abs().max(origin.abs()).max_element();
+        let delta_abs = 3.0 * ulp32(far);
+        let delta = (delta_abs / h).max(1e-9);
+        if delta > 0.01 {
+            return Err(PolygonizeError::BelowPrecision { cell: h, coordinate: far });
+        }
+        let nb = n.map(|c| (c - 1).div_ceil(B));
+        let reaches: Vec<KeyReach> = (0..field.key_count()).map(|i| field.key_reach(i)).collect();
+        let margin = 4.0 * ulp32(far) + 1e-9 * h;
+        let bins = KeyBins::new(&reaches, &grid, nb, h, margin);
+        Ok(Ctx {
+            field,
+            opts,
+            magic: field.magic(),
+            grid,
+            n,
+            nb,
+            clip,
+            h,
+            delta,
+            margin,
+            reaches,
+            bins,
+            budget,
+        })
+    }
+
+    /// Does corner `g` lie outside the clip box (so it counts as outside)?
+    pub(super) fn forced(&self, g: [usize; 3]) -> bool {
+        (0..3).any(|a| g[a] == 0 || g[a] == self.n[a] - 1)
+    }
+
+    /// World position of corner `g`.
+    pub(super) fn point(&self, g: [usize; 3]) -> DVec3 {
+        self.grid.point(g[0], g[1], g[2])
+    }
+
+    /// World box of lattice corners `lo..=hi`.
+    pub(super) fn corner_box(&self, lo: [usize; 3], hi: [usize; 3]) -> Aabb {
+        Aabb::new(self.point(lo), self.point(hi))
+    }
+
+    /// First corner and corner counts of brick `b`.
+    pub(super) fn brick_block(&self, b: [usize; 3]) -> ([usize; 3], [usize; 3]) {
+        let start = b.map(|x| x * B);
+        let dims = [0, 1, 2].map(|a| (B + 1).min(self.n[a] - start[a]));
+        (start, dims)
+    }
+
+    /// Keys listed in the bin of brick `b` whose support box meets the corner box `lo..=hi`
+    /// (which must lie in one bin), into `out` (cleared first): the keys a lattice sample there
+    /// is summed over.
+    pub(super) fn brick_keys(&self, b: [usize; 3], lo: [usize; 3], hi: [usize; 3], out: &mut Vec<u32>) {
+        out.clear();
+        let bin = b.map(|x| x >> self.bins.shift);
+        let Some(&(s, e)) = self.bins.ranges.get(&brick_id(bin)) else { return };
+        let bx = self.corner_box(lo, hi).expanded(self.margin);
+        for &k in &self.bins.keys[s as usize..e as usize] {
+            if boxes_meet(&self.reaches[k as usize].support, &bx) {
+                out.push(k);
+            }
+        }
+    }
+
+    /// Keys of `from` that may be nonzero in the corner box `lo..=hi`, into `out` (cleared
+    /// first): those whose support box meets it and whose centre comes within their reach of
+    /// it, both within `margin`.
+    pub(super) fn keys_near(&self, from: &[u32], lo: [usize; 3], hi: [usize; 3], out: &mut Vec<u32>) {
+        out.clear();
+        let bx = self.corner_box(lo, hi).expanded(self.margin);
+        for &k in from {
+            let r = &self.reaches[k as usize];
+            if boxes_meet(&r.support, &bx) && box_distances(&bx, r.center).0 < r.outer + self.margin {
+                out.push(k);
+            }
+        }
+    }
+}
+
+fn boxes_meet(a: &Aabb, b: &Aabb) -> bool {
+    a.min.cmple(b.max).all() && b.min.cmple(a.max).all()
+}
+
+/// Distance from `p` to the nearest and farthest points of `b`.
+pub(super) fn box_distances(b: &Aabb, p: DVec3) -> (f64, f64) {
+    let near = (b.min - p).max(p - b.max).max(DVec3::ZERO);
+    let far = (p - b.min).abs().max((b.max - p).abs());
+    (near.length(), far.length())
+}
+
+impl KeyBins {
+    fn new(reaches: &[KeyReach], grid: &GridSpec, nb: [usize; 3], h: f64, margin: f64) -> KeyBins {
+        let bh = h * B as f64;
+        let brick_range = |r: &KeyReach| -> [(usize, usize); 3] {
+            [0, 1, 2].map(|a| {
+                let lo = ((r.support.min[a] - margin - grid.origin[a]) / bh).floor();
+                let hi = ((r.support.max[a] + margin - grid.origin[a]) / bh).floor();
+                let top = (nb[a] - 1) as f64;
+                (lo.clamp(0.0, top) as usize, hi.clamp(0.0, top) as usize)
+            })
+        };
+        let ranges: Vec<[(usize, usize); 3]> = reaches.iter().map(brick_range).collect();
+        // Coarsen until the (bin, key) pairs stay proportional to the key count.
+        let budget = (64 * reaches.len()).max(1 << 16) as u64;
+        let mut shift = 0u32;
+        loop {
+            let pairs: u64 = ranges
+                .iter()
+                .map(|r| {
+                    r.iter().map(|&(lo, hi)| ((hi >> shift) - (lo >> shift) + 1) as u64).product::<u64>()
+                })
+                .sum();
+            if pairs <= budget || shift >= 20 {
+                break;
+            }
+            shift += 1;
+        }
+        let mut pairs: Vec<(u64, u32)> = Vec::new();
+        for (k, r) in ranges.iter().enumerate() {
+            for z in (r[2].0 >> shift)..=(r[2].1 >> shift) {
+                for y in (r[1].0 >> shift)..=(r[1].1 >> shift) {
+                    for x in (r[0].0 >> shift)..=(r[0].1 >> shift) {
+                        pairs.push((brick_id([x, y, z]), k as u32));
+                    }
+                }
+            }
+        }
+        pairs.sort_unstable();
+        let mut map = FxMap::default();
+        let mut i = 0;
+        while i < pairs.len() {
+            let mut j = i;
+            while j < pairs.len() && pairs[j].0 == pairs[i].0 {
+                j += 1;
+            }
+            map.insert(pairs[i].0, (i as u32, j as u32));
+            i = j;
+        }
+        KeyBins { shift, ranges: map, keys: pairs.into_iter().map(|p| p.1).collect() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ulp32;
+
+    #[test]
+    fn ulp32_is_an_f32_step() {
+        assert_eq!(ulp32(1.0), f64::from(f32::EPSILON));
+        assert!(ulp32(0.0) > 0.0);
+    }
+}

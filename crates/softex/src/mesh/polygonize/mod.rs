@@ -1,0 +1,410 @@
+//! The polygonizer: a surface-following marching-cubes mesher for `F = magic`.
+//!
+//! # Algorithm
+//!
+//! The space is a regular lattice of spacing `cell` laid over the clip box
+//! ([`PolygonizeOptions::bounds`]). A lattice corner is **inside** when `F > magic` (exactly
+//! `F == magic`, and NaN, count as outside) *and* it lies in the clip box; corners outside the
+//! box are outside, which caps the surface where the box cuts it, so the mesh stays closed.
+//! A cell is **crossed** when its eight corners are not all alike. The mesh is the marching-cubes
+//! surface of every crossed cell.
+//!
+//! Work is done in *bricks* of 16³ cells, following the surface as in Wyvill, McPheeters and
+//! Wyvill's "Data Structure for Soft Objects" and Bloomenthal's polygonizer, but at brick
+//! granularity: a brick is processed only if it holds a crossed cell, and visited bricks are kept
+//! in a hash table. Processing a brick fills its 17³ corners with [`Field::sample_lattice`] (a
+//! row splat over the keys touching the brick), classifies cells with bit masks, and emits one
+//! vertex per crossed lattice edge it owns (the edge's lower corner lies in the brick). A brick
+//! whose face shows a sign change hands the brick across that face to the next wave; waves run
+//! in parallel (rayon), as do vertex placement (per brick) and output assembly. Cost therefore
+//! grows with the surface area (times the brick size), not with the volume of the bounds; the
+//! bound search below adds work only where bounds cannot decide, outside processed bricks (on the
+//! benchmark scenes, well under 1 % more cells). Corner values are computed from global lattice indices only, so a
+//! corner shared by several bricks gets bitwise the same value, hence the same sign, in each of
+//! them (corners on brick faces are evaluated once per brick that holds them: 19 % extra work
+//! that keeps bricks independent).
+//!
+//! # Seeding, and which components are found
+//!
+//! Two sources of seed bricks, then surface following from them:
+//!
+//! 1. **Key centres**: from the lattice corner nearest each positive key's centre, if it is
+//!    inside, walk along +x to the first outside corner; the cell on that edge is crossed. The
+//!    walks run in rounds of doubling size, each followed before the next, and a key whose
+//!    corner lies in a brick already processed with a crossed cell is not walked: its inside
+//!    component (if any) crosses that brick, so it is already being followed (see `follow.rs`).
+//!    A blob of many overlapping keys costs a few walks, not one per key.
+//! 2. **Exhaustive bound search** (when [`PolygonizeOptions::complete_search`], the default): an
+//!    octree over the lattice, pruned by conservative bounds. For a box, each key's contribution
+//!    is bounded using only its centre, strength and reach ([`Field::key_reach`]): kernels
+//!    decrease with distance, so a positive key contributes at most its value at the box's
+//!    nearest point and at least its value at the farthest point (ellipsoids and segments via
+//!    their bounding radii), and the reverse for negative keys. A box is discarded when its
+//!    upper bound is `< magic` (no corner can be inside), when its lower bound is `> magic` and
+//!    it holds no outside-the-box corner (no corner can be outside), or when it lies in a brick
+//!    already processed. Surviving boxes are split down to 4³ cells, whose 125 corners are
+//!    sampled exactly (the same values the bricks see); any sign change seeds its brick. The
+//!    bounds are widened by 1e-9 of the summed strengths, far above rounding in the samples.
+//!
+//! **Guarantee** (with `complete_search`): every crossed cell of the lattice is polygonized. Every
+//! crossed cell is either in a brick reached by surface following, or lies in a 4³ box that no
+//! bound can discard (the box has an inside and an outside corner) and is sampled. Hence every
+//! component of the inside set, connected along lattice edges, has its entire boundary in the
+//! mesh: in particular objects that exist only because several weak keys (each with strength
+//! below `magic`) add up, and small droplets far from everything else, as soon as they contain a
+//! single lattice corner with `F > magic`. (Features thinner than a cell that contain no lattice
+//! corner are below the lattice's resolution and are not meshed.) Without `complete_search`,
+//! only components reachable from a key centre are found: those containing the lattice corner
+//! nearest some key's centre.
+//!
+//! # Ambiguity, watertightness, manifoldness
+//!
+//! Marching cubes rather than tetrahedra (half the triangles for the same lattice). Its
+//! ambiguous faces (two diagonal corners inside, two outside) are always resolved the same way:
+//! the inside corners are separated (inside corners connect only along lattice edges, outside
+//! corners also across face diagonals: 6- and 18-connectivity). The decision depends on the face's four corner signs only, so both cells sharing a face draw the
+//! same segments: the surface is **watertight**. Each cell's loops are triangulated without
+//! diagonals between two edges of one face (see `tables.rs`), so every mesh edge is shared by
+//! exactly two triangles, traversed in opposite directions, and every vertex has a single fan:
+//! the mesh is a closed **2-manifold**, **consistently oriented** (counter-clockwise seen from
+//! outside, where `F < magic`). It has no duplicate vertex (one vertex per crossed lattice edge,
+//! numbered through per-row rank tables, not hashes), no unreferenced vertex, no degenerate
+//! triangle.
+//!
+//! # Vertices
+//!
+//! On a crossed edge the vertex is the root of `F − magic` along the edge, found on the exact
+//! field, not by linear interpolation. The initial guess is a Newton step on the cubic through
+//! the four lattice values along the edge's line. The parameter is kept in `[δ, 1 − δ]` with
+//! `δ·cell` three `f32` ulps of the largest coordinate, so no two vertices coincide even after
+//! rounding to `f32` (a root closer than that to a lattice corner, e.g. at a corner where
+//! `F == magic` exactly, moves by those three ulps). Positions are rounded to `f32`; the normal
+//! `−∇F/|∇F|` (analytic gradient), `<f,h,c>` and the optional colour are computed by
+//! [`Field::sample_with`] *at the rounded position*, bitwise what `field.sample(position)`
+//! gives. Two ways to the root, the fast one first:
+//!
+//! - **Fast (two evaluations, almost every vertex).** `F` and `∂F/∂x_axis` at the guess
+//!   ([`Field::value_slope_with`]) give one Newton step, corrected by the cubic's curvature; the
+//!   result, rounded to `f32`, is sampled as above. That final sample is also a check: a second
+//!   such step from the sampled point estimates the root with an error of the order of the
+//!   square of their distance (about an `f32` ulp), and the vertex is accepted only if that
+//!   estimate rounds to the *same* `f32` position. Otherwise the estimate is sampled in turn (once more at most), and if
+//!   that fails too, or a step leaves the bracket the first evaluation left, the safe way runs.
+//!   Each evaluation is made for all the crossed edges of a 4³-cell key bin at once
+//!   ([`Field::value_slope_many_with`], [`Field::sample_many_with`]: bitwise the one-point
+//!   queries, several points per SIMD instruction).
+//! - **Safe (edges the clip box cuts, and the rare fallbacks).** The field is restricted to the
+//!   edge ([`Field::restrict_to_segment`]: the few keys whose support meets it, each as
+//!   `q(t) = q0 + t·dq`, so evaluating `F` and `dF/dt` costs no matrix product), then
+//!   safeguarded Newton (as Numerical Recipes' `rtsafe`: a Newton step, corrected by that cubic's
+//!   curvature, when it stays inside the bracket and converges, bisection otherwise) until a
+//!   Newton step is below 1e-7 cell or the bracket below 1e-11 cell. The root is then exact to
+//!   about 1e-12 cell (worst measured on the test and benchmark scenes: 2e-13).
+//!
+//! Either way the stored position is the `f32` rounding of a root known to about 1e-12 cell (on
+//! the benchmark scenes the fast way gives bitwise the meshes the safe way alone gave), at
+//! about two evaluations per vertex (was 3–3.6 with the safe way alone). So `|F(v) − magic| ≤ |∇F|·(1e-12·cell + a few f32 ulps of |v|)`. Cap vertices
+//! (where the clip box cuts the inside) lie on the box face and take the face's outward normal.
+//!
+//! # Determinism
+//!
+//! The set of processed bricks is the closure of the seeds under the sign-change relation, and
+//! every value depends only on lattice indices; bricks are sorted by lattice coordinates before
+//! vertices and triangles are numbered. The output is bit-identical whatever the thread count.
+//!
+//! # Where the code lives
+//!
+//! `lattice.rs` lays the lattice over the clip box and answers which keys matter near a box;
+//! `brick.rs` processes one brick (classify, crossed cells, neighbours, owned edges);
+//! `vertex.rs` places vertices on crossed edges; `seed.rs` finds seed bricks (key-centre walks,
+//! bound search); `follow.rs` runs seeding and surface following within the caps (`Budget`);
+//! `assemble.rs` numbers vertices and builds triangles from the case table (`tables.rs`).
+
+mod assemble;
+mod brick;
+mod follow;
+mod lattice;
+mod seed;
+mod tables;
+mod vertex;
+
+use glam::DVec3;
+
+use self::lattice::Ctx;
+use super::Mesh;
+use crate::math::Aabb;
+use crate::model::Field;
+
+/// A per-vertex colour: `(fhc, position) → sRGB bytes`. The lifetime lets it borrow (a scene,
+/// a texture) for the duration of the call.
+pub type ColorFn<'a> = dyn Fn(DVec3, DVec3) -> [u8; 3] + Sync + 'a;
+
+/// Options for [`polygonize()`] and [`polygonize_into()`].
+///
+/// Start from [`PolygonizeOptions::DEFAULT`] (or [`Default::default()`], the same) and change
+/// what you need with the `with_*` methods; each field documents its default. New fields may
+/// come (the struct is `#[non_exhaustive]`), always with a default that keeps today's output.
+///
+/// ```
+/// use softex::mesh::PolygonizeOptions;
+///
+/// let opts = PolygonizeOptions::DEFAULT.with_cell(0.05).with_count_components(false);
+/// assert_eq!(opts.cell, Some(0.05));
+/// assert_eq!(opts.max_triangles, PolygonizeOptions::default().max_triangles);
+/// ```
+#[derive(Clone, Copy)]
+#[non_exhaustive]
+pub struct PolygonizeOptions<'a> {
+    /// Lattice spacing. Default (`None`): `min over keys of R·min(axes) / 8`, so the smallest
+    /// key's own sphere (radius `R/2` at strength 1, Wyvill kernel) is about 8 cells across.
+    pub cell: Option<f64>,
+    /// Clip box. Default (`None`): the field's bounds grown by one cell, so nothing is clipped.
+    /// A box that cuts the object caps it with flat faces on the box (the mesh stays closed):
+    /// lattice corners outside the box count as outside.
+    pub bounds: Option<Aabb>,
+    /// Most lattice cells whose corners may be sampled (bricks and search boxes together);
+    /// beyond it, [`PolygonizeError::TooManyCells`]. Default 50 M.
+    pub max_cells: u64,
+    /// Most triangles the mesh may have; beyond it, [`PolygonizeError::TooManyTriangles`].
+    /// Default 20 M.
+    pub max_triangles: u64,
+    /// Seed by the exhaustive bound search as well as from key centres (see the module docs for
+    /// what each finds). Default `true`.
+    pub complete_search: bool,
+    /// Optional per-vertex colour from `<f,h,c>` and position, filling [`Mesh::colors`].
+    /// Default `None` (`colors` is then `None`).
+    pub color: Option<&'a ColorFn<'a>>,
+    /// Count the mesh's connected components into [`PolygonizeStats::components`] (a
+    /// union-find over every triangle; a renderer that only draws the mesh can skip it, and
+    /// then gets 0). Default `true`.
+    pub count_components: bool,
+}
+
+impl<'a> PolygonizeOptions<'a> {
+    /// The defaults: cell and clip box from the field, 50 M cells, 20 M triangles, complete
+    /// search, no colours, components counted.
+    pub const DEFAULT: Self = PolygonizeOptions {
+        cell: None,
+        bounds: None,
+        max_cells: 50_000_000,
+        max_triangles: 20_000_000,
+        complete_search: true,
+        color: None,
+        count_components: true,
+    };
+
+    /// Set [`cell`](Self::cell), the lattice spacing.
+    #[must_use]
+    pub const fn with_cell(mut self, cell: f64) -> Self {
+        self.cell = Some(cell);
+        self
+    }
+
+    /// Set [`bounds`](Self::bounds), the clip box.
+    #[must_use]
+    pub const fn with_bounds(mut self, bounds: Aabb) -> Self {
+        self.bounds = Some(bounds);
+        self
+    }
+
+    /// Set [`max_cells`](Self::max_cells), the cap on sampled lattice cells.
+    #[must_use]
+    pub const fn with_max_cells(mut self, max_cells: u64) -> Self {
+        self.max_cells = max_cells;
+        self
+    }
+
+    /// Set [`max_triangles`](Self::max_triangles), the cap on triangles.
+    #[must_use]
+    pub const fn with_max_triangles(mut self, max_triangles: u64) -> Self {
+        self.max_triangles = max_triangles;
+        self
+    }
+
+    /// Set [`complete_search`](Self::complete_search): seed by the bound search too.
+    #[must_use]
+    pub const fn with_complete_search(mut self, complete_search: bool) -> Self {
+        self.complete_search = complete_search;
+        self
+    }
+
+    /// Set [`color`](Self::color), the per-vertex colour function.
+    #[must_use]
+    pub const fn with_color(mut self, color: &'a ColorFn<'a>) -> Self {
+        self.color = Some(color);
+        self
+    }
+
+    /// Set [`count_components`](Self::count_components).
+    #[must_use]
+    pub const fn with_count_components(mut self, count_components: bool) -> Self {
+        self.count_components = count_components;
+        self
+    }
+}
+
+impl Default for PolygonizeOptions<'_> {
+    /// [`PolygonizeOptions::DEFAULT`].
+    fn default() -> Self {
+        PolygonizeOptions::DEFAULT
+    }
+}
+
+impl std::fmt::Debug for PolygonizeOptions<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PolygonizeOptions")
+            .field("cell", &self.cell)
+            .field("bounds", &self.bounds)
+            .field("max_cells", &self.max_cells)
+            .field("max_triangles", &self.max_triangles)
+            .field("complete_search", &self.complete_search)
+            .field("color", &self.color.map(|_| "Fn"))
+            .field("count_components", &self.count_components)
+            .finish()
+    }
+}
+
+impl PolygonizeOptions<'_> {
+    /// The default cell size for `field`: `min over keys of R·min(axes) / 8` (`None` without keys).
+    #[must_use]
+    pub fn default_cell(field: &Field) -> Option<f64> {
+        (0..field.key_count()).map(|i| field.key_reach(i).min_scale / 8.0).min_by(f64::total_cmp)
+    }
+}
+
+/// What [`polygonize`] did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PolygonizeStats {
+    /// Lattice spacing used.
+    pub cell: f64,
+    /// Vertices in the mesh.
+    pub vertices: usize,
+    /// Triangles in the mesh.
+    pub triangles: usize,
+    /// Connected components of the mesh (0 when [`PolygonizeOptions::count_components`] is off).
+    pub components: usize,
+    /// Lattice cells whose corners were sampled (processed bricks and search leaves).
+    pub cells_visited: u64,
+    /// Crossed cells (cells that produced triangles).
+    pub surface_cells: u64,
+    /// Bricks processed.
+    pub bricks: usize,
+    /// Lattice corner values computed (including corners shared by bricks, each time).
+    pub corner_evaluations: u64,
+    /// Point evaluations of the field spent placing vertices (refinement and final sample).
+    pub vertex_evaluations: u64,
+    /// Seed bricks from key-centre walks.
+    pub seeds: usize,
+    /// Further seed bricks found by the bound search.
+    pub search_seeds: usize,
+}
+
+/// Why [`polygonize`] failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PolygonizeError {
+    /// The cell size is not a finite number > 0.
+    #[error("cell size must be a finite number > 0, got {cell}")]
+    InvalidCell {
+        /// The cell size given.
+        cell: f64,
+    },
+    /// The clip box is empty or not finite.
+    #[error("bounds must be a finite, non-empty box, got {min:?}..{max:?}")]
+    InvalidBounds {
+        /// Lower corner given.
+        min: [f64; 3],
+        /// Upper corner given.
+        max: [f64; 3],
+    },
+    /// Too many lattice cells would be sampled.
+    #[error(
+        "cell size {cell} needs more than max_cells = {limit} lattice cells (estimated at least \
+         {estimate}); raise PolygonizeOptions::max_cells or use a larger cell"
+    )]
+    TooManyCells {
+        /// The cell size.
+        cell: f64,
+        /// The cap, [`PolygonizeOptions::max_cells`].
+        limit: u64,
+        /// Estimated number of cells needed (a lower bound: the work found so far).
+        estimate: u64,
+    },
+    /// The mesh would have too many triangles.
+    #[error(
+        "cell size {cell} gives more than max_triangles = {limit} triangles (estimated at least \
+         {estimate}); raise PolygonizeOptions::max_triangles or use a larger cell"
+    )]
+    TooManyTriangles {
+        /// The cell size.
+        cell: f64,
+        /// The cap, [`PolygonizeOptions::max_triangles`].
+        limit: u64,
+        /// Estimated number of triangles (extrapolated from the bricks done so far).
+        estimate: u64,
+    },
+    /// The cell is too small for `f32` vertex positions this far from the origin.
+    #[error(
+        "cell size {cell} is below f32 resolution at coordinate {coordinate} (vertices would \
+         merge); use a larger cell or move the model nearer the origin"
+    )]
+    BelowPrecision {
+        /// The cell size.
+        cell: f64,
+        /// The largest coordinate magnitude of the lattice.
+        coordinate: f64,
+    },
+}
+
+/// Polygonize `F = magic` into a new mesh ([`polygonize_into`] with a mesh of its own).
+///
+/// See the [module docs](self) for the algorithm and the guarantees on the output.
+pub fn polygonize(
+    field: &Field,
+    opts: &PolygonizeOptions,
+) -> Result<(Mesh, PolygonizeStats), PolygonizeError> {
+    let mut mesh = Mesh::default();
+    let stats = polygonize_into(field, opts, &mut mesh)?;
+    Ok((mesh, stats))
+}
+
+/// Polygonize `F = magic` into `out` (cleared first; its allocations are reused, so a caller
+/// meshing many frames keeps one [`Mesh`]).
+///
+/// See the [module docs](self) for the algorithm and the guarantees on the output.
+pub fn polygonize_into(
+    field: &Field,
+    opts: &PolygonizeOptions,
+    out: &mut Mesh,
+) -> Result<PolygonizeStats, PolygonizeError> {
+    out.clear();
+    if opts.color.is_some() {
+        out.colors.get_or_insert_with(Vec::new);
+    } else {
+        out.colors = None;
+    }
+    let Some(default_cell) = PolygonizeOptions::default_cell(field) else {
+        return Ok(PolygonizeStats { cell: opts.cell.unwrap_or(0.0), ..PolygonizeStats::default() });
+    };
+    let cell = opts.cell.unwrap_or(default_cell);
+    if !(cell.is_finite() && cell > 0.0) {
+        return Err(PolygonizeError::InvalidCell { cell });
+    }
+    if let Some(b) = opts.bounds {
+        if !(b.min.is_finite() && b.max.is_finite()) || b.is_empty() {
+            return Err(PolygonizeError::InvalidBounds { min: b.min.to_array(), max: b.max.to_array() });
+        }
+    }
+    let support = field.bounds().expanded(cell);
+    let clip = match opts.bounds {
+        Some(b) => Aabb::new(b.min.max(support.min), b.max.min(support.max)),
+        None => support,
+    };
+    let mut stats = PolygonizeStats { cell, ..PolygonizeStats::default() };
+    if clip.is_empty() {
+        return Ok(stats);
+    }
+    let ctx = Ctx::new(field, opts, clip, cell)?;
+    let bricks = ctx.run(&mut stats)?;
+    ctx.assemble(&bricks, out, &mut stats)?;
+    Ok(stats)
+}
