@@ -10,9 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use softex::{
-    try_polygonize, write_mesh, ExportOptions, MeshFormat, PlyEncoding, PolygonizeError, PolygonizeOptions,
-};
+use softex::{polygonize, write_mesh, ExportOptions, MeshFormat, PlyEncoding, PolygonizeError, PolygonizeOptions};
 
 use crate::atomic::{self, AtomicFile};
 
@@ -102,18 +100,20 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     let vertex_color = |fhc: glam::DVec3, _p: glam::DVec3| -> [u8; 3] {
         surface.textures.color(surface.color, fhc).to_array().map(softex::linear_to_srgb8)
     };
-    let mut opts = PolygonizeOptions {
-        cell: args.cell,
-        color: args.colors.then_some(&vertex_color as &softex::ColorFn),
-        ..PolygonizeOptions::default()
-    };
+    let mut opts = PolygonizeOptions::DEFAULT;
+    if let Some(cell) = args.cell {
+        opts = opts.with_cell(cell);
+    }
+    if args.colors {
+        opts = opts.with_color(&vertex_color);
+    }
     if let Some(n) = args.max_triangles {
-        opts.max_triangles = n;
+        opts = opts.with_max_triangles(n);
     }
     if let Some(n) = args.max_cells {
-        opts.max_cells = n;
+        opts = opts.with_max_cells(n);
     }
-    let (mesh, stats) = try_polygonize(&field, &opts).map_err(|e| polygonize_error(&e))?;
+    let (mesh, stats) = polygonize(&field, &opts).map_err(|e| polygonize_error(&e))?;
     if mesh.triangle_count() == 0 {
         eprintln!(
             "{name}: warning: the mesh is empty: the field reaches magic = {} nowhere at this resolution \

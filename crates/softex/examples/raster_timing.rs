@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use softex::{auto_cell, rasterize, try_polygonize, PolygonizeOptions, RasterOptions, Scene};
+use softex::{auto_cell, polygonize, rasterize, PolygonizeOptions, RasterOptions, Scene};
 
 fn main() {
     let a: Vec<u32> = std::env::args().skip(1).filter_map(|s| s.parse().ok()).collect();
@@ -12,7 +12,8 @@ fn main() {
     let field = scene.model.field();
     let view = scene.camera_for(w, h).view(w, h);
     let cell = auto_cell(&scene, &field, &view);
-    let (mesh, stats) = try_polygonize(&field, &PolygonizeOptions { cell, ..Default::default() }).unwrap();
+    let opts = cell.map_or(PolygonizeOptions::DEFAULT, |c| PolygonizeOptions::DEFAULT.with_cell(c));
+    let (mesh, stats) = polygonize(&field, &opts).unwrap();
     let opts = RasterOptions { width: w, height: h, samples: s };
     let mut best = f64::INFINITY;
     for _ in 0..5 {

@@ -10,7 +10,7 @@
 //! # From a scene file to a mesh and an image
 //!
 //! ```
-//! use softex::{render, try_polygonize, MeshFormat, PolygonizeOptions, RenderRequest, SceneSyntax};
+//! use softex::{polygonize, render, MeshFormat, PolygonizeOptions, RenderRequest, SceneSyntax};
 //!
 //! // Load: every error names the file, line, column and field.
 //! let scene = softex::parse_scene(softex::DEFAULT_SCENE_TOML, "default.toml", SceneSyntax::Toml)?;
@@ -21,7 +21,7 @@
 //! assert!(s.value > scene.model.magic); // inside the upper droplet
 //!
 //! // Mesh: closed, oriented, vertices on the surface, with normals and <f,h,c>.
-//! let (mesh, stats) = try_polygonize(&field, &PolygonizeOptions::default())?;
+//! let (mesh, stats) = polygonize(&field, &PolygonizeOptions::DEFAULT)?;
 //! assert_eq!(stats.components, 1);
 //! let mut glb = Vec::new();
 //! softex::write_mesh(&mesh, MeshFormat::Glb, &softex::ExportOptions::default(), &mut glb)?;
@@ -92,7 +92,7 @@ pub use texture::{Color, TextureDef, TextureError, TextureId, TextureLibrary, Te
 // Meshes and their files.
 pub use export::{write_mesh, ExportError, ExportOptions, MeshFormat, PlyEncoding, UnknownFormat};
 pub use mesh::{
-    polygonize, try_polygonize, ColorFn, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions,
+    polygonize, polygonize_into, ColorFn, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions,
     PolygonizeStats,
 };
 

@@ -41,22 +41,6 @@ fn expr_constants(radius: f64) -> Vec<(String, f64)> {
     v
 }
 
-/// Whether expression `src` mentions the identifier `name` (a cheap scan of identifiers).
-pub(crate) fn mentions(src: &str, name: &str) -> bool {
-    let mut rest = src;
-    while let Some(i) = rest.find(|c: char| c.is_ascii_alphabetic() || c == '_') {
-        let tail = &rest[i..];
-        let end = tail.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(tail.len());
-        // An identifier right after a digit is part of a number such as `1e5`.
-        let after_digit = rest[..i].ends_with(|c: char| c.is_ascii_digit() || c == '.');
-        if !after_digit && &tail[..end] == name {
-            return true;
-        }
-        rest = &tail[end..];
-    }
-    false
-}
-
 /// One `[[key]]` table.
 #[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -141,7 +125,9 @@ impl<'de> Deserialize<'de> for KeyDef {
                 let constants: Vec<(&str, f64)> = owned.iter().map(|(n, v)| (n.as_str(), *v)).collect();
                 let map = FhcMap::parse([f.as_str(), h.as_str(), c.as_str()], &constants)
                     .map_err(de::Error::custom)?;
-                (map, false, [f, h, c].iter().any(|e| mentions(e, "t")))
+                // `t` is always among the constants (expr_constants), so a map that names it lists it.
+                let uses_time = map.exprs().iter().any(|e| e.uses_constant("t"));
+                (map, false, uses_time)
             }
         };
         Ok(KeyDef {

@@ -62,17 +62,16 @@ pub fn render_raster(
     };
     let camera = scene.camera_for(opts.width, opts.height);
     let view = camera.view(opts.width, opts.height);
-    let popts = PolygonizeOptions {
-        cell: opts.cell.or_else(|| auto_cell(scene, field, &view)),
-        max_triangles: opts.max_triangles,
-        max_cells: opts.max_cells,
-        color: (surface.texture_at == TextureAt::Vertex).then_some(&vertex_color as &ColorFn),
+    let mut popts = PolygonizeOptions::DEFAULT
+        .with_max_triangles(opts.max_triangles)
+        .with_max_cells(opts.max_cells)
         // Drawing needs no component count (a union-find over every triangle).
-        count_components: false,
-        ..PolygonizeOptions::default()
-    };
-    let mut mesh = Mesh::default();
-    let mesh_stats = polygonize(field, &popts, &mut mesh)?;
+        .with_count_components(false);
+    popts.cell = opts.cell.or_else(|| auto_cell(scene, field, &view));
+    if surface.texture_at == TextureAt::Vertex {
+        popts = popts.with_color(&vertex_color as &ColorFn);
+    }
+    let (mesh, mesh_stats) = polygonize(field, &popts)?;
     let mesh_time = t0.elapsed();
 
     progress(Stage::Rasterize);

@@ -515,7 +515,8 @@ fn affine_src() -> impl Strategy<Value = String> {
     })
 }
 
-/// The identifier scan that `scene/file.rs` uses today to learn whether a map mentions `t`.
+/// The identifier scan the scene reader used before [`Expr::uses_constant`], kept as an
+/// independent reference for it.
 fn mentions(src: &str, name: &str) -> bool {
     let mut rest = src;
     while let Some(i) = rest.find(|c: char| c.is_ascii_alphabetic() || c == '_') {
