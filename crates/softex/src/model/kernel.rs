@@ -3,6 +3,13 @@
 //! Every kernel is 1 at the key's centre and 0 for `t >= 1`, so the radius of influence `R` is
 //! the support radius for all of them. They are evaluated as functions of `u = t²`, which avoids
 //! a square root in the hot loop for the polynomial kernels.
+//!
+//! Everything a kernel is lives here, and nowhere else writes its formulas: its name in scene
+//! files (the serde name, which [`Kernel::name`] repeats), its value and derivative, bounds on
+//! its derivatives (the ray tracer's safe steps), and `with_kernel!`, through which the hot
+//! loops of the field get a copy per kernel with the formula inlined. To add a kernel: a variant
+//! and an entry in [`Kernel::ALL`], an arm in each `match` below (the compiler lists them all),
+//! and, if it is a polynomial worth its own copy of the hot loops, an arm in `with_kernel!`.
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -54,6 +61,12 @@ impl Kernel {
         if u >= 1.0 {
             return 0.0;
         }
+        self.value_sq_unchecked(u)
+    }
+
+    /// [`Kernel::value_sq`] for `0 ≤ u < 1` without the test for `u ≥ 1`: the formulas.
+    #[inline(always)]
+    fn value_sq_unchecked(self, u: f64) -> f64 {
         match self {
             Kernel::Wyvill => wyvill(u),
             Kernel::Blinn => (-BLINN_EXPONENT * u).exp(),
@@ -73,6 +86,17 @@ impl Kernel {
                 let w = 1.0 - u;
                 w * w
             }
+        }
+    }
+
+    /// `K(u)` for a branch-free loop that keeps it only where `u < 1` (the lattice splats):
+    /// there it is [`Kernel::value_sq`]; for `u ≥ 1` it is whatever is cheapest, to be thrown
+    /// away: the bare polynomial, or 0 where the test skips an `exp` or a `sqrt`.
+    #[inline(always)]
+    pub(crate) fn value_sq_masked(self, u: f64) -> f64 {
+        match self {
+            Kernel::Wyvill | Kernel::Soft | Kernel::Povray => self.value_sq_unchecked(u),
+            Kernel::Blinn | Kernel::Metaball => self.value_sq(u),
         }
     }
 
@@ -135,12 +159,75 @@ impl Kernel {
             du * 2.0 * t
         }
     }
+
+    /// `(max |dK/du|, max |d²K/du²|)` over `u ∈ [lo, hi]` (`0 ≤ lo ≤ hi ≤ 1`), for the ray
+    /// tracer's safe steps: both magnitudes are non-increasing in `u` for every kernel (the
+    /// metaball's `K″` is 0 below `u = 1/9` and decreasing above).
+    #[inline]
+    #[must_use]
+    pub fn derivative_bounds(self, lo: f64, hi: f64) -> (f64, f64) {
+        match self {
+            Kernel::Wyvill => {
+                (22.0 / 9.0 + lo * (-34.0 / 9.0 + lo * (12.0 / 9.0)), 34.0 / 9.0 - lo * (24.0 / 9.0))
+            }
+            Kernel::Blinn => {
+                let e = (-BLINN_EXPONENT * lo).exp();
+                (BLINN_EXPONENT * e, BLINN_EXPONENT * BLINN_EXPONENT * e)
+            }
+            Kernel::Metaball => {
+                const NINTH: f64 = 1.0 / 9.0;
+                let k1 = if lo <= NINTH { 3.0 } else { 1.5 * (1.0 / lo.sqrt() - 1.0) };
+                let k2 = if hi <= NINTH {
+                    0.0
+                } else {
+                    let v = lo.max(NINTH);
+                    0.75 / (v * v.sqrt())
+                };
+                (k1, k2)
+            }
+            Kernel::Soft => {
+                let w = 1.0 - lo;
+                (3.0 * w * w, 6.0 * w)
+            }
+            Kernel::Povray => (2.0 * (1.0 - lo), 2.0),
+        }
+    }
 }
 
 #[inline(always)]
 fn wyvill(u: f64) -> f64 {
     1.0 + u * (-22.0 / 9.0 + u * (17.0 / 9.0 - u * (4.0 / 9.0)))
 }
+
+/// Evaluates `$body` with `$f` bound to the closure `|u: f64| K.$method(u)` for the kernel
+/// `$kernel` (`$method` one of the `Kernel` methods of `u`, such as `value_sq_masked` or
+/// `value_deriv_sq_unchecked`), where `K` is a constant for each polynomial kernel. The
+/// compiler then builds one copy of `$body` per such kernel with its formula inlined (and
+/// vectorised), not a `match` per point; the others (an `exp`, a `sqrt`: not worth a copy
+/// each) share one copy that matches at run time.
+macro_rules! with_kernel {
+    ($kernel:expr, $method:ident, |$f:ident| $body:expr) => {
+        match $kernel {
+            $crate::model::Kernel::Wyvill => {
+                let $f = |u: f64| $crate::model::Kernel::Wyvill.$method(u);
+                $body
+            }
+            $crate::model::Kernel::Soft => {
+                let $f = |u: f64| $crate::model::Kernel::Soft.$method(u);
+                $body
+            }
+            $crate::model::Kernel::Povray => {
+                let $f = |u: f64| $crate::model::Kernel::Povray.$method(u);
+                $body
+            }
+            other => {
+                let $f = |u: f64| other.$method(u);
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_kernel;
 
 #[cfg(test)]
 mod tests {
@@ -199,6 +286,36 @@ mod tests {
                 let fd = (k.value(t + h) - k.value(t - h)) / (2.0 * h);
                 let d = k.derivative(t);
                 assert!((fd - d).abs() < 1e-5 * (1.0 + d.abs()), "{k:?} t={t} fd={fd} d={d}");
+            }
+        }
+    }
+
+    #[test]
+    fn derivative_bounds_hold() {
+        for kernel in Kernel::ALL {
+            for i in 0..=400 {
+                let lo = f64::from(i) / 400.0 * 0.999;
+                let (k1, k2) = kernel.derivative_bounds(lo, 1.0);
+                for j in 0..=50 {
+                    let u = lo + (0.999_999 - lo) * f64::from(j) / 50.0;
+                    let (_, d1) = kernel.value_deriv_sq(u);
+                    let h = 1e-6;
+                    let d2 = (kernel.value_deriv_sq((u + h).min(0.999_999_9)).1
+                        - kernel.value_deriv_sq((u - h).max(0.0)).1)
+                        / ((u + h).min(0.999_999_9) - (u - h).max(0.0));
+                    assert!(d1.abs() <= k1 * (1.0 + 1e-12) + 1e-12, "{kernel:?} K' at {u}: {d1} > {k1}");
+                    assert!(d2.abs() <= k2 * (1.0 + 1e-4) + 1e-6, "{kernel:?} K'' at {u}: {d2} > {k2}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn masked_value_is_the_value_inside_the_support() {
+        for k in Kernel::ALL {
+            for i in 0..1000 {
+                let u = f64::from(i) / 1000.0;
+                assert_eq!(k.value_sq_masked(u).to_bits(), k.value_sq(u).to_bits(), "{k:?} at {u}");
             }
         }
     }

@@ -10,6 +10,7 @@ mod key;
 
 pub use field::{Field, GridSpec, KeyReach, Sample, SegmentField};
 pub use index::KeyIndex;
+pub(crate) use kernel::with_kernel;
 pub use kernel::{Kernel, BLINN_EXPONENT};
 pub use key::{degrees_from_rotation, euler_xyz_degrees, Key, KeyShape, KeyShapeName, TextureFrame};
 

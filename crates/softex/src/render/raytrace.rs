@@ -91,7 +91,7 @@ use super::surface::{Bump, SurfacePoint};
 use super::{Image, View};
 use crate::math::hash::splitmix64 as splitmix;
 use crate::math::Aabb;
-use crate::model::{Field, Kernel, KeyShape, Model, BLINN_EXPONENT};
+use crate::model::{Field, Kernel, KeyShape, Model};
 use crate::scene::Scene;
 
 /// Samples per pixel the ray tracer accepts: `n²` for `n = 1..=8`.
@@ -146,37 +146,6 @@ impl Piece {
         let lo = if ta <= 0.0 && tb >= 0.0 { self.uc } else { self.uc + self.c * qa.min(qb) };
         let hi = self.uc + self.c * qa.max(qb);
         (lo.clamp(0.0, 1.0), hi.clamp(0.0, 1.0))
-    }
-}
-
-/// `(max |dK/du|, max |d²K/du²|)` over `u ∈ [lo, hi]`: both magnitudes are non-increasing in
-/// `u` for every kernel (the metaball's `K″` is 0 below `u = 1/9` and decreasing above).
-#[inline]
-fn derivative_bounds(kernel: Kernel, lo: f64, hi: f64) -> (f64, f64) {
-    match kernel {
-        Kernel::Wyvill => {
-            (22.0 / 9.0 + lo * (-34.0 / 9.0 + lo * (12.0 / 9.0)), 34.0 / 9.0 - lo * (24.0 / 9.0))
-        }
-        Kernel::Blinn => {
-            let e = (-BLINN_EXPONENT * lo).exp();
-            (BLINN_EXPONENT * e, BLINN_EXPONENT * BLINN_EXPONENT * e)
-        }
-        Kernel::Metaball => {
-            const NINTH: f64 = 1.0 / 9.0;
-            let k1 = if lo <= NINTH { 3.0 } else { 1.5 * (1.0 / lo.sqrt() - 1.0) };
-            let k2 = if hi <= NINTH {
-                0.0
-            } else {
-                let v = lo.max(NINTH);
-                0.75 / (v * v.sqrt())
-            };
-            (k1, k2)
-        }
-        Kernel::Soft => {
-            let w = 1.0 - lo;
-            (3.0 * w * w, 6.0 * w)
-        }
-        Kernel::Povray => (2.0 * (1.0 - lo), 2.0),
     }
 }
 
@@ -582,7 +551,7 @@ impl Tracer {
             let p = &pieces[i as usize];
             let (lo, hi) = p.u_range(a, b);
             let du = 2.0 * p.c * (a - p.sc).abs().max((b - p.sc).abs());
-            let (k1, k2) = derivative_bounds(p.kernel, lo, hi);
+            let (k1, k2) = p.kernel.derivative_bounds(lo, hi);
             m2 += p.strength.abs() * (k2 * du * du + k1 * 2.0 * p.c);
         }
         let mut s = a;
@@ -1478,26 +1447,6 @@ mod tests {
                 }
             }
             assert!(hits > 20, "{kernel:?}: only {hits} rays hit");
-        }
-    }
-
-    #[test]
-    fn derivative_bounds_hold() {
-        for kernel in Kernel::ALL {
-            for i in 0..=400 {
-                let lo = f64::from(i) / 400.0 * 0.999;
-                let (k1, k2) = derivative_bounds(kernel, lo, 1.0);
-                for j in 0..=50 {
-                    let u = lo + (0.999_999 - lo) * f64::from(j) / 50.0;
-                    let (_, d1) = kernel.value_deriv_sq(u);
-                    let h = 1e-6;
-                    let d2 = (kernel.value_deriv_sq((u + h).min(0.999_999_9)).1
-                        - kernel.value_deriv_sq((u - h).max(0.0)).1)
-                        / ((u + h).min(0.999_999_9) - (u - h).max(0.0));
-                    assert!(d1.abs() <= k1 * (1.0 + 1e-12) + 1e-12, "{kernel:?} K' at {u}: {d1} > {k1}");
-                    assert!(d2.abs() <= k2 * (1.0 + 1e-4) + 1e-6, "{kernel:?} K'' at {u}: {d2} > {k2}");
-                }
-            }
         }
     }
 

@@ -14,7 +14,7 @@
 use glam::DVec3;
 
 use super::{CompiledKey, Field, KeyFhc, Sample};
-use crate::model::Kernel;
+use crate::model::with_kernel;
 use crate::texspace::TextureSpaceMode;
 
 /// Points evaluated together (lanes of one batch).
@@ -231,31 +231,6 @@ fn add_slope(
     }
 }
 
-/// Calls `$add` with the kernel of `$k` as a closure the compiler can inline, so each kernel
-/// gets its own vectorised loop.
-macro_rules! with_kernel {
-    ($k:expr, |$kernel:ident| $body:expr) => {
-        match $k.kernel {
-            Kernel::Wyvill => {
-                let $kernel = |u: f64| Kernel::Wyvill.value_deriv_sq_unchecked(u);
-                $body
-            }
-            Kernel::Soft => {
-                let $kernel = |u: f64| Kernel::Soft.value_deriv_sq_unchecked(u);
-                $body
-            }
-            Kernel::Povray => {
-                let $kernel = |u: f64| Kernel::Povray.value_deriv_sq_unchecked(u);
-                $body
-            }
-            other => {
-                let $kernel = |u: f64| other.value_deriv_sq_unchecked(u);
-                $body
-            }
-        }
-    };
-}
-
 impl Field {
     /// [`Field::sample_with`] at each of `points`, into `out`: bitwise the same samples,
     /// computed several points at a time (see the module docs).
@@ -289,9 +264,13 @@ impl Field {
             for &i in keys {
                 let k = &self.keys[i as usize];
                 if k.aligned {
-                    with_kernel!(k, |kernel| s.add::<true>(k, &p, keys_mode, kernel));
+                    with_kernel!(k.kernel, value_deriv_sq_unchecked, |kernel| {
+                        s.add::<true>(k, &p, keys_mode, kernel)
+                    });
                 } else {
-                    with_kernel!(k, |kernel| s.add::<false>(k, &p, keys_mode, kernel));
+                    with_kernel!(k.kernel, value_deriv_sq_unchecked, |kernel| {
+                        s.add::<false>(k, &p, keys_mode, kernel)
+                    });
                 }
             }
             for (l, o) in out.iter_mut().enumerate() {
@@ -356,7 +335,9 @@ impl Field {
                 if !reaches(&u) {
                     continue;
                 }
-                with_kernel!(k, |kernel| add_slope(k, &select, u, &qc, kernel, &mut sum, &mut slope));
+                with_kernel!(k.kernel, value_deriv_sq_unchecked, |kernel| {
+                    add_slope(k, &select, u, &qc, kernel, &mut sum, &mut slope)
+                });
             }
             for (l, o) in out.iter_mut().enumerate() {
                 *o = (sum[l], slope[l]);
@@ -368,7 +349,7 @@ impl Field {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Key, KeyShape, Model};
+    use crate::model::{Kernel, Key, KeyShape, Model};
     use crate::texspace::FhcMap;
 
     /// The portable lanes (what CPUs without AVX2 run) agree bit for bit with the one-point

@@ -1,0 +1,279 @@
+//! The compiled field: `F(P) = Σ Q_i(P)`, its analytic gradient, and the `<f,h,c>` blend.
+//!
+//! A [`Field`] is its compiled keys (`compiled`) and their [`KeyIndex`]. Here: compiling, and the
+//! point queries (one point: [`Field::value`], [`Field::value_gradient`], [`Field::sample`],
+//! [`Field::fhc`]; over a given key list: [`Field::sample_with`], [`Field::value_slope_with`]).
+//! Beside them: `lattice` (values on a [`GridSpec`]), `batch` (the key-list queries at many
+//! points at once), `segment` (the field along a segment, [`SegmentField`]) and `reach`
+//! (conservative per-key bounds, [`KeyReach`]).
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::{KeyIndex, Model};
+use crate::math::Aabb;
+use crate::texspace::TextureSpaceMode;
+
+mod batch;
+mod compiled;
+mod lattice;
+mod reach;
+mod segment;
+
+use compiled::{CompiledKey, KeyFhc};
+pub use lattice::GridSpec;
+pub use reach::KeyReach;
+pub use segment::SegmentField;
+
+/// Everything known about the field at one point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// `F(P)`.
+    pub value: f64,
+    /// `∇F(P)`, analytic.
+    pub gradient: DVec3,
+    /// `<f,h,c>`; `None` where it is undefined (in `"keys"` mode: no key contributes positively).
+    pub fhc: Option<DVec3>,
+}
+
+/// The compiled, indexed field of a [`Model`]. Cheap to share between threads.
+///
+/// Guarantees: every query touches only the keys whose support box contains the point (through
+/// [`KeyIndex`]); contributions are summed in key order, so results do not depend on threads.
+#[derive(Debug, Clone)]
+pub struct Field {
+    keys: Vec<CompiledKey>,
+    index: KeyIndex,
+    magic: f64,
+    mode: TextureSpaceMode,
+    centroid: DVec3,
+    bounds: Aabb,
+}
+
+impl Field {
+    /// Compile `model`. Assumes it is valid (see [`Model::validate`]).
+    #[must_use]
+    pub fn new(model: &Model) -> Field {
+        let keys: Vec<CompiledKey> = model.keys.iter().map(CompiledKey::new).collect();
+        let boxes: Vec<Aabb> = keys.iter().map(|k| k.bounds).collect();
+        Field {
+            index: KeyIndex::new(&boxes),
+            bounds: boxes.iter().fold(Aabb::EMPTY, |b, k| b.union(k)),
+            keys,
+            magic: model.magic,
+            mode: model.texture_space,
+            centroid: model.centroid(),
+        }
+    }
+
+    /// The iso-value.
+    #[must_use]
+    pub fn magic(&self) -> f64 {
+        self.magic
+    }
+
+    /// The texture-space mode.
+    #[must_use]
+    pub fn texture_space(&self) -> TextureSpaceMode {
+        self.mode
+    }
+
+    /// Number of keys.
+    #[must_use]
+    pub fn key_count(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Union of the keys' support boxes: `F = 0` outside.
+    #[must_use]
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    /// The spatial index.
+    #[must_use]
+    pub fn index(&self) -> &KeyIndex {
+        &self.index
+    }
+
+    /// `F(p)`.
+    #[inline]
+    #[must_use]
+    pub fn value(&self, p: DVec3) -> f64 {
+        let mut sum = 0.0;
+        for &i in self.index.candidates(p) {
+            let k = &self.keys[i as usize];
+            let (u, _) = k.locate(p);
+            if u < 1.0 {
+                sum += k.strength * k.kernel.value_sq(u);
+            }
+        }
+        sum
+    }
+
+    /// `(F(p), ∇F(p))`.
+    #[inline]
+    #[must_use]
+    pub fn value_gradient(&self, p: DVec3) -> (f64, DVec3) {
+        let mut sum = 0.0;
+        let mut grad = DVec3::ZERO;
+        for &i in self.index.candidates(p) {
+            let k = &self.keys[i as usize];
+            let (u, qc) = k.locate(p);
+            if u < 1.0 {
+                let (kv, ku) = k.kernel.value_deriv_sq(u);
+                sum += k.strength * kv;
+                // ∂u/∂P = 2·mᵀ·q_clamped
+                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
+            }
+        }
+        (sum, grad)
+    }
+
+    /// `<f,h,c>` at `p`, or `None` where it is undefined: in `"keys"` mode, where no key has a
+    /// positive contribution (outside every positive key's support). `"world"` and
+    /// `"centroid"` modes are defined everywhere.
+    #[must_use]
+    pub fn fhc(&self, p: DVec3) -> Option<DVec3> {
+        self.sample(p).fhc
+    }
+
+    /// Value, gradient and `<f,h,c>` in one pass over the keys.
+    #[must_use]
+    pub fn sample(&self, p: DVec3) -> Sample {
+        let mut sum = 0.0;
+        let mut grad = DVec3::ZERO;
+        let mut weight = 0.0;
+        let mut fhc = DVec3::ZERO;
+        let mut contributors = 0u32;
+        let mut single = DVec3::ZERO;
+        let keys_mode = self.mode == TextureSpaceMode::Keys;
+        for &i in self.index.candidates(p) {
+            let k = &self.keys[i as usize];
+            let (u, qc) = k.locate(p);
+            if u < 1.0 {
+                let (kv, ku) = k.kernel.value_deriv_sq(u);
+                let contribution = k.strength * kv;
+                sum += contribution;
+                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
+                if keys_mode && contribution > 0.0 {
+                    let v = k.fhc(p);
+                    // A lone contributor's coordinates are returned exactly, not as (Q·v)/Q.
+                    if contributors == 0 {
+                        single = v;
+                    }
+                    fhc += contribution * v;
+                    weight += contribution;
+                    contributors += 1;
+                }
+            }
+        }
+        let fhc = match self.mode {
+            TextureSpaceMode::Keys if contributors == 1 => Some(single),
+            TextureSpaceMode::Keys => (weight > 0.0).then(|| fhc / weight),
+            TextureSpaceMode::World => Some(p),
+            TextureSpaceMode::Centroid => Some(p - self.centroid),
+        };
+        Sample { value: sum, gradient: grad, fhc }
+    }
+
+    /// `F(p)` summing over every key, without the index (a reference for tests and benchmarks).
+    #[must_use]
+    pub fn value_brute_force(&self, p: DVec3) -> f64 {
+        let mut sum = 0.0;
+        for k in &self.keys {
+            let (u, _) = k.locate(p);
+            if u < 1.0 {
+                sum += k.strength * k.kernel.value_sq(u);
+            }
+        }
+        sum
+    }
+
+    /// `F` at many points, in parallel: `out[i] = F(points[i])`.
+    ///
+    /// # Panics
+    /// If `out.len() != points.len()`.
+    pub fn values(&self, points: &[DVec3], out: &mut [f64]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        out.par_chunks_mut(4096).zip(points.par_chunks(4096)).for_each(|(o, p)| {
+            for (o, p) in o.iter_mut().zip(p) {
+                *o = self.value(*p);
+            }
+        });
+    }
+
+    /// [`Field::sample`] summed over the listed keys only.
+    ///
+    /// Bitwise equal to [`Field::sample`] when `keys` is ascending and holds every key whose
+    /// support contains `p` (the others contribute exactly nothing).
+    #[must_use]
+    pub fn sample_with(&self, keys: &[u32], p: DVec3) -> Sample {
+        let mut sum = 0.0;
+        let mut grad = DVec3::ZERO;
+        let mut weight = 0.0;
+        let mut fhc = DVec3::ZERO;
+        let mut contributors = 0u32;
+        let mut single = DVec3::ZERO;
+        let keys_mode = self.mode == TextureSpaceMode::Keys;
+        // Branch-free over the keys (most listed keys do not reach `p`, unpredictably): a key
+        // outside its support gets strength 0, so it adds exact zeros, and the sums are those
+        // of `Field::sample` bit for bit.
+        for &i in keys {
+            let k = &self.keys[i as usize];
+            let (u, qc) = k.locate(p);
+            let (kv, ku) = k.kernel.value_deriv_sq_unchecked(u.min(1.0));
+            let s = if u < 1.0 { k.strength } else { 0.0 };
+            let contribution = s * kv;
+            sum += contribution;
+            grad += (2.0 * s * ku) * k.half_du(qc);
+            if keys_mode {
+                let positive = contribution > 0.0;
+                let v = match &k.fhc {
+                    // Cheap enough to compute for every key; weighted by 0 where it does not count.
+                    KeyFhc::World(m, b) => *m * (p - k.center) + *b,
+                    KeyFhc::Offset(b) => (p - k.center) + *b,
+                    KeyFhc::Local(..) if positive => k.fhc(p),
+                    KeyFhc::Local(..) => DVec3::ZERO,
+                };
+                let w = if positive { contribution } else { 0.0 };
+                single = if positive && contributors == 0 { v } else { single };
+                fhc += w * v;
+                weight += w;
+                contributors += u32::from(positive);
+            }
+        }
+        let fhc = match self.mode {
+            TextureSpaceMode::Keys if contributors == 1 => Some(single),
+            TextureSpaceMode::Keys => (weight > 0.0).then(|| fhc / weight),
+            TextureSpaceMode::World => Some(p),
+            TextureSpaceMode::Centroid => Some(p - self.centroid),
+        };
+        Sample { value: sum, gradient: grad, fhc }
+    }
+
+    /// `(F(p), ∂F/∂p_axis)` summed over the listed keys only: the value and one component of
+    /// the gradient, without the rest of [`Field::sample_with`] (for root finding along a
+    /// lattice edge). Equal to [`Field::value_gradient`]'s value and gradient component to
+    /// rounding when `keys` holds every key whose support contains `p`.
+    ///
+    /// # Panics
+    /// If `axis > 2`.
+    #[inline]
+    #[must_use]
+    pub fn value_slope_with(&self, keys: &[u32], p: DVec3, axis: usize) -> (f64, f64) {
+        let mut sum = 0.0;
+        let mut slope = 0.0;
+        // Branch-free, as in `sample_with`.
+        for &i in keys {
+            let k = &self.keys[i as usize];
+            let (u, qc) = k.locate(p);
+            let (kv, ku) = k.kernel.value_deriv_sq_unchecked(u.min(1.0));
+            let s = if u < 1.0 { k.strength } else { 0.0 };
+            sum += s * kv;
+            // ∂u/∂p_axis = 2·q_clamped·(m·e_axis)
+            slope += (2.0 * s * ku) * qc.dot(k.m.col(axis));
+        }
+        (sum, slope)
+    }
+}
