@@ -41,8 +41,9 @@ pub struct Rendered {
 }
 
 /// What a render did, for summaries: the request's figures, the renderer's counts, and the
-/// time of each stage.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// time of each stage. Serializes (`serde`) with the times in seconds, the renderer by name,
+/// and the absent renderer's figures as `null`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct RenderStats {
     /// The renderer that drew the image.
     pub renderer: RendererKind,
@@ -57,13 +58,21 @@ pub struct RenderStats {
     /// The ray tracer's counts (ray tracer only).
     pub trace: Option<TraceStats>,
     /// Polygonizing (rasterizer).
+    #[serde(rename = "mesh_s", serialize_with = "seconds")]
     pub mesh_time: Duration,
     /// Rasterizing (rasterizer).
+    #[serde(rename = "raster_s", serialize_with = "seconds")]
     pub raster_time: Duration,
     /// Texturing and lighting (rasterizer).
+    #[serde(rename = "shade_s", serialize_with = "seconds")]
     pub shade_time: Duration,
     /// Tracing and shading (ray tracer).
+    #[serde(rename = "trace_s", serialize_with = "seconds")]
     pub trace_time: Duration,
+}
+
+fn seconds<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(d.as_secs_f64())
 }
 
 /// Render `scene` as `request` says, reporting each [`Stage`] to `progress` as it starts.

@@ -273,7 +273,7 @@ impl PolygonizeOptions<'_> {
 }
 
 /// What [`polygonize`] did.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct PolygonizeStats {
     /// Lattice spacing used.
     pub cell: f64,

@@ -612,7 +612,7 @@ impl Tracer {
 }
 
 /// Counts from one ray-traced image.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct TraceStats {
     /// Camera rays.
     pub primary_rays: u64,
