@@ -116,10 +116,9 @@ impl Default for RenderSettings {
     }
 }
 
-/// Which renderer draws the image: the closed set of renderers, with what each accepts.
-///
-/// To add a renderer: a variant here (its name, sample counts and description), a folder under
-/// `render/` with its entry function, and one arm in [`render`](crate::render()).
+// The closed set of renderers. To add one: a variant here (its name, sample counts and
+// description), a folder under `render/` with its entry function, and one arm in `render()`.
+/// Which renderer draws the image, with what each accepts.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum RendererKind {

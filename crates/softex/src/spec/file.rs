@@ -64,8 +64,8 @@ pub struct SceneFile {
     #[serde(default)]
     pub rest_time: Option<Finite>,
     /// Named numbers that `fhc` expressions may use (and tracks may animate: `params.NAME`).
-    /// Read here to be checked; their values reach expressions from the scene document
-    /// (`anim`'s first, lenient read), which is why no code reads this field.
+    // Read here to be checked; their values reach expressions from the scene document
+    // (`anim`'s first, lenient read), which is why no code reads this field.
     #[serde(default)]
     #[allow(dead_code)]
     pub params: BTreeMap<String, Finite>,
