@@ -1,11 +1,14 @@
-//! Texture in-betweening: interpolating the parameters of two nodes of the same shape, and
-//! inlining named references so that two trees can be compared node by node.
+//! Texture in-betweening: interpolating the parameters of two nodes of the same shape (each
+//! node's `lerp`, with [`Lerp`]), and inlining named references so that two trees can be
+//! compared node by node.
 
 use std::collections::BTreeMap;
 
+use super::check::{join, TextureError, TextureErrorKind};
 use super::color::Color;
-use super::def::*;
-use super::library::{TextureError, TextureErrorKind};
+use super::def::{node_table, TextureDef, TextureRef};
+use super::nodes::NodeDef;
+use super::params::Scale;
 
 /// Interpolate the parameters of `a` (at `t = 0`) and `b` (at `t = 1`): numbers, colours,
 /// directions, scales and rotations linearly, children recursively. `t` is not clamped
@@ -22,120 +25,23 @@ pub fn lerp_defs(a: &TextureDef, b: &TextureDef, t: f64) -> Option<TextureDef> {
     if !t.is_finite() {
         return None;
     }
-    let l = L(t);
-    Some(match (a, b) {
-        (TextureDef::Solid(x), TextureDef::Solid(y)) => {
-            TextureDef::Solid(SolidDef { color: l.color(x.color, y.color) })
-        }
-        (TextureDef::Stripes(x), TextureDef::Stripes(y)) => TextureDef::Stripes(StripesDef {
-            axis: same(x.axis, y.axis)?,
-            direction: l.opt3(x.direction, y.direction)?,
-            period: l.num(x.period, y.period),
-            colors: l.colors(&x.colors, &y.colors)?,
-            width: l.num(x.width, y.width),
-        }),
-        (TextureDef::Checks(x), TextureDef::Checks(y)) => TextureDef::Checks(ChecksDef {
-            size: l.num(x.size, y.size),
-            colors: l.colors(&x.colors, &y.colors)?,
-            width: l.num(x.width, y.width),
-        }),
-        (TextureDef::Rings(x), TextureDef::Rings(y)) => TextureDef::Rings(RingsDef {
-            axis: same(x.axis, y.axis)?,
-            direction: l.opt3(x.direction, y.direction)?,
-            period: l.num(x.period, y.period),
-            colors: l.colors(&x.colors, &y.colors)?,
-            width: l.num(x.width, y.width),
-            amount: l.num(x.amount, y.amount),
-            scale: l.scale(x.scale, y.scale),
-            octaves: same(x.octaves, y.octaves)?,
-        }),
-        (TextureDef::Onion(x), TextureDef::Onion(y)) => TextureDef::Onion(OnionDef {
-            period: l.num(x.period, y.period),
-            colors: l.colors(&x.colors, &y.colors)?,
-            width: l.num(x.width, y.width),
-        }),
-        (TextureDef::Marble(x), TextureDef::Marble(y)) => TextureDef::Marble(MarbleDef {
-            axis: same(x.axis, y.axis)?,
-            direction: l.opt3(x.direction, y.direction)?,
-            period: l.num(x.period, y.period),
-            colors: l.colors(&x.colors, &y.colors)?,
-            amount: l.num(x.amount, y.amount),
-            scale: l.scale(x.scale, y.scale),
-            octaves: same(x.octaves, y.octaves)?,
-        }),
-        (TextureDef::Granite(x), TextureDef::Granite(y)) => TextureDef::Granite(GraniteDef {
-            scale: l.scale(x.scale, y.scale),
-            octaves: same(x.octaves, y.octaves)?,
-            colors: l.colors(&x.colors, &y.colors)?,
-            thresholds: match (&x.thresholds, &y.thresholds) {
-                (None, None) => None,
-                (Some(p), Some(q)) if p.len() == q.len() => {
-                    Some(p.iter().zip(q).map(|(p, q)| l.num(*p, *q)).collect())
-                }
-                _ => return None,
-            },
-            width: l.num(x.width, y.width),
-        }),
-        (TextureDef::Cells(x), TextureDef::Cells(y)) => TextureDef::Cells(CellsDef {
-            scale: l.scale(x.scale, y.scale),
-            jitter: l.num(x.jitter, y.jitter),
-            output: same(x.output, y.output)?,
-            colors: l.colors(&x.colors, &y.colors)?,
-            mortar: l.num(x.mortar, y.mortar),
-            mortar_color: l.color(x.mortar_color, y.mortar_color),
-            width: l.num(x.width, y.width),
-            seed: same(x.seed, y.seed)?,
-        }),
-        (TextureDef::Ramp(x), TextureDef::Ramp(y)) => TextureDef::Ramp(RampDef {
-            input: l.child(&x.input, &y.input)?,
-            stops: (x.stops.len() == y.stops.len()).then(|| {
-                x.stops
-                    .iter()
-                    .zip(&y.stops)
-                    .map(|(p, q)| Stop { t: l.num(p.t, q.t), color: l.color(p.color, q.color) })
-                    .collect()
-            })?,
-        }),
-        (TextureDef::Noise(x), TextureDef::Noise(y)) => {
-            TextureDef::Noise(NoiseDef { scale: l.scale(x.scale, y.scale) })
-        }
-        (TextureDef::Fbm(x), TextureDef::Fbm(y)) => TextureDef::Fbm(l.fractal(x, y)?),
-        (TextureDef::Turbulence(x), TextureDef::Turbulence(y)) => TextureDef::Turbulence(l.fractal(x, y)?),
-        (TextureDef::Constant(x), TextureDef::Constant(y)) => {
-            TextureDef::Constant(ConstantDef { value: l.num(x.value, y.value) })
-        }
-        (TextureDef::Coordinate(x), TextureDef::Coordinate(y)) => TextureDef::Coordinate(CoordinateDef {
-            axis: same(x.axis, y.axis)?,
-            direction: l.opt3(x.direction, y.direction)?,
-            scale: l.scale(x.scale, y.scale),
-        }),
-        (TextureDef::Mix(x), TextureDef::Mix(y)) => TextureDef::Mix(MixDef {
-            a: l.child(&x.a, &y.a)?,
-            b: l.child(&x.b, &y.b)?,
-            by: l.child(&x.by, &y.by)?,
-        }),
-        (TextureDef::Layers(x), TextureDef::Layers(y)) => {
-            if x.stack.len() != y.stack.len() {
-                return None;
-            }
-            let mut stack = Vec::with_capacity(x.stack.len());
-            for (p, q) in x.stack.iter().zip(&y.stack) {
-                stack.push(Layer {
-                    texture: l.child(&p.texture, &q.texture)?,
-                    opacity: l.child(&p.opacity, &q.opacity)?,
-                });
-            }
-            TextureDef::Layers(LayersDef { stack })
-        }
-        (TextureDef::Transform(x), TextureDef::Transform(y)) => TextureDef::Transform(TransformDef {
-            texture: l.child(&x.texture, &y.texture)?,
-            scale: l.scale(x.scale, y.scale),
-            rotation: l.v3(x.rotation, y.rotation),
-            offset: l.v3(x.offset, y.offset),
-        }),
-        _ => return None,
-    })
+    lerp_nodes(a, b, Lerp(t))
 }
+
+/// Generates `lerp_nodes`, the `match` of two nodes of the same kind to their `lerp`.
+macro_rules! lerp_nodes {
+    ($($(#[$doc:meta])* $variant:ident($name:literal, $def:ident) => $node:ident;)*) => {
+        fn lerp_nodes(a: &TextureDef, b: &TextureDef, l: Lerp) -> Option<TextureDef> {
+            match (a, b) {
+                $((TextureDef::$variant(x), TextureDef::$variant(y)) => {
+                    x.lerp(y, l).map(TextureDef::$variant)
+                })*
+                _ => None,
+            }
+        }
+    };
+}
+node_table!(lerp_nodes);
 
 /// Replace every name in `def` (recursively) by an inline copy of its definition in `defs`,
 /// so that [`lerp_defs`] can interpolate what the names refer to. Errors (unknown names,
@@ -155,25 +61,11 @@ fn inline_def(
     path: &str,
     stack: &mut Vec<String>,
 ) -> Result<TextureDef, TextureError> {
-    let field = |f: &str| if path.is_empty() { f.to_string() } else { format!("{path}.{f}") };
-    let r = |x: &TextureRef, p: String, stack: &mut Vec<String>| inline_ref(x, defs, &p, stack);
     let mut out = def.clone();
-    match &mut out {
-        TextureDef::Ramp(d) => d.input = r(&d.input, field("input"), stack)?,
-        TextureDef::Mix(d) => {
-            d.a = r(&d.a, field("a"), stack)?;
-            d.b = r(&d.b, field("b"), stack)?;
-            d.by = r(&d.by, field("by"), stack)?;
-        }
-        TextureDef::Layers(d) => {
-            for (i, layer) in d.stack.iter_mut().enumerate() {
-                layer.texture = r(&layer.texture, format!("{}[{i}].texture", field("stack")), stack)?;
-                layer.opacity = r(&layer.opacity, format!("{}[{i}].opacity", field("stack")), stack)?;
-            }
-        }
-        TextureDef::Transform(d) => d.texture = r(&d.texture, field("texture"), stack)?,
-        _ => {}
-    }
+    out.each_child(|child, field| {
+        *child = inline_ref(child, defs, &join(path, field), stack)?;
+        Ok(())
+    })?;
     Ok(out)
 }
 
@@ -213,49 +105,49 @@ fn inline_ref(
     }
 }
 
-fn same<T: PartialEq>(a: T, b: T) -> Option<T> {
+/// `a` if it equals `b`: a discrete choice both ends share.
+pub(super) fn same<T: PartialEq>(a: T, b: T) -> Option<T> {
     (a == b).then_some(a)
 }
 
-/// Linear interpolation at `t`.
+/// Linear interpolation at `t`, of the parameter types nodes share.
 #[derive(Clone, Copy)]
-struct L(f64);
+pub(super) struct Lerp(f64);
 
-impl L {
-    fn num(self, a: f64, b: f64) -> f64 {
+impl Lerp {
+    /// A number.
+    pub(super) fn num(self, a: f64, b: f64) -> f64 {
         a + self.0 * (b - a)
     }
-    fn v3(self, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    /// A triple, component by component.
+    pub(super) fn v3(self, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         [self.num(a[0], b[0]), self.num(a[1], b[1]), self.num(a[2], b[2])]
     }
-    fn opt3(self, a: Option<[f64; 3]>, b: Option<[f64; 3]>) -> Option<Option<[f64; 3]>> {
+    /// An optional triple (a direction): `None` if given at one end only.
+    pub(super) fn opt3(self, a: Option<[f64; 3]>, b: Option<[f64; 3]>) -> Option<Option<[f64; 3]>> {
         match (a, b) {
             (None, None) => Some(None),
             (Some(a), Some(b)) => Some(Some(self.v3(a, b))),
             _ => None,
         }
     }
-    fn color(self, a: Color, b: Color) -> Color {
+    /// A colour, channel by channel.
+    pub(super) fn color(self, a: Color, b: Color) -> Color {
         Color(self.v3(a.0, b.0))
     }
-    fn colors(self, a: &[Color], b: &[Color]) -> Option<Vec<Color>> {
+    /// Two colour lists of the same length, pairwise.
+    pub(super) fn colors(self, a: &[Color], b: &[Color]) -> Option<Vec<Color>> {
         (a.len() == b.len()).then(|| a.iter().zip(b).map(|(a, b)| self.color(*a, *b)).collect())
     }
-    fn scale(self, a: Scale, b: Scale) -> Scale {
+    /// A scale: uniform if both are, else per axis.
+    pub(super) fn scale(self, a: Scale, b: Scale) -> Scale {
         match (a, b) {
             (Scale::Uniform(a), Scale::Uniform(b)) => Scale::Uniform(self.num(a, b)),
             _ => Scale::PerAxis(self.v3(a.factors(), b.factors())),
         }
     }
-    fn fractal(self, a: &FractalDef, b: &FractalDef) -> Option<FractalDef> {
-        Some(FractalDef {
-            scale: self.scale(a.scale, b.scale),
-            octaves: same(a.octaves, b.octaves)?,
-            lacunarity: self.num(a.lacunarity, b.lacunarity),
-            gain: self.num(a.gain, b.gain),
-        })
-    }
-    fn child(self, a: &TextureRef, b: &TextureRef) -> Option<TextureRef> {
+    /// A child slot: the same name, two numbers, or two inline nodes in between.
+    pub(super) fn child(self, a: &TextureRef, b: &TextureRef) -> Option<TextureRef> {
         match (a, b) {
             (TextureRef::Name(x), TextureRef::Name(y)) => same(x, y).map(|n| TextureRef::Name(n.clone())),
             (TextureRef::Constant(x), TextureRef::Constant(y)) => {

@@ -35,18 +35,23 @@
 //! algorithms.
 
 pub mod bump;
+mod check;
 pub mod color;
+mod compile;
 mod def;
 mod lerp;
 mod library;
+mod nodes;
 pub mod noise;
+mod params;
 mod read;
 
+pub use check::{TextureError, TextureErrorKind};
 pub use color::Color;
-pub use def::{
-    Axis, CellsDef, CellsOutput, ChecksDef, ConstantDef, CoordinateDef, FractalDef, GraniteDef, Kind, Layer,
-    LayersDef, MarbleDef, MixDef, NoiseDef, OnionDef, RampDef, RingsDef, Scale, SolidDef, Stop, StripesDef,
-    TextureDef, TextureRef, TransformDef,
-};
+pub use def::{Kind, TextureDef, TextureRef};
 pub use lerp::{inline_names, lerp_defs};
-pub use library::{TextureError, TextureErrorKind, TextureId, TextureLibrary, GRADIENT_STEP};
+pub use library::{TextureId, TextureLibrary};
+/// Every node's definition (`*Def`) and its parameter types ([`Stop`], [`Layer`],
+/// [`CellsOutput`]), and [`GRADIENT_STEP`].
+pub use nodes::*;
+pub use params::{Axis, Scale};
