@@ -10,7 +10,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use softex::{polygonize, write_mesh, ExportOptions, MeshFormat, PlyEncoding, PolygonizeError, PolygonizeOptions};
+use softex::{
+    polygonize, write_mesh, ExportOptions, MeshFormat, PlyEncoding, PolygonizeError, PolygonizeOptions,
+};
 
 use crate::atomic::{self, AtomicFile};
 

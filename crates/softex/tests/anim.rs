@@ -3,7 +3,7 @@
 
 use glam::{DMat3, DVec3};
 use softex::{
-    render_trace, polygonize, Animation, Camera, Field, Image, MeshTopology, PolygonizeOptions,
+    polygonize, render_trace, Animation, Camera, Field, Image, MeshTopology, PolygonizeOptions,
     RenderRequest, RendererKind, Scene, TextureDef,
 };
 

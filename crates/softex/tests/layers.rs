@@ -31,6 +31,13 @@ const LAYERS: &[(&str, u32)] = &[
     ("anim", 8),
 ];
 
+/// Folders whose files may use each other in a cycle, and why. Nothing else may.
+const CYCLES_ALLOWED: &[(&str, &str)] = &[(
+    "texture",
+    "a texture tree is recursive: a node's definition names `TextureRef`, which holds a \
+     `TextureDef`, the table of every node; the cycle stays inside texture/",
+)];
+
 fn src_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
 }
@@ -410,7 +417,10 @@ fn every_import_goes_down_and_nothing_is_a_cycle() {
         }
     }
     for scc in strongly_connected(&edges) {
-        if scc.len() > 1 {
+        let allowed = CYCLES_ALLOWED
+            .iter()
+            .any(|(folder, _)| scc.iter().all(|m| m.first().is_some_and(|f| f == folder)));
+        if scc.len() > 1 && !allowed {
             let mut names: Vec<String> = scc.iter().map(|m| m.join("::")).collect();
             names.sort();
             problems.insert(format!("import cycle between {}", names.join(", ")));

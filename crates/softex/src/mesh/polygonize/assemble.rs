@@ -4,9 +4,9 @@
 use rayon::prelude::*;
 
 use super::brick::BrickData;
-use super::lattice::{brick_id, Ctx, B};
+use super::lattice::{brick_id, Ctx};
 use super::tables::{case_table, EDGE_ORIGIN};
-use super::{Mesh, PolygonizeError, PolygonizeStats};
+use super::{Mesh, PolygonizeError, PolygonizeStats, B};
 use crate::math::hash::FxMap;
 use crate::par::{par_concat, par_fill};
 

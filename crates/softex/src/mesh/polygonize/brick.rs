@@ -2,9 +2,10 @@
 //! cells, find the neighbours to visit, then number its owned crossed edges and place their
 //! vertices.
 
-use super::lattice::{Ctx, B, LEAF, SUB};
+use super::lattice::Ctx;
 use super::tables::case_table;
 use super::vertex::{Batch, EdgeJob, Vertices};
+use super::{B, LEAF, SUB};
 use crate::model::SegmentField;
 
 /// Key bins per brick.

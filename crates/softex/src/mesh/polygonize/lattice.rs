@@ -3,18 +3,11 @@
 
 use glam::DVec3;
 
-use super::follow::Budget;
-use super::{PolygonizeError, PolygonizeOptions};
+use super::budget::Budget;
+use super::{PolygonizeError, PolygonizeOptions, B};
 use crate::math::hash::FxMap;
 use crate::math::Aabb;
 use crate::model::{Field, GridSpec, KeyReach};
-
-/// Brick edge, in cells.
-pub(super) const B: usize = 16;
-/// Octree leaf and vertex key-list bin edge, in cells.
-pub(super) const LEAF: usize = 4;
-/// Bins per brick edge.
-pub(super) const SUB: usize = B / LEAF;
 
 /// The hash key of brick (or bin) coordinates `b`.
 pub(super) fn brick_id(b: [usize; 3]) -> u64 {

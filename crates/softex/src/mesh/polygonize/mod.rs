@@ -117,11 +117,12 @@
 //! `lattice.rs` lays the lattice over the clip box and answers which keys matter near a box;
 //! `brick.rs` processes one brick (classify, crossed cells, neighbours, owned edges);
 //! `vertex.rs` places vertices on crossed edges; `seed.rs` finds seed bricks (key-centre walks,
-//! bound search); `follow.rs` runs seeding and surface following within the caps (`Budget`);
+//! bound search); `follow.rs` runs seeding and surface following within the caps (`budget.rs`);
 //! `assemble.rs` numbers vertices and builds triangles from the case table (`tables.rs`).
 
 mod assemble;
 mod brick;
+mod budget;
 mod follow;
 mod lattice;
 mod seed;
@@ -134,6 +135,13 @@ use self::lattice::Ctx;
 use super::Mesh;
 use crate::math::Aabb;
 use crate::model::Field;
+
+/// Brick edge, in cells.
+pub(super) const B: usize = 16;
+/// Octree leaf and vertex key-list bin edge, in cells.
+pub(super) const LEAF: usize = 4;
+/// Bins per brick edge.
+pub(super) const SUB: usize = B / LEAF;
 
 /// A per-vertex colour: `(fhc, position) → sRGB bytes`. The lifetime lets it borrow (a scene,
 /// a texture) for the duration of the call.

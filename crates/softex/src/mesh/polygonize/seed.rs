@@ -5,8 +5,8 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::lattice::{box_distances, brick_id, Ctx, B, LEAF};
-use super::PolygonizeStats;
+use super::lattice::{box_distances, brick_id, Ctx};
+use super::{PolygonizeStats, B, LEAF};
 use crate::math::hash::FxMap;
 use crate::math::Aabb;
 
