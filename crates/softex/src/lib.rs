@@ -86,7 +86,7 @@ pub use model::{
     Kernel, Key, KeyIndex, KeyReach, KeyShape, KeyShapeName, Model, ModelError, RestPoses, RigidGroup,
     Sample, SegmentField, TextureFrame, BLINN_EXPONENT, DEFAULT_MAGIC,
 };
-pub use texspace::{Affine, Expr, ExprError, FhcMap, TextureSpaceMode};
+pub use texspace::{Affine, Expr, ExprError, FhcMap, TextureSpaceMode, MAX_EXPR_CHARS, MAX_EXPR_DEPTH};
 pub use texture::{Color, TextureDef, TextureError, TextureId, TextureLibrary, TextureRef};
 
 // Meshes and their files.

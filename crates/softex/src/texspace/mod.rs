@@ -11,7 +11,7 @@ use glam::{DMat3, DVec3};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-pub use expr::{Affine, Expr, ExprError};
+pub use expr::{Affine, Expr, ExprError, MAX_EXPR_CHARS, MAX_EXPR_DEPTH};
 
 /// Where a surface point's texture coordinate comes from (scene field `texture_space`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, JsonSchema)]

@@ -1,116 +1,5 @@
-//! The polygonizer: a surface-following marching-cubes mesher for `F = magic`.
-//!
-//! # Algorithm
-//!
-//! The space is a regular lattice of spacing `cell` laid over the clip box
-//! ([`PolygonizeOptions::bounds`]). A lattice corner is **inside** when `F > magic` (exactly
-//! `F == magic`, and NaN, count as outside) *and* it lies in the clip box; corners outside the
-//! box are outside, which caps the surface where the box cuts it, so the mesh stays closed.
-//! A cell is **crossed** when its eight corners are not all alike. The mesh is the marching-cubes
-//! surface of every crossed cell.
-//!
-//! Work is done in *bricks* of 16³ cells, following the surface as in Wyvill, McPheeters and
-//! Wyvill's "Data Structure for Soft Objects" and Bloomenthal's polygonizer, but at brick
-//! granularity: a brick is processed only if it holds a crossed cell, and visited bricks are kept
-//! in a hash table. Processing a brick fills its 17³ corners with [`Field::sample_lattice`] (a
-//! row splat over the keys touching the brick), classifies cells with bit masks, and emits one
-//! vertex per crossed lattice edge it owns (the edge's lower corner lies in the brick). A brick
-//! whose face shows a sign change hands the brick across that face to the next wave; waves run
-//! in parallel (rayon), as do vertex placement (per brick) and output assembly. Cost therefore
-//! grows with the surface area (times the brick size), not with the volume of the bounds; the
-//! bound search below adds work only where bounds cannot decide, outside processed bricks (on the
-//! benchmark scenes, well under 1 % more cells). Corner values are computed from global lattice indices only, so a
-//! corner shared by several bricks gets bitwise the same value, hence the same sign, in each of
-//! them (corners on brick faces are evaluated once per brick that holds them: 19 % extra work
-//! that keeps bricks independent).
-//!
-//! # Seeding, and which components are found
-//!
-//! Two sources of seed bricks, then surface following from them:
-//!
-//! 1. **Key centres**: from the lattice corner nearest each positive key's centre, if it is
-//!    inside, walk along +x to the first outside corner; the cell on that edge is crossed. The
-//!    walks run in rounds of doubling size, each followed before the next, and a key whose
-//!    corner lies in a brick already processed with a crossed cell is not walked: its inside
-//!    component (if any) crosses that brick, so it is already being followed (see `follow.rs`).
-//!    A blob of many overlapping keys costs a few walks, not one per key.
-//! 2. **Exhaustive bound search** (when [`PolygonizeOptions::complete_search`], the default): an
-//!    octree over the lattice, pruned by conservative bounds. For a box, each key's contribution
-//!    is bounded using only its centre, strength and reach ([`Field::key_reach`]): kernels
-//!    decrease with distance, so a positive key contributes at most its value at the box's
-//!    nearest point and at least its value at the farthest point (ellipsoids and segments via
-//!    their bounding radii), and the reverse for negative keys. A box is discarded when its
-//!    upper bound is `< magic` (no corner can be inside), when its lower bound is `> magic` and
-//!    it holds no outside-the-box corner (no corner can be outside), or when it lies in a brick
-//!    already processed. Surviving boxes are split down to 4³ cells, whose 125 corners are
-//!    sampled exactly (the same values the bricks see); any sign change seeds its brick. The
-//!    bounds are widened by 1e-9 of the summed strengths, far above rounding in the samples.
-//!
-//! **Guarantee** (with `complete_search`): every crossed cell of the lattice is polygonized. Every
-//! crossed cell is either in a brick reached by surface following, or lies in a 4³ box that no
-//! bound can discard (the box has an inside and an outside corner) and is sampled. Hence every
-//! component of the inside set, connected along lattice edges, has its entire boundary in the
-//! mesh: in particular objects that exist only because several weak keys (each with strength
-//! below `magic`) add up, and small droplets far from everything else, as soon as they contain a
-//! single lattice corner with `F > magic`. (Features thinner than a cell that contain no lattice
-//! corner are below the lattice's resolution and are not meshed.) Without `complete_search`,
-//! only components reachable from a key centre are found: those containing the lattice corner
-//! nearest some key's centre.
-//!
-//! # Ambiguity, watertightness, manifoldness
-//!
-//! Marching cubes rather than tetrahedra (half the triangles for the same lattice). Its
-//! ambiguous faces (two diagonal corners inside, two outside) are always resolved the same way:
-//! the inside corners are separated (inside corners connect only along lattice edges, outside
-//! corners also across face diagonals: 6- and 18-connectivity). The decision depends on the face's four corner signs only, so both cells sharing a face draw the
-//! same segments: the surface is **watertight**. Each cell's loops are triangulated without
-//! diagonals between two edges of one face (see `tables.rs`), so every mesh edge is shared by
-//! exactly two triangles, traversed in opposite directions, and every vertex has a single fan:
-//! the mesh is a closed **2-manifold**, **consistently oriented** (counter-clockwise seen from
-//! outside, where `F < magic`). It has no duplicate vertex (one vertex per crossed lattice edge,
-//! numbered through per-row rank tables, not hashes), no unreferenced vertex, no degenerate
-//! triangle.
-//!
-//! # Vertices
-//!
-//! On a crossed edge the vertex is the root of `F − magic` along the edge, found on the exact
-//! field, not by linear interpolation. The initial guess is a Newton step on the cubic through
-//! the four lattice values along the edge's line. The parameter is kept in `[δ, 1 − δ]` with
-//! `δ·cell` three `f32` ulps of the largest coordinate, so no two vertices coincide even after
-//! rounding to `f32` (a root closer than that to a lattice corner, e.g. at a corner where
-//! `F == magic` exactly, moves by those three ulps). Positions are rounded to `f32`; the normal
-//! `−∇F/|∇F|` (analytic gradient), `<f,h,c>` and the optional colour are computed by
-//! [`Field::sample_with`] *at the rounded position*, bitwise what `field.sample(position)`
-//! gives. Two ways to the root, the fast one first:
-//!
-//! - **Fast (two evaluations, almost every vertex).** `F` and `∂F/∂x_axis` at the guess
-//!   ([`Field::value_slope_with`]) give one Newton step, corrected by the cubic's curvature; the
-//!   result, rounded to `f32`, is sampled as above. That final sample is also a check: a second
-//!   such step from the sampled point estimates the root with an error of the order of the
-//!   square of their distance (about an `f32` ulp), and the vertex is accepted only if that
-//!   estimate rounds to the *same* `f32` position. Otherwise the estimate is sampled in turn (once more at most), and if
-//!   that fails too, or a step leaves the bracket the first evaluation left, the safe way runs.
-//!   Each evaluation is made for all the crossed edges of a 4³-cell key bin at once
-//!   ([`Field::value_slope_many_with`], [`Field::sample_many_with`]: bitwise the one-point
-//!   queries, several points per SIMD instruction).
-//! - **Safe (edges the clip box cuts, and the rare fallbacks).** The field is restricted to the
-//!   edge ([`Field::restrict_to_segment`]: the few keys whose support meets it, each as
-//!   `q(t) = q0 + t·dq`, so evaluating `F` and `dF/dt` costs no matrix product), then
-//!   safeguarded Newton (as Numerical Recipes' `rtsafe`: a Newton step, corrected by that cubic's
-//!   curvature, when it stays inside the bracket and converges, bisection otherwise) until a
-//!   Newton step is below 1e-7 cell or the bracket below 1e-11 cell. The root is then exact to
-//!   about 1e-12 cell (worst measured on the test and benchmark scenes: 2e-13).
-//!
-//! Either way the stored position is the `f32` rounding of a root known to about 1e-12 cell (on
-//! the benchmark scenes the fast way gives bitwise the meshes the safe way alone gave), at
-//! about two evaluations per vertex (was 3–3.6 with the safe way alone). So `|F(v) − magic| ≤ |∇F|·(1e-12·cell + a few f32 ulps of |v|)`. Cap vertices
-//! (where the clip box cuts the inside) lie on the box face and take the face's outward normal.
-//!
-//! # Determinism
-//!
-//! The set of processed bricks is the closure of the seeds under the sign-change relation, and
-//! every value depends only on lattice indices; bricks are sorted by lattice coordinates before
-//! vertices and triangles are numbered. The output is bit-identical whatever the thread count.
+//! The polygonizer: a surface-following marching-cubes mesher for `F = magic`. The algorithm
+//! and its guarantees are documented on [`polygonize_into`], the public face of this module.
 //!
 //! # Where the code lives
 //!
@@ -119,7 +8,6 @@
 //! `vertex.rs` places vertices on crossed edges; `seed.rs` finds seed bricks (key-centre walks,
 //! bound search); `follow.rs` runs seeding and surface following within the caps (`budget.rs`);
 //! `assemble.rs` numbers vertices and builds triangles from the case table (`tables.rs`).
-
 mod assemble;
 mod brick;
 mod budget;
@@ -363,9 +251,8 @@ pub enum PolygonizeError {
     },
 }
 
-/// Polygonize `F = magic` into a new mesh ([`polygonize_into`] with a mesh of its own).
-///
-/// See the [module docs](self) for the algorithm and the guarantees on the output.
+/// Polygonize `F = magic` into a new mesh ([`polygonize_into`] with a mesh of its own; the
+/// algorithm and the guarantees on the output are documented there).
 pub fn polygonize(
     field: &Field,
     opts: &PolygonizeOptions,
@@ -376,9 +263,120 @@ pub fn polygonize(
 }
 
 /// Polygonize `F = magic` into `out` (cleared first; its allocations are reused, so a caller
-/// meshing many frames keeps one [`Mesh`]).
+/// meshing many frames keeps one [`Mesh`]): a surface-following marching-cubes mesher.
 ///
-/// See the [module docs](self) for the algorithm and the guarantees on the output.
+/// # Algorithm
+///
+/// The space is a regular lattice of spacing `cell` laid over the clip box
+/// ([`PolygonizeOptions::bounds`]). A lattice corner is **inside** when `F > magic` (exactly
+/// `F == magic`, and NaN, count as outside) *and* it lies in the clip box; corners outside the
+/// box are outside, which caps the surface where the box cuts it, so the mesh stays closed.
+/// A cell is **crossed** when its eight corners are not all alike. The mesh is the marching-cubes
+/// surface of every crossed cell.
+///
+/// Work is done in *bricks* of 16³ cells, following the surface as in Wyvill, McPheeters and
+/// Wyvill's "Data Structure for Soft Objects" and Bloomenthal's polygonizer, but at brick
+/// granularity: a brick is processed only if it holds a crossed cell, and visited bricks are kept
+/// in a hash table. Processing a brick fills its 17³ corners with [`Field::sample_lattice`] (a
+/// row splat over the keys touching the brick), classifies cells with bit masks, and emits one
+/// vertex per crossed lattice edge it owns (the edge's lower corner lies in the brick). A brick
+/// whose face shows a sign change hands the brick across that face to the next wave; waves run
+/// in parallel (rayon), as do vertex placement (per brick) and output assembly. Cost therefore
+/// grows with the surface area (times the brick size), not with the volume of the bounds; the
+/// bound search below adds work only where bounds cannot decide, outside processed bricks (on the
+/// benchmark scenes, well under 1 % more cells). Corner values are computed from global lattice indices only, so a
+/// corner shared by several bricks gets bitwise the same value, hence the same sign, in each of
+/// them (corners on brick faces are evaluated once per brick that holds them: 19 % extra work
+/// that keeps bricks independent).
+///
+/// # Seeding, and which components are found
+///
+/// Two sources of seed bricks, then surface following from them:
+///
+/// 1. **Key centres**: from the lattice corner nearest each positive key's centre, if it is
+///    inside, walk along +x to the first outside corner; the cell on that edge is crossed. The
+///    walks run in rounds of doubling size, each followed before the next, and a key whose
+///    corner lies in a brick already processed with a crossed cell is not walked: its inside
+///    component (if any) crosses that brick, so it is already being followed (see `follow.rs`).
+///    A blob of many overlapping keys costs a few walks, not one per key.
+/// 2. **Exhaustive bound search** (when [`PolygonizeOptions::complete_search`], the default): an
+///    octree over the lattice, pruned by conservative bounds. For a box, each key's contribution
+///    is bounded using only its centre, strength and reach ([`Field::key_reach`]): kernels
+///    decrease with distance, so a positive key contributes at most its value at the box's
+///    nearest point and at least its value at the farthest point (ellipsoids and segments via
+///    their bounding radii), and the reverse for negative keys. A box is discarded when its
+///    upper bound is `< magic` (no corner can be inside), when its lower bound is `> magic` and
+///    it holds no outside-the-box corner (no corner can be outside), or when it lies in a brick
+///    already processed. Surviving boxes are split down to 4³ cells, whose 125 corners are
+///    sampled exactly (the same values the bricks see); any sign change seeds its brick. The
+///    bounds are widened by 1e-9 of the summed strengths, far above rounding in the samples.
+///
+/// **Guarantee** (with `complete_search`): every crossed cell of the lattice is polygonized. Every
+/// crossed cell is either in a brick reached by surface following, or lies in a 4³ box that no
+/// bound can discard (the box has an inside and an outside corner) and is sampled. Hence every
+/// component of the inside set, connected along lattice edges, has its entire boundary in the
+/// mesh: in particular objects that exist only because several weak keys (each with strength
+/// below `magic`) add up, and small droplets far from everything else, as soon as they contain a
+/// single lattice corner with `F > magic`. (Features thinner than a cell that contain no lattice
+/// corner are below the lattice's resolution and are not meshed.) Without `complete_search`,
+/// only components reachable from a key centre are found: those containing the lattice corner
+/// nearest some key's centre.
+///
+/// # Ambiguity, watertightness, manifoldness
+///
+/// Marching cubes rather than tetrahedra (half the triangles for the same lattice). Its
+/// ambiguous faces (two diagonal corners inside, two outside) are always resolved the same way:
+/// the inside corners are separated (inside corners connect only along lattice edges, outside
+/// corners also across face diagonals: 6- and 18-connectivity). The decision depends on the face's four corner signs only, so both cells sharing a face draw the
+/// same segments: the surface is **watertight**. Each cell's loops are triangulated without
+/// diagonals between two edges of one face (see `tables.rs`), so every mesh edge is shared by
+/// exactly two triangles, traversed in opposite directions, and every vertex has a single fan:
+/// the mesh is a closed **2-manifold**, **consistently oriented** (counter-clockwise seen from
+/// outside, where `F < magic`). It has no duplicate vertex (one vertex per crossed lattice edge,
+/// numbered through per-row rank tables, not hashes), no unreferenced vertex, no degenerate
+/// triangle.
+///
+/// # Vertices
+///
+/// On a crossed edge the vertex is the root of `F − magic` along the edge, found on the exact
+/// field, not by linear interpolation. The initial guess is a Newton step on the cubic through
+/// the four lattice values along the edge's line. The parameter is kept in `[δ, 1 − δ]` with
+/// `δ·cell` three `f32` ulps of the largest coordinate, so no two vertices coincide even after
+/// rounding to `f32` (a root closer than that to a lattice corner, e.g. at a corner where
+/// `F == magic` exactly, moves by those three ulps). Positions are rounded to `f32`; the normal
+/// `−∇F/|∇F|` (analytic gradient), `<f,h,c>` and the optional colour are computed by
+/// [`Field::sample_with`] *at the rounded position*, bitwise what `field.sample(position)`
+/// gives. Two ways to the root, the fast one first:
+///
+/// - **Fast (two evaluations, almost every vertex).** `F` and `∂F/∂x_axis` at the guess
+///   ([`Field::value_slope_with`]) give one Newton step, corrected by the cubic's curvature; the
+///   result, rounded to `f32`, is sampled as above. That final sample is also a check: a second
+///   such step from the sampled point estimates the root with an error of the order of the
+///   square of their distance (about an `f32` ulp), and the vertex is accepted only if that
+///   estimate rounds to the *same* `f32` position. Otherwise the estimate is sampled in turn (once more at most), and if
+///   that fails too, or a step leaves the bracket the first evaluation left, the safe way runs.
+///   Each evaluation is made for all the crossed edges of a 4³-cell key bin at once
+///   ([`Field::value_slope_many_with`], [`Field::sample_many_with`]: bitwise the one-point
+///   queries, several points per SIMD instruction).
+/// - **Safe (edges the clip box cuts, and the rare fallbacks).** The field is restricted to the
+///   edge ([`Field::restrict_to_segment`]: the few keys whose support meets it, each as
+///   `q(t) = q0 + t·dq`, so evaluating `F` and `dF/dt` costs no matrix product), then
+///   safeguarded Newton (as Numerical Recipes' `rtsafe`: a Newton step, corrected by that cubic's
+///   curvature, when it stays inside the bracket and converges, bisection otherwise) until a
+///   Newton step is below 1e-7 cell or the bracket below 1e-11 cell. The root is then exact to
+///   about 1e-12 cell (worst measured on the test and benchmark scenes: 2e-13).
+///
+/// Either way the stored position is the `f32` rounding of a root known to about 1e-12 cell (on
+/// the benchmark scenes the fast way gives bitwise the meshes the safe way alone gave), at
+/// about two evaluations per vertex (was 3–3.6 with the safe way alone). So `|F(v) − magic| ≤ |∇F|·(1e-12·cell + a few f32 ulps of |v|)`. Cap vertices
+/// (where the clip box cuts the inside) lie on the box face and take the face's outward normal.
+///
+/// # Determinism
+///
+/// The set of processed bricks is the closure of the seeds under the sign-change relation, and
+/// every value depends only on lattice indices; bricks are sorted by lattice coordinates before
+/// vertices and triangles are numbered. The output is bit-identical whatever the thread count.
+///
 pub fn polygonize_into(
     field: &Field,
     opts: &PolygonizeOptions,

@@ -38,7 +38,7 @@ pub struct Fragment {
 
 /// Per-pixel fragment lists, front to back (the A-buffer / G-buffer).
 ///
-/// Stored as the rasterizer made them, one block per [`TILE`]×[`TILE`] tile: each tile's
+/// Stored as the rasterizer made them, one block per 16×16-pixel tile: each tile's
 /// fragments in raster order within the tile, exactly sized, so the buffer is written once and
 /// never copied or regrown.
 #[derive(Debug, Clone, Default)]
@@ -83,7 +83,7 @@ impl GBuffer {
         &tile.fragments[tile.start[l] as usize..tile.start[l + 1] as usize]
     }
 
-    /// Every fragment, tile by tile (row-major over [`TILE`]-pixel tiles, raster order within
+    /// Every fragment, tile by tile (row-major over 16×16-pixel tiles, raster order within
     /// each).
     pub fn fragments(&self) -> impl Iterator<Item = &Fragment> + '_ {
         self.tiles.iter().flat_map(|t| t.fragments.iter())

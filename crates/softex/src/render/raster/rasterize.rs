@@ -1,27 +1,5 @@
 //! The rasterizer: triangles → an antialiased A-buffer of fragments (the G-buffer).
-//!
-//! Readable in one sitting, in the spirit of tinyrenderer, but exact where it matters:
-//!
-//! 1. **Project.** Vertices go world → view (`view_from_world`) → screen (pixels, y down).
-//!    Triangles crossing the near plane are clipped in view space; back faces are culled (meshes
-//!    are closed and outward-oriented).
-//! 2. **Bin.** Each triangle is listed in the 16×16-pixel tiles its screen box touches.
-//! 3. **Rasterize tiles in parallel.** Each pixel has `n × n` sub-samples on a regular grid
-//!    (`samples = n²`, default 16 = 4×4). Screen positions are snapped to 1/256 pixel and edge
-//!    functions are evaluated in exact integer arithmetic with the top-left fill rule, so triangles
-//!    sharing an edge cover every sample on it exactly once: no cracks, no double coverage.
-//!    Depth (1/z for perspective, which is affine in screen space) is resolved per sub-sample,
-//!    ties to the lower triangle index. A tile takes its triangles front to back, and once all
-//!    its sub-samples are covered it stops at the first triangle wholly behind them (that one
-//!    and all after it would lose every depth test).
-//! 4. **Resolve to fragments.** For each pixel, the sub-samples won by the same triangle form one
-//!    fragment with a coverage mask, [`Fragment::mask`] (Carpenter's A-buffer, Abram's bit
-//!    masks), and its fraction. Its attributes —
-//!    position, normal, `<f,h,c>`, colour — are interpolated perspective-correctly at the centroid
-//!    of its covered sub-samples (inside the triangle, so no extrapolation at silhouettes).
-//!
-//! The result, a [`GBuffer`], holds per pixel exactly what deferred shading needs; textures and
-//! lighting are applied afterwards, once per fragment (Perlin 1985, as the paper does).
+//! The algorithm is documented on [`rasterize`].
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -153,9 +131,32 @@ struct ChunkBins {
 
 /// Rasterize `mesh` as seen through `view` into a G-buffer.
 ///
+/// Readable in one sitting, in the spirit of tinyrenderer, but exact where it matters:
+///
+/// 1. **Project.** Vertices go world → view (`view_from_world`) → screen (pixels, y down).
+///    Triangles crossing the near plane are clipped in view space; back faces are culled (meshes
+///    are closed and outward-oriented).
+/// 2. **Bin.** Each triangle is listed in the 16×16-pixel tiles its screen box touches.
+/// 3. **Rasterize tiles in parallel.** Each pixel has `n × n` sub-samples on a regular grid
+///    (`samples = n²`, default 16 = 4×4). Screen positions are snapped to 1/256 pixel and edge
+///    functions are evaluated in exact integer arithmetic with the top-left fill rule, so triangles
+///    sharing an edge cover every sample on it exactly once: no cracks, no double coverage.
+///    Depth (1/z for perspective, which is affine in screen space) is resolved per sub-sample,
+///    ties to the lower triangle index. A tile takes its triangles front to back, and once all
+///    its sub-samples are covered it stops at the first triangle wholly behind them (that one
+///    and all after it would lose every depth test).
+/// 4. **Resolve to fragments.** For each pixel, the sub-samples won by the same triangle form one
+///    fragment with a coverage mask, [`Fragment::mask`] (Carpenter's A-buffer, Abram's bit
+///    masks), and its fraction. Its attributes —
+///    position, normal, `<f,h,c>`, colour — are interpolated perspective-correctly at the centroid
+///    of its covered sub-samples (inside the triangle, so no extrapolation at silhouettes).
+///
+/// The result, a [`GBuffer`], holds per pixel exactly what deferred shading needs; textures and
+/// lighting are applied afterwards, once per fragment (Perlin 1985, as the paper does).
+///
 /// # Panics
-/// If `opts.samples` is not one the rasterizer supports ([`RendererKind::supported_samples`]) or the size is zero (the caller
-/// validates user input first).
+/// If `opts.samples` is not one the rasterizer supports ([`RendererKind::supported_samples`])
+/// or the size is zero (the caller validates user input first).
 #[must_use]
 pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
     assert!(RendererKind::Raster.supports_samples(opts.samples), "unsupported sample count {}", opts.samples);

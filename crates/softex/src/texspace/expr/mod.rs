@@ -8,56 +8,7 @@
 //! and then evaluated with [`Expr::eval`]. Affine expressions (most of them)
 //! are recognised by [`Expr::as_affine`] so callers can take a fast path.
 //!
-//! # Grammar
-//!
-//! ```text
-//! expression = sum
-//! sum        = product { ("+" | "-") product }        left-associative
-//! product    = unary { ("*" | "/" | "%") unary }      left-associative
-//! unary      = { "+" | "-" } power
-//! power      = atom [ "^" unary ]                     right-associative
-//! atom       = number
-//!            | name                                   variable or constant
-//!            | name "(" expression { "," expression } ")"   function call
-//!            | "(" expression ")"
-//! number     = digits [ "." [ digits ] ] [ exponent ]
-//!            | "." digits [ exponent ]
-//! exponent   = ( "e" | "E" ) [ "+" | "-" ] digits
-//! name       = ( letter | "_" ) { letter | digit | "_" }      ASCII only
-//! ```
-//!
-//! Whitespace may appear between any two tokens. Precedence, from loosest to
-//! tightest: `+ -`, then `* / %`, then unary `+ -`, then `^`. So `-x^2` is
-//! `-(x^2)`, `2^3^2` is `2^(3^2) = 512`, `2^-1` is `0.5`, and `x*-y` is
-//! allowed. There is no implicit multiplication: write `2*x`, not `2x`.
-//! `%` is the *floored* modulo: the result has the sign of the divisor, as in
-//! `a - b*floor(a/b)` (`-5 % 3 = 1`, `5 % -3 = -1`).
-//!
-//! ## Names
-//!
-//! * Variables: `x`, `y`, `z`, the key's local coordinates.
-//! * Built-in constants: `pi`, `tau` (= 2π) and `e`.
-//! * Extra constants supplied by the program, such as `R` for the key's
-//!   radius. Names are case-sensitive. An extra constant may not reuse the
-//!   name of a variable, built-in constant or function.
-//!
-//! [`Expr::uses`] tells which variables an expression mentions, and
-//! [`Expr::constants_used`] which constants (such as a time `t` that the
-//! program supplies).
-//!
-//! ## Functions
-//!
-#![doc = ops::functions_doc!()]
-//!
-//! Arithmetic is IEEE `f64`: `sqrt(-1)` is NaN and `1/0` is infinity; no
-//! error is raised while evaluating.
-//!
-//! ## Limits and errors
-//!
-//! An expression may be at most [`MAX_EXPR_CHARS`] characters long and nest
-//! parentheses, function calls and powers at most [`MAX_EXPR_DEPTH`] levels
-//! deep. Every error is an [`ExprError`] that names the problem, says what
-//! is allowed, and points at a 1-based character column of the source.
+//! The grammar, names, functions and limits are documented on [`Expr`].
 
 mod fold;
 mod lex;
@@ -87,6 +38,57 @@ const STACK_LIMIT: usize = 4096;
 ///
 /// Built by [`Expr::parse`]; cheap to evaluate with [`Expr::eval`]
 /// (no allocation, no name lookups).
+///
+/// # Grammar
+///
+/// ```text
+/// expression = sum
+/// sum        = product { ("+" | "-") product }        left-associative
+/// product    = unary { ("*" | "/" | "%") unary }      left-associative
+/// unary      = { "+" | "-" } power
+/// power      = atom [ "^" unary ]                     right-associative
+/// atom       = number
+///            | name                                   variable or constant
+///            | name "(" expression { "," expression } ")"   function call
+///            | "(" expression ")"
+/// number     = digits [ "." [ digits ] ] [ exponent ]
+///            | "." digits [ exponent ]
+/// exponent   = ( "e" | "E" ) [ "+" | "-" ] digits
+/// name       = ( letter | "_" ) { letter | digit | "_" }      ASCII only
+/// ```
+///
+/// Whitespace may appear between any two tokens. Precedence, from loosest to
+/// tightest: `+ -`, then `* / %`, then unary `+ -`, then `^`. So `-x^2` is
+/// `-(x^2)`, `2^3^2` is `2^(3^2) = 512`, `2^-1` is `0.5`, and `x*-y` is
+/// allowed. There is no implicit multiplication: write `2*x`, not `2x`.
+/// `%` is the *floored* modulo: the result has the sign of the divisor, as in
+/// `a - b*floor(a/b)` (`-5 % 3 = 1`, `5 % -3 = -1`).
+///
+/// ## Names
+///
+/// * Variables: `x`, `y`, `z`, the key's local coordinates.
+/// * Built-in constants: `pi`, `tau` (= 2π) and `e`.
+/// * Extra constants supplied by the program, such as `R` for the key's
+///   radius. Names are case-sensitive. An extra constant may not reuse the
+///   name of a variable, built-in constant or function.
+///
+/// [`Expr::uses`] tells which variables an expression mentions, and
+/// [`Expr::constants_used`] which constants (such as a time `t` that the
+/// program supplies).
+///
+/// ## Functions
+///
+#[doc = ops::functions_doc!()]
+///
+/// Arithmetic is IEEE `f64`: `sqrt(-1)` is NaN and `1/0` is infinity; no
+/// error is raised while evaluating.
+///
+/// ## Limits and errors
+///
+/// An expression may be at most [`MAX_EXPR_CHARS`] characters long and nest
+/// parentheses, function calls and powers at most [`MAX_EXPR_DEPTH`] levels
+/// deep. Every error is an [`ExprError`] that names the problem, says what
+/// is allowed, and points at a 1-based character column of the source.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Expr {
     source: String,
@@ -149,7 +151,7 @@ impl Expr {
     ///
     /// # Errors
     /// An [`ExprError`] pointing into `src` if it is not a valid expression
-    /// (see the [module documentation](crate::texspace::expr) for the grammar and limits).
+    /// (see [`Expr`] for the grammar and limits).
     pub fn parse(src: &str, constants: &[(&str, f64)]) -> Result<Expr, ExprError> {
         parse::check_constants(constants)?;
         let chars: Vec<char> = src.chars().collect();
