@@ -193,3 +193,21 @@ fn aov_planes_are_the_gbuffer_and_the_exr_holds_them() {
     assert_eq!(channel("N.Z"), planes.normal.iter().map(|p| p[2]).collect::<Vec<_>>());
     assert_eq!(channel("R"), r.image.pixels.iter().map(|p| p.x).collect::<Vec<_>>());
 }
+
+#[test]
+fn a_set_cancel_flag_stops_the_render_and_the_polygonizer() {
+    use std::sync::atomic::AtomicBool;
+    let scene = softex::Scene::default_scene();
+    let stop = AtomicBool::new(true);
+    let req = RenderRequest::for_scene(&scene).with_size(64, 48);
+    let e = softex::render_cancellable(&scene, &req, &|_| {}, &stop).unwrap_err();
+    assert_eq!(e, softex::RenderError::Cancelled);
+    let field = scene.model.field();
+    let opts = softex::PolygonizeOptions::DEFAULT.with_cancel(&stop);
+    assert_eq!(softex::polygonize(&field, &opts).unwrap_err(), softex::PolygonizeError::Cancelled);
+    // An unset flag changes nothing.
+    let go = AtomicBool::new(false);
+    let a = softex::render_cancellable(&scene, &req, &|_| {}, &go).unwrap();
+    let b = softex::render(&scene, &req, &|_| {}).unwrap();
+    assert_eq!(a.image.pixels, b.image.pixels);
+}

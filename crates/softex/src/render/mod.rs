@@ -23,6 +23,7 @@ pub use raster::{
 pub use request::{RenderError, RenderOverrides, RenderRequest, RenderSetting, Stage, DEFAULT_AA_THRESHOLD};
 pub use trace::{jitter, render_trace, RayScratch, TraceOutput, TraceStats, Tracer, Walk};
 
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use crate::mesh::PolygonizeStats;
@@ -84,6 +85,19 @@ pub fn render(
     request: &RenderRequest,
     progress: &(dyn Fn(Stage) + Sync),
 ) -> Result<Rendered, RenderError> {
+    render_cancellable(scene, request, progress, &AtomicBool::new(false))
+}
+
+/// [`render`], stopping early with [`RenderError::Cancelled`] once `cancel` becomes true (set
+/// by another thread: a Ctrl-C handler, a front end's stop button). The flag is read between
+/// stages and while the slow ones run (each brick the polygonizer processes, each row of tiles
+/// the ray tracer traces), so a render stops within a fraction of a second.
+pub fn render_cancellable(
+    scene: &Scene,
+    request: &RenderRequest,
+    progress: &(dyn Fn(Stage) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Rendered, RenderError> {
     request.validate()?;
     let field = scene.model.try_field()?;
     let mut stats = RenderStats {
@@ -100,7 +114,7 @@ pub fn render(
     };
     match request.renderer {
         RendererKind::Raster => {
-            let r = render_raster(scene, &field, request, progress)?;
+            let r = raster::render_raster_cancellable(scene, &field, request, progress, cancel)?;
             stats.mesh = Some(r.mesh_stats);
             (stats.mesh_time, stats.raster_time, stats.shade_time) =
                 (r.mesh_time, r.raster_time, r.shade_time);

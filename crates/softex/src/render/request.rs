@@ -163,6 +163,9 @@ pub enum RenderError {
     /// The polygonizer refused (e.g. the cell size would exceed a cap).
     #[error(transparent)]
     Mesh(#[from] PolygonizeError),
+    /// The caller's cancel flag was set ([`render_cancellable`](crate::render_cancellable)).
+    #[error("cancelled")]
+    Cancelled,
 }
 
 impl RenderRequest {

@@ -1,6 +1,8 @@
 //! Surface following: `Ctx::run` (seed rounds, then the bound search) and `Ctx::follow`
 //! (parallel waves of bricks across faces with a sign change), within the caps of `Budget`.
 
+use std::sync::atomic::Ordering;
+
 use rayon::prelude::*;
 
 use super::brick::{BrickData, Scratch};
@@ -25,6 +27,7 @@ impl Ctx<'_> {
             (0..self.reaches.len()).filter(|&k| self.reaches[k].strength > 0.0).collect();
         let mut round = 1;
         while !rest.is_empty() {
+            self.check_cancel()?;
             let take: Vec<usize> = rest.drain(..round.min(rest.len())).collect();
             let seeds = self.centre_seeds(&take, stats);
             stats.seeds += seeds.len();
@@ -36,6 +39,7 @@ impl Ctx<'_> {
             round *= 2;
         }
         if self.opts.complete_search {
+            self.check_cancel()?;
             let more = self.search_seeds(&done, stats);
             stats.search_seeds = more.len();
             self.budget.check_cells(stats.cells_visited, 0)?;
@@ -67,8 +71,12 @@ impl Ctx<'_> {
                 bricks.iter().map(|b| u64::from(b.triangles)).max().unwrap_or(0).max(2 * (B * B) as u64);
             let take = self.budget.wave(stats.cells_visited, tris, densest, frontier.len())?;
             let batch: Vec<[usize; 3]> = frontier.drain(..take).collect();
-            let results: Vec<BrickData> =
-                batch.par_iter().map_init(Scratch::default, |s, &b| self.process_brick(b, s)).collect();
+            // A cancelled wave skips its remaining bricks (`None`) and reports the cancel.
+            let results: Vec<BrickData> = batch
+                .par_iter()
+                .map_init(Scratch::default, |s, &b| (!self.cancelled()).then(|| self.process_brick(b, s)))
+                .collect::<Option<_>>()
+                .ok_or(PolygonizeError::Cancelled)?;
             let mut next = Vec::new();
             for d in results {
                 stats.cells_visited += d.cells_visited;
@@ -102,5 +110,21 @@ impl Ctx<'_> {
             frontier.extend(next);
         }
         Ok(())
+    }
+}
+
+impl Ctx<'_> {
+    /// Whether [`PolygonizeOptions::cancel`](super::PolygonizeOptions::cancel) is set.
+    fn cancelled(&self) -> bool {
+        self.opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+
+    /// [`PolygonizeError::Cancelled`] once the cancel flag is set.
+    fn check_cancel(&self) -> Result<(), PolygonizeError> {
+        if self.cancelled() {
+            Err(PolygonizeError::Cancelled)
+        } else {
+            Ok(())
+        }
     }
 }

@@ -17,6 +17,8 @@ mod seed;
 mod tables;
 mod vertex;
 
+use std::sync::atomic::AtomicBool;
+
 use glam::DVec3;
 
 use self::lattice::Ctx;
@@ -74,6 +76,10 @@ pub struct PolygonizeOptions<'a> {
     /// union-find over every triangle; a renderer that only draws the mesh can skip it, and
     /// then gets 0). Default `true`.
     pub count_components: bool,
+    /// Stop early when this flag becomes true (another thread sets it: a Ctrl-C handler, a
+    /// front end's stop button), with [`PolygonizeError::Cancelled`]; it is read once per brick,
+    /// so a large mesh stops within milliseconds. Default `None`: run to the end.
+    pub cancel: Option<&'a AtomicBool>,
 }
 
 impl<'a> PolygonizeOptions<'a> {
@@ -87,6 +93,7 @@ impl<'a> PolygonizeOptions<'a> {
         complete_search: true,
         color: None,
         count_components: true,
+        cancel: None,
     };
 
     /// Set [`cell`](Self::cell), the lattice spacing.
@@ -131,6 +138,13 @@ impl<'a> PolygonizeOptions<'a> {
         self
     }
 
+    /// Set [`cancel`](Self::cancel), the flag that stops the work early.
+    #[must_use]
+    pub const fn with_cancel(mut self, cancel: &'a AtomicBool) -> Self {
+        self.cancel = Some(cancel);
+        self
+    }
+
     /// Set [`count_components`](Self::count_components).
     #[must_use]
     pub const fn with_count_components(mut self, count_components: bool) -> Self {
@@ -156,6 +170,7 @@ impl std::fmt::Debug for PolygonizeOptions<'_> {
             .field("complete_search", &self.complete_search)
             .field("color", &self.color.map(|_| "Fn"))
             .field("count_components", &self.count_components)
+            .field("cancel", &self.cancel)
             .finish()
     }
 }
@@ -238,6 +253,9 @@ pub enum PolygonizeError {
         /// Estimated number of triangles (extrapolated from the bricks done so far).
         estimate: u64,
     },
+    /// [`PolygonizeOptions::cancel`] was set before the mesh was finished.
+    #[error("cancelled")]
+    Cancelled,
     /// The cell is too small for `f32` vertex positions this far from the origin.
     #[error(
         "cell size {cell} is below f32 resolution at coordinate {coordinate} (vertices would \

@@ -10,6 +10,7 @@ mod rasterize;
 pub use gbuffer::{shade_gbuffer, triangle_jacobian, Fragment, GBuffer, ShadePoint, Shader};
 pub use rasterize::{rasterize, RasterOptions};
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use glam::{DMat3, DVec3, Vec3};
@@ -17,7 +18,7 @@ use glam::{DMat3, DVec3, Vec3};
 use super::image::{linear_to_srgb8, Image};
 use super::request::{RenderError, RenderRequest, Stage};
 use crate::camera::View;
-use crate::mesh::{polygonize, ColorFn, Mesh, PolygonizeOptions, PolygonizeStats};
+use crate::mesh::{polygonize, ColorFn, Mesh, PolygonizeError, PolygonizeOptions, PolygonizeStats};
 use crate::model::Field;
 use crate::scene::{RendererKind, Scene};
 use crate::shading::{per_key_fhc, Bump, SurfacePoint, TextureAt};
@@ -50,6 +51,18 @@ pub fn render_raster(
     req: &RenderRequest,
     progress: &(dyn Fn(Stage) + Sync),
 ) -> Result<RasterOutput, RenderError> {
+    render_raster_cancellable(scene, field, req, progress, &AtomicBool::new(false))
+}
+
+/// [`render_raster`], stopping with [`RenderError::Cancelled`] once `cancel` is set (read by
+/// the polygonizer at every brick, and between stages).
+pub(crate) fn render_raster_cancellable(
+    scene: &Scene,
+    field: &Field,
+    req: &RenderRequest,
+    progress: &(dyn Fn(Stage) + Sync),
+    cancel: &AtomicBool,
+) -> Result<RasterOutput, RenderError> {
     let req = RenderRequest { renderer: RendererKind::Raster, ..*req };
     req.validate()?;
     let opts = &req;
@@ -66,14 +79,19 @@ pub fn render_raster(
         .with_max_triangles(opts.max_triangles)
         .with_max_cells(opts.max_cells)
         // Drawing needs no component count (a union-find over every triangle).
-        .with_count_components(false);
+        .with_count_components(false)
+        .with_cancel(cancel);
     popts.cell = opts.cell.or_else(|| auto_cell(scene, field, &view));
     if surface.texture_at == TextureAt::Vertex {
         popts = popts.with_color(&vertex_color as &ColorFn);
     }
-    let (mesh, mesh_stats) = polygonize(field, &popts)?;
+    let (mesh, mesh_stats) = polygonize(field, &popts).map_err(|e| match e {
+        PolygonizeError::Cancelled => RenderError::Cancelled,
+        e => RenderError::Mesh(e),
+    })?;
     let mesh_time = t0.elapsed();
 
+    check(cancel)?;
     progress(Stage::Rasterize);
     let t1 = Instant::now();
     let gbuffer = rasterize(
@@ -83,6 +101,7 @@ pub fn render_raster(
     );
     let raster_time = t1.elapsed();
 
+    check(cancel)?;
     progress(Stage::Shade);
     let t2 = Instant::now();
     let bumps = surface.bump != Bump::None;
@@ -125,4 +144,13 @@ pub fn auto_cell(scene: &Scene, field: &Field, view: &View) -> Option<f64> {
     let radius_px = 4.0 * base / pixel;
     let cell_px = ((8.0 * radius_px * 0.1).sqrt() / 1.7).clamp(1.0, 6.0);
     Some((cell_px * pixel).clamp(base / 32.0, base))
+}
+
+/// [`RenderError::Cancelled`] once `cancel` is set.
+fn check(cancel: &AtomicBool) -> Result<(), RenderError> {
+    if cancel.load(Ordering::Relaxed) {
+        Err(RenderError::Cancelled)
+    } else {
+        Ok(())
+    }
 }
