@@ -6,66 +6,54 @@
 //! old file of that name stays as it was, and no partial output ever appears under its name.
 //!
 //! The temporary file is removed when the [`AtomicFile`] is dropped without a commit (any error
-//! path), and, once [`remove_on_interrupt`] has been called, when the process gets SIGINT
-//! (Ctrl-C), SIGTERM or SIGHUP: the handler (from the `ctrlc` crate, which runs it on a thread
-//! of its own rather than in signal context) deletes every pending temporary file and exits with
-//! status 130. A commit and the handler take the same lock, so an interrupt either removes the
-//! temporary file before the rename or finds the rename done and the output complete.
+//! path, a cancelled animation), and by [`abandon_pending`], which a front end's interrupt
+//! handler calls (the `softex` binary's, on SIGINT, SIGTERM and SIGHUP): it deletes every
+//! pending temporary file and holds the lock that a commit takes, so an interrupt either
+//! removes the temporary file before the rename or finds the rename done and the output
+//! complete. This module installs no handler itself: a host such as Python has its own.
 //! (SIGKILL cannot be caught: a killed process may leave a `*.tmp` file, never a partial output.)
 //!
 //! A child process that writes a temporary file itself (ffmpeg, for `softex animate`) is
-//! registered with [`register_child`]: the handler kills it first, so it cannot create or
-//! finish the file after the file is removed.
+//! registered with [`register_child`]: [`abandon_pending`] kills it first, so it cannot create
+//! or finish the file after the file is removed.
 
 use std::fs::File;
 use std::io;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ExitStatus};
-use std::sync::{Mutex, MutexGuard, Once};
+use std::sync::{Mutex, MutexGuard};
 
-/// Temporary files not yet committed or removed: the interrupt handler deletes these.
+use crate::error::CliError;
+
+/// Temporary files not yet committed or removed: [`abandon_pending`] deletes these.
 static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
-/// Child processes writing pending temporary files; killed by the interrupt handler.
+/// Child processes writing pending temporary files; killed by [`abandon_pending`].
 static CHILDREN: Mutex<Vec<u32>> = Mutex::new(Vec::new());
-
-/// What the interrupt handler prints.
-static INTERRUPT_MESSAGE: Mutex<Option<String>> = Mutex::new(None);
-
-/// Exit status after an interrupt (128 + SIGINT, the shell convention).
-pub const INTERRUPTED_EXIT: i32 = 130;
 
 fn pending() -> MutexGuard<'static, Vec<PathBuf>> {
     // A panic while holding the lock leaves the list itself consistent.
     PENDING.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// Delete pending temporary files on SIGINT, SIGTERM and SIGHUP, then exit with status 130.
-/// Installing it more than once is harmless.
-pub fn remove_on_interrupt() -> Result<(), String> {
-    static INSTALL: Once = Once::new();
-    let mut result = Ok(());
-    INSTALL.call_once(|| {
-        result = ctrlc::set_handler(|| {
-            // Held until the process exits, so no commit can rename a file after this point.
-            let files = pending();
-            kill_children();
-            for f in files.iter() {
-                let _ = std::fs::remove_file(f);
-            }
-            let message = INTERRUPT_MESSAGE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            eprintln!("{}", message.as_deref().unwrap_or("interrupted: no output written"));
-            std::process::exit(INTERRUPTED_EXIT);
-        })
-        .map_err(|e| format!("error: cannot install the interrupt handler: {e}"));
-    });
-    result
+/// Proof that every pending output was abandoned: while it lives, no [`AtomicFile::commit`] can
+/// move a file into place (an interrupt handler keeps it until the process exits).
+#[must_use = "dropping it lets commits go on"]
+pub struct Abandoned {
+    _lock: MutexGuard<'static, Vec<PathBuf>>,
 }
 
-/// Replace the interrupt handler's message (default: `interrupted: no output written`), for
-/// outputs that keep finished parts.
-pub fn set_interrupt_message(message: String) {
-    *INTERRUPT_MESSAGE.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(message);
+/// Kill the registered children, then delete every pending temporary file; hold the returned
+/// guard to keep any commit from renaming a file into place afterwards.
+///
+/// For interrupt handlers: `let _held = abandon_pending();`, say so, exit.
+pub fn abandon_pending() -> Abandoned {
+    let files = pending();
+    kill_children();
+    for f in files.iter() {
+        let _ = std::fs::remove_file(f);
+    }
+    Abandoned { _lock: files }
 }
 
 /// Kill (and reap) the registered children, so none writes a file after this returns.
@@ -112,22 +100,24 @@ pub fn wait_child(child: &mut Child) -> io::Result<ExitStatus> {
 }
 
 /// Check that `dest` can be an output file: its directory exists and it is not a directory.
-pub fn check_destination(dest: &Path) -> Result<(), String> {
+pub fn check_destination(dest: &Path) -> Result<(), CliError> {
     let name = dest.display();
     let dir = parent_dir(dest);
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => {}
-        Ok(_) => return Err(format!("{name}: error: `{}` is not a directory", dir.display())),
+        Ok(_) => return Err(CliError::new(name, format!("`{}` is not a directory", dir.display()))),
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            return Err(format!(
-                "{name}: error: the directory `{}` does not exist (create it first)",
-                dir.display()
+            return Err(CliError::new(
+                name,
+                format!("the directory `{}` does not exist (create it first)", dir.display()),
             ))
         }
-        Err(e) => return Err(format!("{name}: error: cannot use the directory `{}`: {e}", dir.display())),
+        Err(e) => {
+            return Err(CliError::new(name, format!("cannot use the directory `{}`: {e}", dir.display())))
+        }
     }
     if dest.is_dir() {
-        return Err(format!("{name}: error: is a directory, expected an output file name"));
+        return Err(CliError::new(name, "is a directory, expected an output file name"));
     }
     Ok(())
 }
@@ -150,7 +140,7 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     /// Create the temporary file for `dest` (checking `dest` with [`check_destination`] first).
-    pub fn create(dest: &Path) -> Result<AtomicFile, String> {
+    pub fn create(dest: &Path) -> Result<AtomicFile, CliError> {
         check_destination(dest)?;
         let dir = parent_dir(dest);
         let stem = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
@@ -166,7 +156,7 @@ impl AtomicFile {
         // Register under the lock so an interrupt in between cannot miss the new file.
         let mut list = pending();
         let temp = builder.tempfile_in(dir).map_err(|e| {
-            format!("{}: error: cannot create a file in `{}`: {e}", dest.display(), dir.display())
+            CliError::new(dest.display(), format!("cannot create a file in `{}`: {e}", dir.display()))
         })?;
         list.push(temp.path().to_path_buf());
         drop(list);
@@ -189,18 +179,19 @@ impl AtomicFile {
     }
 
     /// Flush the content to disk and rename it to the destination.
-    pub fn commit(mut self) -> Result<(), String> {
+    pub fn commit(mut self) -> Result<(), CliError> {
         let temp = self.temp.take().expect("not committed yet");
         let dest = self.dest.display().to_string();
-        temp.as_file().sync_all().map_err(|e| format!("{dest}: error: cannot write the file: {e}"))?;
+        temp.as_file().sync_all().map_err(|e| CliError::new(&dest, format!("cannot write the file: {e}")))?;
         let temp_path = temp.path().to_path_buf();
         let mut list = pending();
         let result = temp.persist(&self.dest);
         list.retain(|p| p != &temp_path);
         drop(list);
         // On failure the returned NamedTempFile is dropped here, which removes the file.
-        result
-            .map_err(|e| format!("{dest}: error: cannot rename the finished file into place: {}", e.error))?;
+        result.map_err(|e| {
+            CliError::new(&dest, format!("cannot rename the finished file into place: {}", e.error))
+        })?;
         // Make the rename itself durable; not every file system can sync a directory.
         if let Ok(d) = File::open(parent_dir(&self.dest)) {
             let _ = d.sync_all();
@@ -269,13 +260,13 @@ mod tests {
     fn destination_checks() {
         let dir = tempfile::tempdir().unwrap();
         let missing = dir.path().join("no/such/dir/out.ply");
-        let e = AtomicFile::create(&missing).err().unwrap();
+        let e = AtomicFile::create(&missing).err().unwrap().to_string();
         assert!(e.contains("does not exist"), "{e}");
-        let e = check_destination(dir.path()).unwrap_err();
+        let e = check_destination(dir.path()).unwrap_err().to_string();
         assert!(e.contains("is a directory"), "{e}");
         let file = dir.path().join("f");
         std::fs::write(&file, "").unwrap();
-        let e = check_destination(&file.join("out.ply")).unwrap_err();
+        let e = check_destination(&file.join("out.ply")).unwrap_err().to_string();
         assert!(e.contains("is not a directory"), "{e}");
         check_destination(Path::new("bare-name.ply")).unwrap();
     }

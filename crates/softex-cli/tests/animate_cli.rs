@@ -6,11 +6,15 @@
 //! they are missing, those tests print a note and pass, except under CI (`CI` set), where
 //! they fail.
 
+mod common;
+
 use std::collections::BTreeSet;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-const SOFTEX: &str = env!("CARGO_BIN_EXE_softex");
+use common::{
+    assert_fails, entries, ffprobe, have_ffmpeg, path_str, png_size, softex, stderr, summary_json, SOFTEX,
+};
 
 /// 48 frames: 2 s at 24 fps (the interrupt tests).
 const LONG: &str = "duration = 2.0\nfps = 24\n\n[[key]]\nposition = [0.0, 0.7, 0.0]\nradius = 1.5\n\n\
@@ -21,14 +25,6 @@ const FIVE_FRAMES: &str = "magic = 0.5\nduration = 0.25\nfps = 20\n\n\
     [[key]]\nposition = [0.0, 0.8, 0.0]\nradius = 1.5\n\n\
     [[key]]\nposition = [0.0, -0.8, 0.0]\nradius = 1.5\nfhc = [\"x\", \"y - R\", \"z\"]\n";
 
-fn softex(args: &[&str]) -> Output {
-    Command::new(SOFTEX).args(args).output().expect("run softex")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 /// A temporary directory holding the five-frame scene, and the scene's path.
 fn setup() -> (tempfile::TempDir, String) {
     let dir = tempfile::tempdir().unwrap();
@@ -36,20 +32,6 @@ fn setup() -> (tempfile::TempDir, String) {
     std::fs::write(&scene, FIVE_FRAMES).unwrap();
     let s = scene.display().to_string();
     (dir, s)
-}
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// The names in `dir`, sorted.
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// `softex animate SCENE ARGS... --size 64x48 --samples 4`, which must succeed; its stderr.
@@ -62,24 +44,11 @@ fn animate_ok(scene: &str, args: &[&str]) -> String {
     err
 }
 
-/// A failure: exit `code`, no panic, the message contains every needle.
-fn assert_fails(args: &[&str], code: i32, needles: &[&str]) -> String {
-    let o = softex(args);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    for n in needles {
-        assert!(err.contains(n), "{args:?}: expected `{n}` in: {err}");
-    }
-    err
-}
-
-/// Width and height from a PNG's IHDR.
-fn png_size(path: &Path) -> (u32, u32) {
-    let bytes = std::fs::read(path).unwrap();
-    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{} is not a PNG", path.display());
-    let be = |o: usize| u32::from_be_bytes(bytes[o..o + 4].try_into().unwrap());
-    (be(16), be(20))
+/// The same with `--summary json`: the summary.
+fn animate_json(scene: &str, args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["animate", scene, "--size", "64x48", "--samples", "4", "--summary", "json"];
+    all.extend_from_slice(args);
+    summary_json(&softex(&all))
 }
 
 /// The frame indices present in a directory of `frame_NNNNN.png`, and no other files.
@@ -91,40 +60,6 @@ fn frame_indices(dir: &Path) -> BTreeSet<u64> {
             k.unwrap_or_else(|| panic!("unexpected file {n}")).parse().unwrap()
         })
         .collect()
-}
-
-/// Whether ffmpeg and ffprobe are there; without them a test prints a note and is skipped,
-/// except under CI, where it fails.
-fn have_ffmpeg(test: &str) -> bool {
-    let runs = |p: &str| Command::new(p).arg("-version").output().is_ok_and(|o| o.status.success());
-    if runs("ffmpeg") && runs("ffprobe") {
-        return true;
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "{test}: ffmpeg/ffprobe are not on PATH, and CI is set: run scripts/setup-test-tools.sh"
-    );
-    // Straight to the stream: eprintln! output of a passing test is captured by the harness.
-    let note =
-        format!("note: {test} skipped: ffmpeg/ffprobe are not on PATH (run scripts/setup-test-tools.sh)\n");
-    let _ = std::io::Write::write_all(&mut std::io::stderr(), note.as_bytes());
-    false
-}
-
-/// ffprobe's decoded frame count, width, height and pixel format of the first video stream.
-fn ffprobe(path: &Path) -> (u64, u32, u32, String) {
-    let o = Command::new("ffprobe")
-        .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
-        .args(["-show_entries", "stream=nb_read_frames,width,height,pix_fmt", "-of", "json"])
-        .arg(path)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "ffprobe: {}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let s = &v["streams"][0];
-    let frames = s["nb_read_frames"].as_str().unwrap().parse().unwrap();
-    let dim = |k: &str| s[k].as_u64().unwrap() as u32;
-    (frames, dim("width"), dim("height"), s["pix_fmt"].as_str().unwrap().to_string())
 }
 
 #[test]
@@ -192,8 +127,8 @@ fn directory_gets_one_png_per_frame() {
 fn fps_changes_the_frame_count() {
     let (dir, scene) = setup();
     let out = dir.path().join("ten");
-    let err = animate_ok(&scene, &["-o", path_str(&out), "--fps", "40"]);
-    assert!(err.contains("10 frames rendered") && err.contains("40 fps"), "{err}");
+    let v = animate_json(&scene, &["-o", path_str(&out), "--fps", "40"]);
+    assert_eq!((v["frames"]["rendered"].as_u64(), v["fps"].as_f64()), (Some(10), Some(40.0)), "{v}");
     assert_eq!(frame_indices(&out), (0..10).collect());
 }
 
@@ -233,8 +168,10 @@ fn resume_renders_only_the_missing_frames() {
     assert!(before == after, "kept frames were rewritten");
     // The re-rendered frames are the ones a full render makes.
     assert_eq!(png_size(&out.join("frame_00003.png")), (64, 48));
-    let err = animate_ok(&scene, &["-o", path_str(&out), "--resume"]);
-    assert!(err.contains("0 frames rendered, 5 skipped"), "{err}");
+    let v = animate_json(&scene, &["-o", path_str(&out), "--resume"]);
+    assert_eq!(v["frames"]["rendered"], 0);
+    assert_eq!(v["frames"]["skipped"], 5);
+    assert_eq!(v["resume"], true);
 }
 
 #[test]
@@ -243,6 +180,9 @@ fn shards_cover_every_frame_exactly_once() {
     let (a, b, both) = (dir.path().join("a"), dir.path().join("b"), dir.path().join("both"));
     let err = animate_ok(&scene, &["-o", path_str(&a), "--shard", "1/2"]);
     assert!(err.contains("3 frames rendered, shard 1/2"), "{err}");
+    let v = animate_json(&scene, &["-o", path_str(&a), "--shard", "1/2"]);
+    assert_eq!(v["shard"], serde_json::json!({"index": 1, "count": 2}));
+    assert_eq!(v["frames"]["rendered"], 3);
     animate_ok(&scene, &["-o", path_str(&b), "--shard", "2/2"]);
     let (fa, fb) = (frame_indices(&a), frame_indices(&b));
     assert_eq!(fa, BTreeSet::from([0, 2, 4]));
@@ -434,9 +374,15 @@ fn render_options_are_checked_as_for_render() {
     assert!(!out.exists());
     // The ray tracer renders animations too.
     let rt = dir.path().join("rt");
-    let err =
-        animate_ok(&scene, &["-o", path_str(&rt), "--renderer", "raytrace", "--shadows", "--frames", "0..1"]);
-    assert!(err.contains("2 frames rendered"), "{err}");
+    let v = animate_json(
+        &scene,
+        &["-o", path_str(&rt), "--renderer", "raytrace", "--shadows", "--frames", "0..1"],
+    );
+    assert_eq!(
+        (v["frames"]["rendered"].as_u64(), v["renderer"].as_str()),
+        (Some(2), Some("raytrace")),
+        "{v}"
+    );
     assert_eq!(frame_indices(&rt), BTreeSet::from([0, 1]));
 }
 
@@ -533,11 +479,10 @@ fn interrupted_frames_are_whole_and_resume_completes_them() {
         assert!(done < 48, "interrupted before the end");
         let mut resume = args.to_vec();
         resume.push("--resume");
-        let o = softex(&resume);
-        let err = stderr(&o);
-        assert!(o.status.success(), "{err}");
-        assert!(err.contains(&format!("{} frame", 48 - done)), "{err}");
-        assert!(err.contains(&format!(" rendered, {done} skipped (already there)")), "{err}");
+        resume.extend(["--summary", "json"]);
+        let v = summary_json(&softex(&resume));
+        assert_eq!(v["frames"]["rendered"], 48 - done, "{v}");
+        assert_eq!(v["frames"]["skipped"], done, "{v}");
         assert_eq!(frame_indices(&out), (0..48).collect());
         return;
     }
@@ -580,9 +525,7 @@ fn a_failing_ffmpeg_is_quoted_and_leaves_no_output() {
 /// `softex check` says how long an animated scene lasts.
 #[test]
 fn check_reports_the_animation_timing() {
-    let scene = format!("{}/../../examples/fig8-sphere-to-torus.toml", env!("CARGO_MANIFEST_DIR"));
-    let o =
-        std::process::Command::new(env!("CARGO_BIN_EXE_softex")).args(["check", &scene]).output().unwrap();
-    let s = String::from_utf8_lossy(&o.stdout);
+    let o = softex(&["check", &common::example("fig8-sphere-to-torus.toml")]);
+    let s = common::stdout(&o);
     assert!(o.status.success() && s.contains("animated: 3 s at 24 fps (72 frames)"), "{s}");
 }

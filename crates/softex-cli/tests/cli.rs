@@ -1,29 +1,11 @@
 //! The `softex` binary: check, eval and schema, including exit codes and error output.
 
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
+mod common;
 
-fn softex(args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_softex"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("softex runs");
-    // A command that fails before reading its input closes the pipe: a broken pipe here is fine.
-    if let Err(e) = child.stdin.take().unwrap().write_all(stdin.as_bytes()) {
-        assert_eq!(e.kind(), std::io::ErrorKind::BrokenPipe, "{e}");
-    }
-    child.wait_with_output().unwrap()
-}
+use common::{example, softex_with_input as softex};
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
-}
-
-fn example(name: &str) -> String {
-    format!("{}/../../examples/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
 fn scene_file(dir: &tempfile::TempDir, name: &str, body: &str) -> String {
@@ -42,6 +24,21 @@ fn check_prints_a_one_line_summary() {
     let out = softex(&["check"], "");
     assert!(out.status.success());
     assert!(text(&out.stdout).starts_with("<default scene>: ok"));
+}
+
+#[test]
+fn check_takes_the_scene_at_a_time() {
+    // fig8: twelve keys gathered at the centre spread onto a ring; the bounds grow.
+    let scene = example("fig8-sphere-to-torus.toml");
+    let at = |t: &str| {
+        let out = softex(&["check", &scene, "--time", t], "");
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        text(&out.stdout)
+    };
+    assert_eq!(at("0"), text(&softex(&["check", &scene], "").stdout));
+    assert_ne!(at("0"), at("3"));
+    let out = softex(&["check", &scene, "--time", "nan"], "");
+    assert_eq!(out.status.code(), Some(2));
 }
 
 #[test]
@@ -98,9 +95,14 @@ fn eval_names_the_malformed_line() {
     assert!(text(&out.stderr).contains("<stdin>:2: error: expected three numbers"), "{}", text(&out.stderr));
     let out = softex(&["eval", &example("minimal.toml")], "0 0 zero\n");
     assert!(text(&out.stderr).contains("<stdin>:1: error: `zero` is not a number (coordinate z)"));
+    // A time that is not a finite number is a usage error, as for every command with --time.
     let out = softex(&["eval", "--time", "inf"], "0 0 0\n");
-    assert_eq!(out.status.code(), Some(1));
-    assert!(text(&out.stderr).contains("--time must be a finite number"), "{}", text(&out.stderr));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("'--time <T>': the time must be a finite number of seconds, got inf"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]

@@ -7,10 +7,14 @@
 //! where they are missing, they print a note and pass, except under CI (`CI` set), where they
 //! fail. The GIF fallback is tested with ffmpeg hidden from `PATH`.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-const SOFTEX: &str = env!("CARGO_BIN_EXE_softex");
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::{
+    entries, ffprobe, have_ffmpeg, path_str, png_decoded_size as png_size, repo, softex, stderr, SOFTEX,
+};
 
 /// Every entry: id, heading, scene files, number of panels in its strip, animated.
 const ENTRIES: &[(&str, &str, &[&str], u32, bool)] = &[
@@ -52,33 +56,6 @@ const QUICK_STAGE: (u32, u32) = (160, 120);
 /// `--quick` video frame rate.
 const QUICK_FPS: f64 = 6.0;
 
-/// The repository root.
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn softex(args: &[&str]) -> Output {
-    Command::new(SOFTEX).args(args).output().expect("run softex")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// The names in `dir`, sorted.
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
 /// Run `cmd`, which must succeed; its standard error.
 fn ok(cmd: &mut Command) -> String {
     let o = cmd.output().expect("run softex");
@@ -86,15 +63,6 @@ fn ok(cmd: &mut Command) -> String {
     assert!(o.status.success(), "{cmd:?}: {err}");
     assert!(!err.contains("panicked"), "{err}");
     err
-}
-
-/// Width and height of a PNG, decoded in full by the `png` crate.
-fn png_size(path: &Path) -> (u32, u32) {
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
-    let mut reader = decoder.read_info().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut buf).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    (info.width, info.height)
 }
 
 /// Frames, width and height of a GIF.
@@ -108,38 +76,6 @@ fn gif_info(path: &Path) -> (u64, u32, u32) {
         frames += 1;
     }
     (frames, w, h)
-}
-
-/// Whether ffmpeg and ffprobe are there; without them a test prints a note and is skipped,
-/// except under CI, where it fails.
-fn have_ffmpeg(test: &str) -> bool {
-    let runs = |p: &str| Command::new(p).arg("-version").output().is_ok_and(|o| o.status.success());
-    if runs("ffmpeg") && runs("ffprobe") {
-        return true;
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "{test}: ffmpeg/ffprobe are not on PATH, and CI is set: run scripts/setup-test-tools.sh"
-    );
-    let note =
-        format!("note: {test}: MP4 checks skipped: ffmpeg/ffprobe are not on PATH (run scripts/setup-test-tools.sh)\n");
-    let _ = std::io::Write::write_all(&mut std::io::stderr(), note.as_bytes());
-    false
-}
-
-/// ffprobe's decoded frame count, width and height of the first video stream.
-fn ffprobe(path: &Path) -> (u64, u32, u32) {
-    let o = Command::new("ffprobe")
-        .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
-        .args(["-show_entries", "stream=nb_read_frames,width,height", "-of", "json"])
-        .arg(path)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "ffprobe: {}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let s = &v["streams"][0];
-    let dim = |k: &str| s[k].as_u64().unwrap() as u32;
-    (s["nb_read_frames"].as_str().unwrap().parse().unwrap(), dim("width"), dim("height"))
 }
 
 /// A scene file's `duration = ...` line (seconds).
@@ -230,7 +166,8 @@ fn quick_gallery_renders_every_entry() {
                     "<video controls loop muted playsinline width=\"160\" height=\"120\" src=\"{id}.mp4\">"
                 )));
                 if mp4 {
-                    assert_eq!(ffprobe(&video), (frames, 160, 120), "{id}.mp4");
+                    let (n, w, h, _) = ffprobe(&video);
+                    assert_eq!((n, w, h), (frames, 160, 120), "{id}.mp4");
                 }
                 expected.push(format!("{id}.mp4"));
             } else {

@@ -4,40 +4,16 @@
 //! readers of `tests/python`; here: the file appears (complete) exactly when the command
 //! succeeds, and every bad input is a clear error with a non-zero exit, never a panic.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-const SOFTEX: &str = env!("CARGO_BIN_EXE_softex");
+use std::path::Path;
+use std::process::Command;
 
-fn examples() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
-}
-
-fn softex(args: &[&str]) -> Output {
-    Command::new(SOFTEX).args(args).output().expect("run softex")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// The names in `dir`, sorted.
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
+use common::{entries, examples, fails, softex, stderr, summary_json, SOFTEX};
 
 /// A failure: non-zero exit, no panic, the message contains `needle`, and `dir` is as before.
 fn assert_fails(args: &[&str], needle: &str, dir: &Path, before: &[String]) {
-    let o = softex(args);
-    let err = stderr(&o);
-    assert!(!o.status.success(), "{args:?} succeeded: {err}");
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    assert!(err.contains(needle), "{args:?}: expected `{needle}` in: {err}");
+    fails(args, &[needle]);
     assert_eq!(entries(dir), before, "{args:?} left files behind");
 }
 
@@ -45,14 +21,15 @@ fn u32_at(b: &[u8], o: usize) -> u32 {
     u32::from_le_bytes(b[o..o + 4].try_into().unwrap())
 }
 
-/// The `(vertices, triangles)` counts in a summary line `...: FMT, V vertices, T triangles, ...`.
-fn summary_counts(err: &str) -> (usize, usize) {
-    let line = err.lines().last().unwrap_or_default();
-    let num = |word: &str| -> usize {
-        let before = line.split(&format!(" {word}")).next().unwrap();
-        before.rsplit(' ').next().unwrap().parse().unwrap_or_else(|_| panic!("no `{word}` in {line}"))
-    };
-    (num("vertices"), num("triangles"))
+/// `softex mesh ARGS --summary json`, which must succeed: its `(vertices, triangles)` and the
+/// whole summary.
+fn mesh_json(args: &[&str]) -> ((usize, usize), serde_json::Value) {
+    let mut all = vec!["mesh"];
+    all.extend_from_slice(args);
+    all.extend(["--summary", "json"]);
+    let v = summary_json(&softex(&all));
+    let count = |k: &str| v[k].as_u64().unwrap_or_else(|| panic!("no `{k}` in {v}")) as usize;
+    ((count("vertices"), count("triangles")), v)
 }
 
 #[test]
@@ -129,7 +106,9 @@ fn default_scene_writes_a_valid_file_in_every_format() {
         assert!(o.stdout.is_empty(), "the summary goes to stderr");
         assert_eq!(err.lines().count(), 1, "one summary line: {err}");
         assert!(err.contains(" component") && err.trim_end().ends_with(" s"), "{err}");
-        let (v, t) = summary_counts(&err);
+        // The same counts, as JSON (the mesh is the same at every run).
+        let ((v, t), _) = mesh_json(&args[1..]);
+        assert!(err.contains(&format!(", {v} vertices, {t} triangles, ")), "{err}");
         assert!(v > 100 && t > 100, "{err}");
         let bytes = std::fs::read(&out).unwrap();
         match name {
@@ -166,8 +145,7 @@ fn example_scene_with_options() {
     let scene = examples().join("droplets.toml");
     let out = dir.path().join("drop.obj");
     let run = |cell: &str| {
-        let o = softex(&[
-            "mesh",
+        let (counts, v) = mesh_json(&[
             scene.to_str().unwrap(),
             "-o",
             out.to_str().unwrap(),
@@ -176,8 +154,9 @@ fn example_scene_with_options() {
             "--time",
             "-2.5",
         ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        summary_counts(&stderr(&o))
+        assert_eq!(v["cell"].as_f64(), cell.parse().ok());
+        assert_eq!(v["time"].as_f64(), Some(-2.5));
+        counts
     };
     let coarse = run("0.2");
     let fine = run("0.05");
@@ -214,11 +193,15 @@ fn empty_mesh_is_a_valid_file_and_a_warning() {
     .unwrap();
     for name in ["e.ply", "e.obj", "e.glb"] {
         let out = dir.path().join(name);
-        let o = softex(&["mesh", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let o = softex(&["mesh", scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--summary", "json"]);
         let err = stderr(&o);
-        assert!(o.status.success(), "{err}");
+        // The warning goes to standard error whatever the summary's format.
         assert!(err.contains("warning: the mesh is empty"), "{err}");
-        assert_eq!(summary_counts(&err), (0, 0));
+        let v = summary_json(&o);
+        assert_eq!(
+            (v["vertices"].as_u64(), v["triangles"].as_u64(), v["empty"].as_bool()),
+            (Some(0), Some(0), Some(true))
+        );
         let bytes = std::fs::read(&out).unwrap();
         match name {
             "e.ply" => {

@@ -1,38 +1,9 @@
 //! `softex render --renderer raytrace` end to end: outputs, the summary line, and every bad
 //! combination of flags as a clear error that leaves no file behind.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-const SOFTEX: &str = env!("CARGO_BIN_EXE_softex");
-
-fn examples() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
-}
-
-fn softex(args: &[&str]) -> Output {
-    Command::new(SOFTEX).args(args).output().expect("run softex")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
-/// Width and height from a PNG's IHDR.
-fn png_size(bytes: &[u8]) -> (u32, u32) {
-    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");
-    let be = |o: usize| u32::from_be_bytes(bytes[o..o + 4].try_into().unwrap());
-    (be(16), be(20))
-}
+use common::{entries, examples, png_size, softex, stderr, summary_json};
 
 #[test]
 fn raytrace_writes_the_png_and_the_aovs_with_a_summary_line() {
@@ -60,7 +31,7 @@ fn raytrace_writes_the_png_and_the_aovs_with_a_summary_line() {
     assert!(line.contains("64×48, 9 samples/pixel, raytrace with shadows"), "{line}");
     assert!(line.contains("camera rays") && line.contains("shadow rays"), "{line}");
     assert!(line.contains("trace ") && line.contains(" s, total ") && line.contains("AOVs in"), "{line}");
-    assert_eq!(png_size(&std::fs::read(&out).unwrap()), (64, 48));
+    assert_eq!(png_size(&out), (64, 48));
     let exr = std::fs::read(dir.path().join("shot.exr")).unwrap();
     assert_eq!(&exr[..4], &[0x76, 0x2f, 0x31, 0x01], "not an OpenEXR file");
     assert_eq!(entries(dir.path()), vec!["shot.exr", "shot.png"]);
@@ -74,7 +45,7 @@ fn the_default_scene_ray_traces_with_the_scene_s_samples() {
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("80×60, 16 samples/pixel, raytrace,"), "{err}");
-    assert_eq!(png_size(&std::fs::read(&out).unwrap()), (80, 60));
+    assert_eq!(png_size(&out), (80, 60));
     // Every n×n up to 8×8.
     for n in ["1", "4", "25", "36", "49", "64"] {
         let o = softex(&[
@@ -89,23 +60,27 @@ fn the_default_scene_ray_traces_with_the_scene_s_samples() {
             "16x12",
             "-o",
             out.to_str().unwrap(),
+            "--summary",
+            "json",
         ]);
-        assert!(o.status.success(), "{n}: {}", stderr(&o));
-        assert!(stderr(&o).contains(&format!("{n} samples/pixel, raytrace")), "{}", stderr(&o));
+        let v = summary_json(&o);
+        assert_eq!(v["stats"]["samples"].as_u64(), n.parse().ok(), "{v}");
+        assert_eq!(v["stats"]["renderer"], "raytrace", "{v}");
+        assert!(
+            v["stats"]["mesh"].is_null() && v["stats"]["trace"]["primary_rays"].as_u64() > Some(0),
+            "{v}"
+        );
     }
 }
 
-/// A failure: the exit code, no panic, the message contains `needle`, and no file appears.
+/// `softex render -o X.png --size 16x12 ARGS` fails: the exit code, no panic, the message
+/// contains `needle`, and no file appears.
 fn assert_fails(args: &[&str], code: i32, needle: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.png");
     let mut all = vec!["render", "-o", out.to_str().unwrap(), "--size", "16x12"];
     all.extend_from_slice(args);
-    let o = softex(&all);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    assert!(err.contains(needle), "{args:?}: expected `{needle}` in: {err}");
+    common::assert_fails(&all, code, &[needle]);
     assert!(entries(dir.path()).is_empty(), "{args:?} left files behind");
 }
 

@@ -1,12 +1,13 @@
 //! `softex eval`: the field, gradient and `<f,h,c>` at points read from standard input.
 
 use std::io::{BufRead, BufWriter, Write};
-use std::process::ExitCode;
 
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
-use softex::Scene;
+use softex_cli::{load, CliError};
+
+use super::args::SceneArgs;
 
 /// Lines parsed and evaluated together (bounded memory, parallel evaluation).
 const CHUNK: usize = 1 << 16;
@@ -18,9 +19,11 @@ struct Row {
     fhc: Option<[f64; 3]>,
 }
 
-/// Evaluate every line of standard input; stop at the first malformed line.
-pub fn run(scene: &Scene) -> Result<ExitCode, String> {
+/// Evaluate every line of standard input at the scene; stop at the first malformed line.
+pub fn run(args: &SceneArgs) -> Result<(), CliError> {
+    let (_, scene) = load::load_scene(args.scene.as_deref(), args.time)?;
     let field = scene.model.field();
+    let output = |e: &dyn std::fmt::Display| CliError::general(format!("cannot write the output: {e}"));
     let stdin = std::io::stdin().lock();
     let mut out = BufWriter::new(std::io::stdout().lock());
     let mut lines = stdin.lines();
@@ -32,12 +35,14 @@ pub fn run(scene: &Scene) -> Result<ExitCode, String> {
         while points.len() < CHUNK {
             let Some(line) = lines.next() else { break };
             line_no += 1;
-            let line = line.map_err(|e| format!("<stdin>:{line_no}: error: cannot read the line: {e}"))?;
+            let line = line.map_err(|e| {
+                CliError::new(format!("<stdin>:{line_no}"), format!("cannot read the line: {e}"))
+            })?;
             match parse_point(&line) {
                 Ok(Some(p)) => points.push(p),
                 Ok(None) => {}
                 Err(msg) => {
-                    failure = Some(format!("<stdin>:{line_no}: error: {msg}"));
+                    failure = Some(CliError::new(format!("<stdin>:{line_no}"), msg));
                     break;
                 }
             }
@@ -50,19 +55,18 @@ pub fn run(scene: &Scene) -> Result<ExitCode, String> {
             })
             .collect();
         for r in &rows {
-            serde_json::to_writer(&mut out, r).map_err(|e| format!("error: cannot write the output: {e}"))?;
-            out.write_all(b"\n").map_err(|e| format!("error: cannot write the output: {e}"))?;
+            serde_json::to_writer(&mut out, r).map_err(|e| output(&e))?;
+            out.write_all(b"\n").map_err(|e| output(&e))?;
         }
         if let Some(f) = failure {
-            out.flush().map_err(|e| format!("error: cannot write the output: {e}"))?;
+            out.flush().map_err(|e| output(&e))?;
             return Err(f);
         }
         if points.len() < CHUNK {
             break;
         }
     }
-    out.flush().map_err(|e| format!("error: cannot write the output: {e}"))?;
-    Ok(ExitCode::SUCCESS)
+    out.flush().map_err(|e| output(&e))
 }
 
 /// `x y z` (spaces, tabs or commas between); blank lines and `#` comments are skipped.

@@ -10,17 +10,21 @@
 use std::fmt::Write as _;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
-use softex::{srgb_to_linear, write_png, Animation, Image, PngDepth, SceneSyntax};
+use softex::{srgb_to_linear, write_png, Animation, Image, PngDepth, RenderOverrides, SceneSyntax};
+use softex_cli::animate::{self, AnimateProgress, Job, Output};
+use softex_cli::atomic::AtomicFile;
+use softex_cli::renderer::Renderer;
+use softex_cli::sink::{self, OutputKind};
+use softex_cli::CliError;
 
-use crate::animate::{self, OutputKind};
-use crate::atomic::{self, AtomicFile};
-use crate::render::{ImageArgs, Renderer};
+use super::args::parse_size;
+use super::interrupt;
 
 /// One scene file of `examples/`, embedded in the binary.
 pub(crate) struct Example {
@@ -33,7 +37,7 @@ pub(crate) struct Example {
 /// Embed `examples/FILE`.
 macro_rules! example {
     ($file:literal) => {
-        Example { file: $file, text: include_str!(concat!("../../../examples/", $file)) }
+        Example { file: $file, text: include_str!(concat!("../../../../examples/", $file)) }
     };
 }
 
@@ -199,7 +203,7 @@ pub struct GalleryArgs {
     #[arg(long)]
     pub quick: bool,
     /// Size of each stage of a strip, e.g. 240x180 (overrides the mode's; videos keep theirs).
-    #[arg(long, value_name = "WxH", value_parser = crate::render::parse_size)]
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
     /// Render the strips only, no videos (and no need for ffmpeg).
     #[arg(long)]
@@ -232,12 +236,12 @@ enum Video {
 }
 
 impl Video {
-    /// The encoder of `softex animate` that writes it.
-    fn kind(self) -> Option<OutputKind> {
+    /// The format of `softex animate` that writes it.
+    fn kind(self) -> Option<&'static OutputKind> {
         match self {
             Video::None => None,
-            Video::Mp4 => Some(OutputKind::Mp4),
-            Video::Gif => Some(OutputKind::Gif),
+            Video::Mp4 => Some(&sink::MP4),
+            Video::Gif => Some(&sink::GIF),
         }
     }
 }
@@ -267,12 +271,12 @@ struct Done {
 }
 
 /// Run `softex gallery`; progress and the summary line go to standard error.
-pub fn run(args: GalleryArgs) -> Result<ExitCode, String> {
+pub fn run(args: &GalleryArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let dir = &args.output;
     let dir_name = dir.display().to_string();
     if dir.exists() && !dir.is_dir() {
-        return Err(format!("{dir_name}: error: exists and is not a directory (the gallery is a directory)"));
+        return Err(CliError::new(&dir_name, "exists and is not a directory (the gallery is a directory)"));
     }
     let mut mode = if args.quick { QUICK } else { NORMAL };
     if let Some(size) = args.size {
@@ -283,18 +287,18 @@ pub fn run(args: GalleryArgs) -> Result<ExitCode, String> {
 
     let plans = entries.iter().map(|&e| plan(e, mode, args.no_video)).collect::<Result<Vec<_>, _>>()?;
     let any_video = plans.iter().any(|p| p.video.is_some());
-    let video = match (any_video, animate::check_ffmpeg("ffmpeg", "libx264")) {
+    let video = match (any_video, sink::check_ffmpeg("ffmpeg", "libx264")) {
         (false, _) => Video::None,
         (true, Ok(())) => Video::Mp4,
         (true, Err(_)) => Video::Gif,
     };
 
     std::fs::create_dir_all(dir)
-        .map_err(|e| format!("{dir_name}: error: cannot create the directory: {e}"))?;
-    atomic::set_interrupt_message(format!(
+        .map_err(|e| CliError::new(&dir_name, format!("cannot create the directory: {e}")))?;
+    interrupt::set_interrupt_message(format!(
         "interrupted: the entries finished so far are in {dir_name}; index.html was not written"
     ));
-    atomic::remove_on_interrupt()?;
+    interrupt::remove_on_interrupt()?;
 
     let total: u64 = plans.iter().map(|p| p.panels.len() as u64 + p.video.map_or(0, |(_, n)| n)).sum();
     let bar = ProgressBar::new(total);
@@ -324,7 +328,7 @@ pub fn run(args: GalleryArgs) -> Result<ExitCode, String> {
         let _ = write!(made_by, " --size {w}x{h}");
     }
     let html = page(&done, mode, video, &made_by);
-    let io = |e: std::io::Error| format!("{}: error: cannot write the page: {e}", index.display());
+    let io = |e: std::io::Error| CliError::new(index.display(), format!("cannot write the page: {e}"));
     file.file().write_all(html.as_bytes()).map_err(io)?;
     file.commit()?;
 
@@ -350,7 +354,7 @@ pub fn run(args: GalleryArgs) -> Result<ExitCode, String> {
         mode.samples,
         started.elapsed().as_secs_f64()
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
 
 fn plural(n: usize) -> &'static str {
@@ -362,15 +366,13 @@ fn plural(n: usize) -> &'static str {
 }
 
 /// Parse an entry's scenes and decide its panels and video.
-fn plan(entry: &'static Entry, mode: Mode, no_video: bool) -> Result<Plan, String> {
+fn plan(entry: &'static Entry, mode: Mode, no_video: bool) -> Result<Plan, CliError> {
     let names: Vec<String> = entry.examples.iter().map(|x| format!("examples/{}", x.file)).collect();
     let anims = entry
         .examples
         .iter()
         .zip(&names)
-        .map(|(x, name)| {
-            Animation::parse(x.text, name, SceneSyntax::from_name(x.file)).map_err(|e| e.to_string())
-        })
+        .map(|(x, name)| Animation::parse(x.text, name, SceneSyntax::from_name(x.file)))
         .collect::<Result<Vec<_>, _>>()?;
     let (panels, video) = match entry.show {
         Show::Stages(times) => {
@@ -393,27 +395,30 @@ fn plan(entry: &'static Entry, mode: Mode, no_video: bool) -> Result<Plan, Strin
     Ok(Plan { entry, names, anims, panels, video })
 }
 
-/// `ImageArgs` for `size` and `samples`, everything else the scene's.
-fn image_args(size: (u32, u32), samples: u32) -> ImageArgs {
-    ImageArgs {
-        size: Some(size),
-        samples: Some(samples),
-        cell: None,
-        max_triangles: None,
-        max_cells: None,
-        renderer: None,
-        shadows: false,
-        aa_threshold: None,
+/// Render options of `size` and `samples`, everything else the scene's.
+fn overrides(size: (u32, u32), samples: u32) -> RenderOverrides {
+    let mut o = RenderOverrides::NONE;
+    o.size = Some(size);
+    o.samples = Some(samples);
+    o
+}
+
+/// Counts an entry's video frames on the gallery's progress bar.
+struct VideoFrames<'a>(&'a ProgressBar);
+
+impl AnimateProgress for VideoFrames<'_> {
+    fn written(&self, _k: u64) {
+        self.0.inc(1);
     }
 }
 
 /// Render one entry's strip (and video) into `dir`.
-fn render_entry(p: &Plan, mode: Mode, video: Video, dir: &Path, bar: &ProgressBar) -> Result<Done, String> {
+fn render_entry(p: &Plan, mode: Mode, video: Video, dir: &Path, bar: &ProgressBar) -> Result<Done, CliError> {
     let id = p.entry.id;
     let strip = format!("{id}.png");
     let strip_path = dir.join(&strip);
     let strip_name = strip_path.display().to_string();
-    let stage_args = image_args(mode.stage, mode.samples);
+    let stage_options = overrides(mode.stage, mode.samples);
 
     // The panels in parallel (each render is itself parallel; this keeps both cores busy on
     // the small --quick images too).
@@ -421,19 +426,19 @@ fn render_entry(p: &Plan, mode: Mode, video: Video, dir: &Path, bar: &ProgressBa
         .panels
         .par_iter()
         .map(|&(i, t, _)| {
-            let fail = |e: &str| format!("{strip_name}: error: {} at t = {t} s: {e}", p.names[i]);
+            let fail = |e: &str| CliError::new(&strip_name, format!("{} at t = {t} s: {e}", p.names[i]));
             let scene = p.anims[i].scene_at(t).map_err(|e| fail(&e.to_string()))?;
-            let renderer = stage_args.renderer(&scene, &p.names[i])?;
+            let renderer = Renderer::resolve(&scene, &stage_options, &p.names[i])?;
             let image = renderer.render(&scene, false, &|_| {}).map_err(|e| fail(&e))?.image;
             bar.inc(1);
             Ok(image)
         })
-        .collect::<Result<Vec<Image>, String>>()?;
+        .collect::<Result<Vec<Image>, CliError>>()?;
     let image = side_by_side(&images);
     let strip_size = (image.width, image.height);
     let mut file = AtomicFile::create(&strip_path)?;
     let mut buf = BufWriter::new(file.file());
-    let io = |e: &dyn std::fmt::Display| format!("{strip_name}: error: cannot write the PNG: {e}");
+    let io = |e: &dyn std::fmt::Display| CliError::new(&strip_name, format!("cannot write the PNG: {e}"));
     write_png(&image, PngDepth::Eight, false, &mut buf).map_err(|e| io(&e))?;
     buf.flush().map_err(|e| io(&e))?;
     drop(buf);
@@ -447,8 +452,9 @@ fn render_entry(p: &Plan, mode: Mode, video: Video, dir: &Path, bar: &ProgressBa
         let fps = mode.fps.unwrap_or(anim.timing().fps);
         let ext = if video == Video::Gif { "gif" } else { "mp4" };
         let name = format!("{id}.{ext}");
-        let probe = anim.scene_at(0.0).map_err(|e| e.to_string())?;
-        let renderer = image_args(mode.video, mode.samples).renderer(&probe, &p.names[0])?;
+        let probe = anim.scene_at(0.0)?;
+        let video_options = overrides(mode.video, mode.samples);
+        let renderer = Renderer::resolve(&probe, &video_options, &p.names[0])?;
         let fps_flag = if fps == anim.timing().fps { String::new() } else { format!(" --fps {fps}") };
         commands.push(format!(
             "softex animate {} -o {name}{}{fps_flag}",
@@ -456,13 +462,22 @@ fn render_entry(p: &Plan, mode: Mode, video: Video, dir: &Path, bar: &ProgressBa
             flags(&probe, &renderer)
         ));
         if let (Some((fps, _)), Some(kind)) = (p.video, video.kind()) {
-            animate::write_animation(anim, &renderer, fps, kind, &dir.join(&name), &|| bar.inc(1))?;
+            // The animation engine of `softex animate`: the same file that command writes.
+            let job = Job {
+                animation: anim,
+                scene_name: &p.names[0],
+                output: Output::file(dir.join(&name), kind)?,
+                frames: None,
+                fps: Some(fps),
+                overrides: video_options,
+            };
+            animate::run(&job, &VideoFrames(bar), &AtomicBool::new(false))?;
             video_file = Some(name);
         }
     } else {
         for (i, name) in p.names.iter().enumerate() {
-            let scene = p.anims[i].scene_at(0.0).map_err(|e| e.to_string())?;
-            let renderer = stage_args.renderer(&scene, name)?;
+            let scene = p.anims[i].scene_at(0.0)?;
+            let renderer = Renderer::resolve(&scene, &stage_options, name)?;
             let stem = if p.names.len() > 1 { file_stem(name) } else { id.to_string() };
             commands.push(format!("softex render {name} -o {stem}.png{}", flags(&scene, &renderer)));
         }

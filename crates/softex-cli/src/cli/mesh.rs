@@ -7,18 +7,25 @@
 
 use std::io::Write;
 use std::path::PathBuf;
-use std::process::ExitCode;
 use std::time::Instant;
 
-use softex::{polygonize, write_mesh, ExportOptions, MeshFormat, PlyEncoding, PolygonizeError, PolygonizeOptions};
+use serde::Serialize;
+use softex::{
+    polygonize, write_mesh, ExportOptions, MeshFormat, PlyEncoding, PolygonizeError, PolygonizeOptions,
+    PolygonizeStats,
+};
+use softex_cli::atomic::{self, AtomicFile};
+use softex_cli::{load, CliError};
 
-use crate::atomic::{self, AtomicFile};
+use super::args::{parse_cell, parse_count, SceneArgs, SummaryFormat};
+use super::interrupt;
+use super::summary;
 
 /// The arguments of `softex mesh`.
 #[derive(clap::Args)]
 pub struct MeshArgs {
-    /// Scene file (.toml, or .json); the built-in default scene when omitted.
-    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub scene: SceneArgs,
     /// Output file; the format comes from its extension: .ply, .obj or .glb (any case).
     #[arg(short, long, value_name = "OUT")]
     pub output: PathBuf,
@@ -26,10 +33,6 @@ pub struct MeshArgs {
     /// key's R·min(axes)/8, so that key's own sphere is about 8 cells across.
     #[arg(long, value_name = "S", value_parser = parse_cell, allow_hyphen_values = true)]
     pub cell: Option<f64>,
-    /// Scene time in seconds: the scene as its animation has it then (a still scene is the
-    /// same at every time).
-    #[arg(long, value_name = "T", default_value_t = 0.0, value_parser = parse_time, allow_hyphen_values = true)]
-    pub time: f64,
     /// Write ASCII PLY instead of binary little-endian (PLY only).
     #[arg(long)]
     pub ascii: bool,
@@ -46,53 +49,52 @@ pub struct MeshArgs {
     /// it the command fails and writes nothing.
     #[arg(long, value_name = "N", value_parser = parse_count, allow_hyphen_values = true)]
     pub max_cells: Option<u64>,
+    /// The summary: `human`, one line on standard error; or `json`, one line on standard
+    /// output instead: {"command": "mesh", "scene", "time", "output", "format" (ply, obj,
+    /// glb), "encoding" (binary, ascii; null but for PLY), "colors", "vertices",
+    /// "triangles", "components", "cell", "empty", "mesh_s", "total_s", "stats" (the
+    /// polygonizer's counts)}.
+    #[arg(long, value_enum, value_name = "FORMAT", default_value_t)]
+    pub summary: SummaryFormat,
 }
 
-/// `--cell`: a finite number > 0.
-fn parse_cell(s: &str) -> Result<f64, String> {
-    let x: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
-    if x.is_finite() && x > 0.0 {
-        Ok(x)
-    } else {
-        Err(format!("the cell size must be a finite number > 0, got {s}"))
-    }
+/// `--summary json`.
+#[derive(Serialize)]
+struct Json<'a> {
+    command: &'static str,
+    scene: &'a str,
+    time: f64,
+    output: &'a str,
+    format: &'static str,
+    encoding: Option<&'static str>,
+    colors: bool,
+    vertices: usize,
+    triangles: usize,
+    components: usize,
+    cell: f64,
+    empty: bool,
+    mesh_s: f64,
+    total_s: f64,
+    stats: &'a PolygonizeStats,
 }
 
-/// `--time`: a finite number.
-fn parse_time(s: &str) -> Result<f64, String> {
-    let x: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(format!("the time must be a finite number of seconds, got {s}"))
-    }
-}
-
-/// `--max-triangles`, `--max-cells`: a whole number ≥ 1.
-pub(crate) fn parse_count(s: &str) -> Result<u64, String> {
-    match s.trim().parse::<u64>() {
-        Ok(0) => Err("must be at least 1".to_string()),
-        Ok(n) => Ok(n),
-        Err(_) => Err(format!("`{s}` is not a whole number ≥ 1 (at most {})", u64::MAX)),
-    }
-}
-
-/// Run `softex mesh`; the summary line goes to standard error.
-pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
+/// Run `softex mesh`; the summary goes to standard error (or, as JSON, to standard output).
+pub fn run(args: &MeshArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let out = &args.output;
     let name = out.display().to_string();
-    let format = MeshFormat::from_path(out).map_err(|e| format!("{name}: error: {}", e.problem()))?;
+    let format = MeshFormat::from_path(out).map_err(|e| CliError::new(&name, e.problem()))?;
     if args.ascii && format != MeshFormat::Ply {
-        return Err(format!(
-            "{name}: error: --ascii applies to PLY only, and `{name}` is {format} (from its extension)"
+        return Err(CliError::new(
+            &name,
+            format!("--ascii applies to PLY only, and `{name}` is {format} (from its extension)"),
         ));
     }
     let ply_encoding = if args.ascii { PlyEncoding::Ascii } else { PlyEncoding::BinaryLittleEndian };
     atomic::check_destination(out)?;
-    let (_scene_name, scene) = crate::load_scene(args.scene.as_deref(), args.time)?;
+    let (scene_name, scene) = load::load_scene(args.scene.scene.as_deref(), args.scene.time)?;
 
-    atomic::remove_on_interrupt()?;
+    interrupt::remove_on_interrupt()?;
     let mut file = AtomicFile::create(out)?;
 
     let field = scene.model.field();
@@ -113,8 +115,11 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     if let Some(n) = args.max_cells {
         opts = opts.with_max_cells(n);
     }
+    let meshing = Instant::now();
     let (mesh, stats) = polygonize(&field, &opts).map_err(|e| polygonize_error(&e))?;
-    if mesh.triangle_count() == 0 {
+    let mesh_s = meshing.elapsed().as_secs_f64();
+    let empty = mesh.triangle_count() == 0;
+    if empty {
         eprintln!(
             "{name}: warning: the mesh is empty: the field reaches magic = {} nowhere at this resolution \
              (keys too weak, or too small for the cell size?); writing an empty {format} file",
@@ -125,23 +130,43 @@ pub fn run(args: MeshArgs) -> Result<ExitCode, String> {
     file.commit()?;
     let secs = started.elapsed().as_secs_f64();
     let encoding = match (format, ply_encoding) {
-        (MeshFormat::Ply, PlyEncoding::Ascii) => " ascii",
-        (MeshFormat::Ply, PlyEncoding::BinaryLittleEndian) => " binary",
-        _ => "",
+        (MeshFormat::Ply, PlyEncoding::Ascii) => Some("ascii"),
+        (MeshFormat::Ply, PlyEncoding::BinaryLittleEndian) => Some("binary"),
+        _ => None,
     };
-    eprintln!(
-        "{name}: {}{encoding}, {} vertices, {} triangles, {} component{}, {secs:.2} s",
-        format.extension().to_uppercase(),
-        mesh.vertex_count(),
-        mesh.triangle_count(),
-        stats.components,
-        if stats.components == 1 { "" } else { "s" },
-    );
-    Ok(ExitCode::SUCCESS)
+    match args.summary {
+        SummaryFormat::Human => eprintln!(
+            "{name}: {}{}, {} vertices, {} triangles, {} component{}, {secs:.2} s",
+            format.extension().to_uppercase(),
+            encoding.map(|e| format!(" {e}")).unwrap_or_default(),
+            mesh.vertex_count(),
+            mesh.triangle_count(),
+            stats.components,
+            if stats.components == 1 { "" } else { "s" },
+        ),
+        SummaryFormat::Json => summary::print_json(&Json {
+            command: "mesh",
+            scene: &scene_name,
+            time: args.scene.time,
+            output: &name,
+            format: format.extension(),
+            encoding,
+            colors: args.colors,
+            vertices: mesh.vertex_count(),
+            triangles: mesh.triangle_count(),
+            components: stats.components,
+            cell: stats.cell,
+            empty,
+            mesh_s,
+            total_s: secs,
+            stats: &stats,
+        })?,
+    }
+    Ok(())
 }
 
 /// The polygonizer's error, with the caps named as this command's options.
-fn polygonize_error(e: &PolygonizeError) -> String {
+fn polygonize_error(e: &PolygonizeError) -> CliError {
     let detail = match e {
         PolygonizeError::TooManyCells { cell, limit, estimate } => format!(
             "cell size {cell} needs more than {limit} lattice cells (at least {estimate}); raise \
@@ -153,7 +178,7 @@ fn polygonize_error(e: &PolygonizeError) -> String {
         ),
         other => other.to_string(),
     };
-    format!("error: cannot polygonize: {detail}")
+    CliError::general(format!("cannot polygonize: {detail}"))
 }
 
 fn write(
@@ -162,9 +187,9 @@ fn write(
     ply_encoding: PlyEncoding,
     file: &mut AtomicFile,
     name: &str,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     let f = file.file();
     write_mesh(mesh, format, &ExportOptions { ply_encoding }, &mut *f)
-        .map_err(|e| format!("{name}: error: {e}"))?;
-    f.flush().map_err(|e| format!("{name}: error: cannot write the file: {e}"))
+        .map_err(|e| CliError::new(name, e.to_string()))?;
+    f.flush().map_err(|e| CliError::new(name, format!("cannot write the file: {e}")))
 }

@@ -1,0 +1,23 @@
+//! The engine of the `softex` command line, shared with the other front ends (the Python
+//! package, a render farm's workers), so that each writes exactly what `softex` writes:
+//!
+//! - [`load`]: reading scene files (size limit, UTF-8, located errors);
+//! - [`atomic`]: outputs that appear complete or not at all, and their clean-up on interrupt;
+//! - [`renderer`]: render options over a scene's `[render]` table, in the command line's words;
+//! - [`animate`]: the animation engine (`Job` → [`animate::run`]), and [`sink`], its output
+//!   formats (one file each);
+//! - [`CliError`]: the one error type, `SUBJECT: error: MESSAGE`.
+//!
+//! No argument parsing, terminal or signal handler here: the `softex` binary (`src/main.rs`
+//! and `src/cli/`) adds clap, the progress bars and the Ctrl-C handler. A front end that does
+//! not want those builds this library with `default-features = false`.
+#![warn(missing_docs)]
+
+pub mod animate;
+pub mod atomic;
+pub mod error;
+pub mod load;
+pub mod renderer;
+pub mod sink;
+
+pub use error::CliError;
