@@ -9,6 +9,21 @@
 //! [`AtomicFile`](crate::atomic::AtomicFile): a video, GIF or APNG appears complete or not at
 //! all, and each frame of a directory appears complete, so `--resume` can trust every frame
 //! file it finds. A cancel flag stops the work between frames, leaving no partial file.
+//!
+//! ```no_run
+//! use std::sync::atomic::AtomicBool;
+//! use softex_cli::animate::{self, Job, Output, Quiet};
+//!
+//! // Check the output first (its format, ffmpeg), then read the scene.
+//! let output = Output::new("split.mp4", false, None)?;
+//! let (name, animation) = softex_cli::load::load_animation(Some("scene.toml".as_ref()))?;
+//! let mut overrides = softex::RenderOverrides::NONE;
+//! overrides.size = Some((320, 240));
+//! let job = Job { animation: &animation, scene_name: &name, output, frames: None, fps: None, overrides };
+//! let summary = animate::run(&job, &Quiet, &AtomicBool::new(false))?;
+//! println!("{} frames in {:.1} s", summary.frames.rendered, summary.render_s);
+//! # Ok::<(), softex_cli::CliError>(())
+//! ```
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
