@@ -111,6 +111,6 @@ pub use shading::{
 // ray tracer's intersection queries.
 pub use render::{
     auto_cell, jitter, rasterize, render_raster, render_trace, shade_gbuffer, triangle_jacobian, Fragment,
-    GBuffer, RasterOptions, RasterOutput, RayScratch, ShadePoint, Shader, TraceOutput, TraceStats, Tracer,
-    Walk,
+    GBuffer, RasterOptions, RasterOutput, RayHit, RayQuery, RayScratch, ShadePoint, Shader, TraceOutput,
+    TraceStats, Tracer, Walk,
 };

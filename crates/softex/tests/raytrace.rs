@@ -3,8 +3,8 @@
 
 use glam::{DVec3, Vec3};
 use softex::{
-    render_raster, render_trace, Image, Kernel, Key, KeyShape, Model, RayScratch, RenderError, RenderRequest,
-    RendererKind, Scene, SceneSyntax, TraceOutput, Tracer, DEFAULT_AA_THRESHOLD,
+    render_raster, render_trace, Image, Kernel, Key, KeyShape, Model, RayQuery, RayScratch, RenderError,
+    RenderRequest, RendererKind, Scene, SceneSyntax, TraceOutput, Tracer, DEFAULT_AA_THRESHOLD,
 };
 
 fn scene(src: &str) -> Scene {
@@ -226,7 +226,7 @@ fn grazing_rays_are_hit_just_inside_and_missed_just_outside() {
                 let o = c - dir * (5.0 * radius);
                 // Tangent at 1e-9 (relative to the radius) inside: hit.
                 let inside = o + up * (r - 1e-9 * radius);
-                let s = tracer.first_hit(inside, dir, 0.0, f64::INFINITY, &mut scratch);
+                let s = tracer.first_hit(&RayQuery::new(inside, dir), &mut scratch).at;
                 let s = s.unwrap_or_else(|| panic!("{kernel:?} R={radius}: the grazing ray missed"));
                 let p = inside + dir * s;
                 assert!((field.value(p) - 0.5).abs() < 1e-9, "{kernel:?}: F = {} at the hit", field.value(p));
@@ -234,7 +234,7 @@ fn grazing_rays_are_hit_just_inside_and_missed_just_outside() {
                 // 1e-9 outside: F < magic all along it, a miss.
                 let outside = o + up * (r + 1e-9 * radius);
                 assert_eq!(
-                    tracer.first_hit(outside, dir, 0.0, f64::INFINITY, &mut scratch),
+                    tracer.first_hit(&RayQuery::new(outside, dir), &mut scratch).at,
                     None,
                     "{kernel:?}"
                 );
@@ -258,7 +258,7 @@ fn a_thin_blade_seen_at_a_grazing_angle_has_no_holes() {
         let x = -0.95 + 1.9 * f64::from(i) / 399.0;
         let o = DVec3::new(x, 10.0, 0.0);
         let d = -DVec3::Y;
-        let s = tracer.first_hit(o, d, 0.0, f64::INFINITY, &mut scratch);
+        let s = tracer.first_hit(&RayQuery::new(o, d), &mut scratch).at;
         // Where the blade's mid-plane crosses the ray the field is above magic (|x| < 1).
         assert!(field.value(DVec3::new(x, 0.0, 0.0)) > 0.5);
         let s = s.unwrap_or_else(|| panic!("ray at x = {x} went through the blade"));
@@ -313,8 +313,9 @@ fn rays_of_a_bundle_hit_where_they_hit_alone() {
             } else {
                 (o + (u * a + v * c) * (offset * 0.7), d)
             };
-            let alone = tracer.first_hit(ro, rd, 0.0, f64::INFINITY, &mut scratch);
-            let bundled = tracer.first_hit_bundled(&bundle, ro, rd, 0.0, f64::INFINITY, &mut scratch);
+            let alone = tracer.first_hit(&RayQuery::new(ro, rd), &mut scratch).at;
+            let bundled =
+                tracer.first_hit(&RayQuery { walk: Some(&bundle), ..RayQuery::new(ro, rd) }, &mut scratch).at;
             match (alone, bundled) {
                 (Some(x), Some(y)) => {
                     assert!((x - y).abs() < 1e-9, "bundle {b}: hit at {y} instead of {x}");
@@ -576,7 +577,7 @@ fn centre_rays_sharing_a_walk_hit_where_each_ray_hits_alone() {
     for y in 0..h {
         for x in 0..w {
             let (o, d) = view.ray(f64::from(x) + 0.5, f64::from(y) + 0.5);
-            let alone = tracer.first_hit(o, d, 0.0, f64::INFINITY, &mut scratch).is_some();
+            let alone = tracer.first_hit(&RayQuery::new(o, d), &mut scratch).at.is_some();
             let alpha = traced.image.alpha[(x + w * y) as usize];
             assert_eq!(alpha, if alone { 1.0 } else { 0.0 }, "pixel ({x}, {y})");
             hits += usize::from(alone);

@@ -21,7 +21,7 @@ pub use raster::{
     RasterOutput, ShadePoint, Shader,
 };
 pub use request::{RenderError, RenderOverrides, RenderRequest, RenderSetting, Stage, DEFAULT_AA_THRESHOLD};
-pub use trace::{jitter, render_trace, RayScratch, TraceOutput, TraceStats, Tracer, Walk};
+pub use trace::{jitter, render_trace, RayHit, RayQuery, RayScratch, TraceOutput, TraceStats, Tracer, Walk};
 
 use std::time::Duration;
 

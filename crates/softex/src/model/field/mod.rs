@@ -7,10 +7,10 @@
 //! points at once), `segment` (the field along a segment, [`SegmentField`]) and `reach`
 //! (conservative per-key bounds, [`KeyReach`]).
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use super::{KeyIndex, Model};
+use super::{Kernel, KeyIndex, Model};
 use crate::math::Aabb;
 use crate::texspace::TextureSpaceMode;
 
@@ -34,6 +34,25 @@ pub struct Sample {
     pub gradient: DVec3,
     /// `<f,h,c>`; `None` where it is undefined (in `"keys"` mode: no key contributes positively).
     pub fhc: Option<DVec3>,
+}
+
+/// A compiled key's frame ([`Field::key_frames`]): its support is `u < 1` for
+/// `u = |q less the clamped segment part along x|²`, `q = m·(P − center)`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct KeyFrame {
+    pub(crate) center: DVec3,
+    /// `diag(1/(R·axes)) · key_from_world`.
+    pub(crate) m: DMat3,
+    /// The diagonal of `m` where `m` is diagonal (an unrotated key).
+    pub(crate) diag: Option<DVec3>,
+    /// Half segment length in `q` units (0 for a point key).
+    pub(crate) half: f64,
+    /// `R·axes`.
+    pub(crate) scale: DVec3,
+    pub(crate) strength: f64,
+    pub(crate) kernel: Kernel,
+    /// The support's box.
+    pub(crate) bounds: Aabb,
 }
 
 /// The compiled, indexed field of a [`Model`]. Cheap to share between threads.
@@ -94,6 +113,21 @@ impl Field {
     #[must_use]
     pub fn index(&self) -> &KeyIndex {
         &self.index
+    }
+
+    /// Each key's frame as compiled here, in key order: for the ray tracer, whose sweeps
+    /// along rays must see the very numbers the field sums.
+    pub(crate) fn key_frames(&self) -> impl ExactSizeIterator<Item = KeyFrame> + '_ {
+        self.keys.iter().map(|k| KeyFrame {
+            center: k.center,
+            m: k.m,
+            diag: k.aligned.then_some(k.diag),
+            half: k.half,
+            scale: k.scale,
+            strength: k.strength,
+            kernel: k.kernel,
+            bounds: k.bounds,
+        })
     }
 
     /// `F(p)`.

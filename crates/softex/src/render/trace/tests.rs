@@ -1,0 +1,162 @@
+//! Unit tests of the ray tracer: the sample pattern's stratification, hits against dense
+//! sampling for every kernel, and segment keys' pieces covering their capsules.
+
+use glam::DVec3;
+
+use super::intersect::{RayQuery, RayScratch, Tracer};
+use super::sampling::{jitter, pixel_permutations, sample_offset};
+use crate::math::hash::splitmix64 as splitmix;
+use crate::model::{Field, Kernel, Key, KeyShape, Model};
+
+#[test]
+fn sample_pattern_is_stratified_on_the_coarse_and_the_fine_grid() {
+    for n in 1..=8u32 {
+        for (x, y) in [(0, 0), (17, 3), (639, 479)] {
+            let (px, py) = pixel_permutations(x, y, n);
+            let mut coarse = std::collections::HashSet::new();
+            let (mut fine_x, mut fine_y) =
+                (std::collections::HashSet::new(), std::collections::HashSet::new());
+            for j in 0..n {
+                for i in 0..n {
+                    let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
+                    assert!((0.0..1.0).contains(&fx) && (0.0..1.0).contains(&fy));
+                    let nf = f64::from(n);
+                    coarse.insert(((fx * nf) as u32, (fy * nf) as u32));
+                    fine_x.insert((fx * nf * nf) as u32);
+                    fine_y.insert((fy * nf * nf) as u32);
+                }
+            }
+            let n2 = (n * n) as usize;
+            assert_eq!((coarse.len(), fine_x.len(), fine_y.len()), (n2, n2, n2), "n = {n}");
+        }
+    }
+}
+
+/// The first crossing of `F ≥ magic` by dense sampling and bisection (the reference).
+fn reference(field: &Field, o: DVec3, d: DVec3, s1: f64) -> Option<f64> {
+    let n = 200_000;
+    let mut prev = 0.0;
+    for i in 1..=n {
+        let s = s1 * f64::from(i) / f64::from(n);
+        if field.value(o + d * s) >= field.magic() {
+            let (mut lo, mut hi) = (prev, s);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if field.value(o + d * mid) >= field.magic() {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return Some(hi);
+        }
+        prev = s;
+    }
+    None
+}
+
+fn random_model(seed: u64, kernel: Kernel) -> Model {
+    let mut s = seed;
+    let mut r = move || {
+        s = splitmix(s);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let keys = (0..12)
+        .map(|i| {
+            let p = DVec3::new(r(), r(), r()) * 3.0 - 1.5;
+            let mut k = Key::new(p, 0.5 + r())
+                .with_kernel(kernel)
+                .with_axes(DVec3::new(0.3 + r(), 0.3 + r(), 0.1 + r()))
+                .with_rotation(DVec3::new(r(), r(), r()) * 360.0)
+                .with_strength(if i % 5 == 4 { -0.7 } else { 0.6 + r() });
+            if i % 3 == 0 {
+                k = k.with_shape(KeyShape::Segment { length: 0.2 + r() });
+            }
+            k
+        })
+        .collect();
+    Model::new(keys)
+}
+
+#[test]
+fn hits_agree_with_dense_sampling_for_every_kernel() {
+    let mut scratch = RayScratch::default();
+    for (ki, kernel) in Kernel::ALL.into_iter().enumerate() {
+        let model = random_model(17 + ki as u64, kernel);
+        let field = model.field();
+        let tracer = Tracer::new(&model);
+        let mut hits = 0;
+        for r in 0..120u32 {
+            let (a, b) = jitter(r, ki as u32, 7);
+            let o = DVec3::new(
+                6.0 * (a * std::f64::consts::TAU).cos(),
+                4.0 * b - 2.0,
+                6.0 * (a * std::f64::consts::TAU).sin(),
+            );
+            let target = DVec3::new(b - 0.5, a - 0.5, 0.3 * (a - b)) * 2.0;
+            let d = (target - o).normalize();
+            let got = tracer.first_hit(&RayQuery { s_max: 14.0, ..RayQuery::new(o, d) }, &mut scratch).at;
+            let want = reference(&field, o, d, 14.0);
+            match (got, want) {
+                (Some(g), Some(w)) => {
+                    hits += 1;
+                    assert!(g <= w + 1e-9, "{kernel:?} ray {r}: hit at {g}, reference {w}");
+                    assert!(
+                        (g - w).abs() < 1e-6,
+                        "{kernel:?} ray {r}: hit at {g}, reference {w} (a thinner part missed by sampling?)"
+                    );
+                    let v = field.value(o + d * g);
+                    assert!((v - field.magic()).abs() < 1e-9, "{kernel:?} ray {r}: F = {v} at the hit");
+                }
+                (None, Some(w)) => panic!("{kernel:?} ray {r}: missed, reference hit at {w}"),
+                (Some(g), None) => {
+                    // Sampling can step over a thin part; the hit must be genuine.
+                    let v = field.value(o + d * g);
+                    assert!(v >= field.magic() - 1e-9, "{kernel:?} ray {r}: false hit, F = {v}");
+                }
+                (None, None) => {}
+            }
+        }
+        assert!(hits > 20, "{kernel:?}: only {hits} rays hit");
+    }
+}
+
+#[test]
+fn segment_pieces_cover_the_capsule_exactly() {
+    let model = Model::new(vec![Key::new(DVec3::ZERO, 1.0)
+        .with_shape(KeyShape::Segment { length: 2.0 })
+        .with_rotation(DVec3::new(10.0, 20.0, 30.0))
+        .with_axes(DVec3::new(1.0, 0.5, 0.8))]);
+    let field = model.field();
+    let tracer = Tracer::new(&model);
+    for r in 0..200u32 {
+        let (a, b) = jitter(r, 1, 2);
+        let o = DVec3::new(
+            3.0 * (a * std::f64::consts::TAU).cos(),
+            2.0 * b - 1.0,
+            3.0 * (a * std::f64::consts::TAU).sin(),
+        );
+        let d = (DVec3::new(b - 0.5, 0.4 * (a - 0.5), 0.0) - o).normalize();
+        let pieces = tracer.pieces_of(0, o, d, 0.0, 10.0);
+        for p in &pieces {
+            for t in 0..=10 {
+                let s = p.s0 + (p.s1 - p.s0) * f64::from(t) / 10.0;
+                let q = model.keys[0].key_from_world(o + d * s);
+                let want = model.keys[0].normalised_distance_sq(q);
+                let tt = s - p.sc;
+                let got = p.uc + p.c * tt * tt;
+                assert!((got - want).abs() < 1e-9, "ray {r}: u {got} vs {want}");
+            }
+        }
+        // Pieces abut and their union is where the field is non-zero.
+        for w in pieces.windows(2) {
+            assert!((w[0].s1 - w[1].s0).abs() < 1e-12, "ray {r}: gap between pieces");
+        }
+        for t in 0..400 {
+            let s = 10.0 * f64::from(t) / 400.0;
+            let inside = field.value(o + d * s) > 0.0;
+            let covered = pieces.iter().any(|p| p.s0 <= s && s <= p.s1);
+            assert!(!inside || covered, "ray {r}: s = {s} in the support but in no piece");
+        }
+    }
+}
