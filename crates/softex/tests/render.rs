@@ -202,6 +202,9 @@ fn a_set_cancel_flag_stops_the_render_and_the_polygonizer() {
     let req = RenderRequest::for_scene(&scene).with_size(64, 48);
     let e = softex::render_cancellable(&scene, &req, &|_| {}, &stop).unwrap_err();
     assert_eq!(e, softex::RenderError::Cancelled);
+    let traced = req.with_renderer(softex::RendererKind::Raytrace);
+    let e = softex::render_cancellable(&scene, &traced, &|_| {}, &stop).unwrap_err();
+    assert_eq!(e, softex::RenderError::Cancelled);
     let field = scene.model.field();
     let opts = softex::PolygonizeOptions::DEFAULT.with_cancel(&stop);
     assert_eq!(softex::polygonize(&field, &opts).unwrap_err(), softex::PolygonizeError::Cancelled);

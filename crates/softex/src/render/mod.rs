@@ -122,7 +122,7 @@ pub fn render_cancellable(
             Ok(Rendered { image: r.image, aov, stats })
         }
         RendererKind::Raytrace => {
-            let r = render_trace(scene, &field, request, progress)?;
+            let r = trace::render_trace_cancellable(scene, &field, request, progress, cancel)?;
             stats.trace = Some(r.stats);
             stats.trace_time = r.trace_time;
             Ok(Rendered { image: r.image, aov: request.aov.then_some(r.aov), stats })

@@ -87,6 +87,7 @@
 //! `sampling`: where a pixel's samples lie; `pixel`: tracing and shading the samples of one
 //! pixel and combining them; here: the passes over the image ([`trace_image`]).
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -165,25 +166,41 @@ pub struct TraceOutput {
 /// `n × n` jittered samples of the pixels picked by [`RenderRequest::aa_threshold`] from the
 /// first pass. Each pixel depends only on the scene, the options and its position, never on
 /// threads or the order of tiles.
+///
+/// `None` when `cancel` was set before the image was finished (read at every tile).
 #[must_use]
-pub fn trace_image(scene: &Scene, field: &Field, opts: &RenderRequest) -> TraceOutput {
+pub fn trace_image(
+    scene: &Scene,
+    field: &Field,
+    opts: &RenderRequest,
+    cancel: &AtomicBool,
+) -> Option<TraceOutput> {
     let started = Instant::now();
     let tracer = Tracer::from_field(field);
     let ctx = Context::new(scene, field, &tracer, opts);
     let size = (opts.width, opts.height);
+    let cancelled = || cancel.load(Ordering::Relaxed);
     // With a zero threshold every pixel gets its full pattern in the first pass.
     let all = ctx.n > 1 && opts.aa_threshold == 0.0;
-    let (mut pixels, mut stats) = centre_pass(&ctx, size, all);
-    if ctx.n > 1 && !all {
-        stats.add(&refine_pass(&ctx, size, opts.aa_threshold, &mut pixels));
+    let (mut pixels, mut stats) = centre_pass(&ctx, size, all, &cancelled);
+    if ctx.n > 1 && !all && !cancelled() {
+        stats.add(&refine_pass(&ctx, size, opts.aa_threshold, &mut pixels, &cancelled));
+    }
+    if cancelled() {
+        return None;
     }
     let (image, aov) = planes(&pixels, size);
-    TraceOutput { image, aov, stats, trace_time: started.elapsed() }
+    Some(TraceOutput { image, aov, stats, trace_time: started.elapsed() })
 }
 
 /// Pass 1: the centre sample of every pixel, in blocks sharing one walk of the hierarchy
 /// (with `all`: every pixel's full pattern instead), a row of tiles per task, written in place.
-fn centre_pass(ctx: &Context, (width, height): (u32, u32), all: bool) -> (Vec<Pixel>, TraceStats) {
+fn centre_pass(
+    ctx: &Context,
+    (width, height): (u32, u32),
+    all: bool,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> (Vec<Pixel>, TraceStats) {
     let w = width as usize;
     let blank = ctx.blank();
     let mut pixels = vec![blank; w * height as usize];
@@ -196,6 +213,9 @@ fn centre_pass(ctx: &Context, (width, height): (u32, u32), all: bool) -> (Vec<Pi
                 let th = (out.len() / w) as u32;
                 let mut block = [blank; (CENTRE_BLOCK * CENTRE_BLOCK) as usize];
                 for x0 in (0..width).step_by(TILE as usize) {
+                    if cancelled() {
+                        break;
+                    }
                     let tw = TILE.min(width - x0);
                     if all {
                         for y in y0..y0 + th {
@@ -234,6 +254,7 @@ fn refine_pass(
     (width, height): (u32, u32),
     threshold: f32,
     pixels: &mut [Pixel],
+    cancelled: &(dyn Fn() -> bool + Sync),
 ) -> TraceStats {
     let w = width as usize;
     let blank = ctx.blank();
@@ -263,6 +284,9 @@ fn refine_pass(
         .map_init(RayScratch::default, |scratch, &(x0, y0, tw, th)| {
             counted(scratch, |scratch, st| {
                 let mut px = Vec::new();
+                if cancelled() {
+                    return px;
+                }
                 let mut bundle = std::mem::take(&mut scratch.bundle);
                 for (bx, by, bw, bh) in blocks((x0, y0), (tw, th)) {
                     let mut walked = false;
@@ -362,8 +386,20 @@ pub fn render_trace(
     req: &RenderRequest,
     progress: &(dyn Fn(Stage) + Sync),
 ) -> Result<TraceOutput, RenderError> {
+    render_trace_cancellable(scene, field, req, progress, &AtomicBool::new(false))
+}
+
+/// [`render_trace`], stopping with [`RenderError::Cancelled`] once `cancel` is set (read at
+/// every tile).
+pub(crate) fn render_trace_cancellable(
+    scene: &Scene,
+    field: &Field,
+    req: &RenderRequest,
+    progress: &(dyn Fn(Stage) + Sync),
+    cancel: &AtomicBool,
+) -> Result<TraceOutput, RenderError> {
     let req = RenderRequest { renderer: RendererKind::Raytrace, ..*req };
     req.validate()?;
     progress(Stage::Trace);
-    Ok(trace_image(scene, field, &req))
+    trace_image(scene, field, &req, cancel).ok_or(RenderError::Cancelled)
 }
