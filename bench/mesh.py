@@ -6,7 +6,7 @@ binary first.
 
 Scenes (issue text): the three random scenes of the field benchmark (20, 200 and 2000 keys,
 positions uniform in [0.2, 0.8]^3 from `np.random.default_rng(1)`, R = 0.2, 0.1, 0.05; drawn
-exactly as in bench/field.py) and a 20-key helix: key i (i = 0..19, t = i/19) at
+by bench/softexbench/scenes.py, as for bench/field.py) and a 20-key helix: key i (i = 0..19, t = i/19) at
     (0.5 + 0.25 cos(4 pi t), 0.5 + 0.25 sin(4 pi t), 0.25 + 0.5 t),
 two turns of radius 0.25 and pitch 0.25 about the vertical axis through (0.5, 0.5), R = 0.15.
 Neighbouring keys are 0.164 apart, so the field midway between two of them is about 0.85
@@ -23,8 +23,8 @@ lies on a lattice edge of that lattice.
 Timed:
   * softex: `Model::field` + `polygonize` into a reused mesh (keys in, indexed mesh with
     normals and <f,h,c> out), rayon pools of 1 and 2 threads.
-  * numpy field: the field benchmark's splatting (`numpy_grid` from bench/field.py) over the
-    N^3 lattice, into a reused buffer.
+  * numpy field: the field benchmark's splatting (`numpy_grid` from
+    bench/softexbench/numpy_field.py) over the N^3 lattice, into a reused buffer.
   * scikit-image `measure.marching_cubes(vol, level=0.5, spacing=(h, h, h))` (method "lewiner",
     the default in 0.26; it converts the volume to float32 first, inside the timed call; returns
     vertices, faces, normals and values). End to end = numpy field + this.
@@ -45,44 +45,36 @@ Untimed analysis of every mesh (numpy only): triangles, vertices, distinct verte
 connected components (union-find over triangle vertex indices, vectorised: hooking and
 pointer jumping), the same after welding vertices with equal positions, Euler characteristic
 V - E + F, boundary edges (used by one triangle), degenerate triangles, surface area.
+
+BENCH_SMOKE=1: the 20-key random scene and the helix at cell 1/128 only, one round (figures to
+bench/out/smoke/BENCHMARKS.md).
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
-import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from field import (  # noqa: E402  (the field benchmark's scenes, numpy field and machine facts)
-    cpu_seconds,
-    machine_facts,
-    numpy_grid,
-    other_cpu_seconds,
-    scene_toml,
-)
+from softexbench import env, report, scenes
+from softexbench.machine import Run
+from softexbench.numpy_field import numpy_grid
+from softexbench.timing import timed_once
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-OUT = HERE / "out"
-BIN = ROOT / "target" / "release" / "mesh-bench"
-BENCHMARKS = ROOT / "BENCHMARKS.md"
+BIN = env.RELEASE / "mesh-bench"
+OUT = env.OUT
 
-RANDOM_SCENES = [(20, 0.2), (200, 0.1), (2000, 0.05)]  # as bench/field.py
-HELIX_KEYS, HELIX_R = 20, 0.15
-CELLS = [int(c) for c in os.environ.get("MESH_BENCH_CELLS", "128,256").split(",")]
+RANDOM_SCENES = env.smoke_subset(scenes.SCENES)
+CELLS = [int(c) for c in os.environ.get("MESH_BENCH_CELLS", "128" if env.SMOKE else "128,256").split(",")]
 # Timed rounds (median): each round runs every tool once, one after the other, so that the
 # machine's drift over a run (large on a shared VM) touches softex and the peers alike.
-ROUNDS = int(os.environ.get("MESH_BENCH_ROUNDS", "7"))
+ROUNDS = env.reps("MESH_BENCH_ROUNDS", 7)
 THREADS = [1, 2]
-MAGIC = 0.5
+MAGIC = scenes.MAGIC
 
 # Targets (issue), end to end, softex with 2 threads unless said.
 TARGET_SKIMAGE = 10.0  # skimage end to end / softex >= 10
@@ -99,31 +91,17 @@ LATTICE_TOL = 1e-3  # softex vertices: two coordinates on the lattice, within th
 # ---------------------------------------------------------------------------------------------
 
 
-def helix_positions() -> np.ndarray:
-    t = np.arange(HELIX_KEYS) / (HELIX_KEYS - 1)
-    a = 4.0 * math.pi * t
-    return np.stack([0.5 + 0.25 * np.cos(a), 0.5 + 0.25 * np.sin(a), 0.25 + 0.5 * t], axis=1)
-
-
-def scenes():
+def scene_list():
     """(name, label, centres, radius, toml text) for each scene."""
     out = []
     for nkeys, radius in RANDOM_SCENES:
-        rng = np.random.default_rng(1)  # as bench/field.py: a fresh generator per scene
-        centers = rng.uniform(0.2, 0.8, size=(nkeys, 3))
-        toml = scene_toml(centers, radius)
+        centers = scenes.keys_for(nkeys)
+        note = scenes.random_note(nkeys, radius) + " Written by bench/mesh.py."
+        toml = scenes.wyvill_toml(centers, radius, note)
         out.append((f"random-{nkeys}", f"{nkeys} keys, R = {radius}", centers, radius, toml))
-    c = helix_positions()
-    lines = [
-        f"# {HELIX_KEYS}-key helix: key i at (0.5 + 0.25 cos 4πt, 0.5 + 0.25 sin 4πt, 0.25 + 0.5 t), "
-        f"t = i/{HELIX_KEYS - 1}; R = {HELIX_R!r}. Written by bench/mesh.py.",
-        "magic = 0.5",
-        'kernel = "wyvill"',
-        "",
-    ]
-    for x, y, z in c.tolist():
-        lines += ["[[key]]", f"position = [{x!r}, {y!r}, {z!r}]", f"radius = {HELIX_R!r}", ""]
-    out.append(("helix-20", f"helix, 20 keys, R = {HELIX_R}", c, HELIX_R, "\n".join(lines)))
+    c, r = scenes.helix_positions(), scenes.HELIX_R
+    toml = scenes.wyvill_toml(c, r, scenes.helix_note() + " Written by bench/mesh.py.")
+    out.append((f"helix-{scenes.HELIX_KEYS}", f"helix, {scenes.HELIX_KEYS} keys, R = {r}", c, r, toml))
     return out
 
 
@@ -210,13 +188,6 @@ def lattice_offset(verts: np.ndarray, h: float) -> float:
 # ---------------------------------------------------------------------------------------------
 # Peers
 # ---------------------------------------------------------------------------------------------
-
-
-def timed_once(fn):
-    """One run of `fn`: (result, wall seconds, CPU seconds of this process, all its threads)."""
-    c, t = time.process_time(), time.perf_counter()
-    result = fn()
-    return result, time.perf_counter() - t, time.process_time() - c
 
 
 def summary(walls, cpus) -> dict:
@@ -373,167 +344,20 @@ def main() -> int:
     if not BIN.exists():
         sys.exit(f"missing {BIN}: build it with `cargo build --release -p softex-bench`")
     OUT.mkdir(exist_ok=True)
-    facts = machine_facts()
-    facts.update(peer_versions())
-    cpu0 = cpu_seconds()
-    t_start = time.perf_counter()
+    run = Run(**peer_versions())
     rows, results, failures = [], [], []
-    for name, label, centers, radius, toml in scenes():
+    for name, label, centers, radius, toml in scene_list():
         scene_path = OUT / f"mesh-{name}.toml"
         scene_path.write_text(toml)
-        radii = np.full(len(centers), radius)
         for cells in CELLS:
-            n = cells + 1
-            h = 1.0 / cells
-            tag = f"{name} @ 1/{cells}"
-            vol = np.empty((n, n, n))
-            numpy_grid(centers, radii, n, vol)
-            vtk_fe = VtkFE(vol, h)  # wraps `vol`, which every round's field refills in place
-            prefix = OUT / f"mesh-{name}-{cells}"
-            # The peers' steps, in round order; the first round is an untimed warm-up of each.
-            steps = [
-                ("field", lambda: numpy_grid(centers, radii, n, vol)),
-                ("skimage", lambda: run_skimage(vol, h)),
-                ("vtk1", vtk_fe.update),
-                ("vtk2", vtk_fe.update),
-                ("mcubes", lambda: run_mcubes(vol)),
-            ]
-            walls = {k: [] for k, _ in steps}
-            cpus = {k: [] for k, _ in steps}
-            outputs, backends = {}, {}
-            rust_runs = {t: [] for t in THREADS}
-            for rnd in range(ROUNDS + 1):
-                for key, fn in steps:
-                    if key.startswith("vtk"):
-                        backends[int(key[3:])] = vtk_backend(int(key[3:]))
-                    outputs[key], wall, cpu = timed_once(fn)
-                    if rnd > 0:
-                        walls[key].append(wall)
-                        cpus[key].append(cpu)
-                if rnd > 0:
-                    for t in THREADS:
-                        dump = prefix if (t == 1 and rnd == 1) else None
-                        rust_runs[t].append(run_rust(scene_path, n, t, dump))
-            timing = {k: summary(walls[k], cpus[k]) for k in walls}
-            field_s, field_all, field_cpu = (timing["field"][x] for x in ("median_s", "times_s", "cpu_median_s"))
-            sk_s, sk_all, sk_cpu = (timing["skimage"][x] for x in ("median_s", "times_s", "cpu_median_s"))
-            mc_s, mc_all, mc_cpu = (timing["mcubes"][x] for x in ("median_s", "times_s", "cpu_median_s"))
-            vtk_runs = {t: {**timing[f"vtk{t}"], "backend": backends[t]} for t in THREADS}
-            sk_verts, sk_faces, sk_normals, _ = outputs["skimage"]
-            vtk_verts, vtk_tris, vtk_normals = VtkFE.mesh(vtk_fe.fe.GetOutput())
-            mc_verts, mc_tris = mc = outputs["mcubes"]
-            sk = outputs["skimage"]
-            outputs.clear()
-            rust = {t: merge_rust(rust_runs[t]) for t in THREADS}
-            sx_verts, sx_tris = load_dump(prefix)
-            # Per-round ratios (each round's tools ran back to back): their medians are the
-            # reported ratios, less sensitive to drift than ratios of medians.
-            per_round_sk = [
-                (walls["field"][i] + walls["skimage"][i]) / rust_runs[2][i]["median_s"] for i in range(ROUNDS)
-            ]
-            per_round_vtk = [walls["vtk2"][i] / rust_runs[2][i]["median_s"] for i in range(ROUNDS)]
+            row, result, fails = bench_lattice(name, label, centers, radius, scene_path, cells)
+            rows.append(row)
+            results.append(result)
+            failures += fails
+            print(f"{name} @ 1/{cells} done ({run.elapsed():.0f} s)", file=sys.stderr)
 
-            an = {
-                "softex": analyse(sx_verts, sx_tris),
-                "skimage": analyse(sk_verts, sk_faces),
-                "vtk": analyse(vtk_verts, vtk_tris),
-                "mcubes": analyse(mc_verts * h, mc_tris),
-            }
-            del sk, sk_verts, sk_faces, sk_normals, vtk_verts, vtk_tris, mc, mc_verts, mc_tris
-            r1, r2 = rust[1], rust[2]
-            off = lattice_offset(sx_verts, h)
-            del sx_verts, sx_tris
-
-            # Cross-checks.
-            st = r1["stats"]
-            if r1["hashes"] != r2["hashes"] or len(r1["hashes"]) != 1:
-                failures.append(f"{tag}: softex mesh differs between runs or thread counts")
-            if an["softex"]["components"] != st["components"] or an["softex"]["triangles"] != st["triangles"]:
-                failures.append(f"{tag}: union-find/stat mismatch {an['softex']} vs {st}")
-            if r1["max_distance_to_surface_cells"] > DISTANCE_TOL:
-                w = r1["worst_vertex"]
-                failures.append(
-                    f"{tag}: softex vertex {w['position']} is "
-                    f"{r1['max_distance_to_surface_cells']:.2e} cells "
-                    f"off F = 0.5 (F = {w['f']:.6f}, |grad F| = {w['gradient_norm']:.3g}); "
-                    f"max |F(v) - 0.5| = {r1['max_abs_f_minus_magic']:.2e}"
-                )
-            if off > LATTICE_TOL:
-                failures.append(f"{tag}: softex vertices off the peers' lattice by {off:.2e} cells")
-            if not (r1["has_normals"] and r1["has_fhc"]):
-                failures.append(f"{tag}: softex mesh lacks normals or <f,h,c>")
-            if not vtk_normals:
-                failures.append(f"{tag}: VTK output has no normals")
-            ref_t, ref_a = an["softex"]["triangles"], an["softex"]["area"]
-            for tool in TOOLS[1:]:
-                ratio = an[tool]["triangles"] / max(ref_t, 1)
-                if not (1 / TRI_FACTOR <= ratio <= TRI_FACTOR):
-                    failures.append(f"{tag}: {tool} has {an[tool]['triangles']} triangles vs softex {ref_t}")
-                da = abs(an[tool]["area"] / ref_a - 1.0)
-                if da > AREA_TOL:
-                    failures.append(f"{tag}: {tool} area {an[tool]['area']:.5f} vs softex {ref_a:.5f}")
-            if abs(r1["area"] / ref_a - 1) > 1e-9:
-                failures.append(f"{tag}: softex area from Rust {r1['area']} vs python {ref_a}")
-
-            s1, s2 = r1["median_s"], r2["median_s"]
-            sk_e2e, mc_e2e = field_s + sk_s, field_s + mc_s
-            v1, v2 = vtk_runs[1]["median_s"], vtk_runs[2]["median_s"]
-            rate1, rate2 = r1["triangles_per_s"], r2["triangles_per_s"]
-            ratio_sk, ratio_vtk = float(np.median(per_round_sk)), float(np.median(per_round_vtk))
-            misses = [
-                x
-                for x, ok in (
-                    ("< 10× skimage", ratio_sk >= TARGET_SKIMAGE),
-                    ("slower than VTK", ratio_vtk > 1.0),
-                    ("< 20 M tri/s/core", rate1 >= TARGET_RATE),
-                )
-                if not ok
-            ]
-            met = "yes" if not misses else "no (" + ", ".join(misses) + ")"
-            tris = " / ".join(f"{an[t]['triangles']:,}" for t in TOOLS)
-            comps = " / ".join(components_cell(an[t]) for t in TOOLS)
-            rows.append(
-                f"| {label} | 1/{cells} | {ms(s1)} ({mrate(rate1)}) | {ms(s2)} ({mrate(rate2 / 2)}/thr) "
-                f"| {ms(field_s)} | {ms(sk_e2e)} | {ms(v1)} / {ms(v2)} | {ms(mc_e2e)} "
-                f"| {ratio_sk:.1f}× | {ratio_vtk:.2f}× | {tris} | {comps} | {met} |"
-            )
-            results.append(
-                {
-                    "scene": name,
-                    "label": label,
-                    "keys": len(centers),
-                    "radius": radius,
-                    "cells": cells,
-                    "lattice_points": n,
-                    "softex": {str(t): rust[t] for t in THREADS},
-                    "numpy_field": {"median_s": field_s, "times_s": field_all, "cpu_median_s": field_cpu},
-                    "skimage": {
-                        "median_s": sk_s,
-                        "times_s": sk_all,
-                        "cpu_median_s": sk_cpu,
-                        "end_to_end_s": sk_e2e,
-                    },
-                    "vtk": {str(t): vtk_runs[t] for t in THREADS},
-                    "mcubes": {
-                        "median_s": mc_s,
-                        "times_s": mc_all,
-                        "cpu_median_s": mc_cpu,
-                        "end_to_end_s": mc_e2e,
-                    },
-                    "analysis": an,
-                    "per_round_ratio_skimage": per_round_sk,
-                    "per_round_ratio_vtk": per_round_vtk,
-                    "softex_lattice_offset_cells": off,
-                }
-            )
-            del vtk_fe, vol
-            print(f"{tag} done ({time.perf_counter() - t_start:.0f} s)", file=sys.stderr)
-
-    total_s = time.perf_counter() - t_start
-    facts["other_cpu_s"] = other_cpu_seconds(cpu0)
-    (OUT / "mesh-results.json").write_text(
-        json.dumps({"machine": facts, "total_s": total_s, "results": results}, indent=2)
-    )
+    run.finish()
+    report.save_results(OUT / "mesh-results.json", run, results=results)
     table = "\n".join(
         [
             "| scene | cell | softex 1 thread | softex 2 threads | numpy field | skimage, e2e "
@@ -543,31 +367,170 @@ def main() -> int:
             *rows,
         ]
     )
-    print(table)
-    if failures:
-        print("\nCROSS-CHECK FAILED:\n  " + "\n  ".join(failures), file=sys.stderr)
-    busy_frac = facts["other_cpu_s"] / ((os.cpu_count() or 1) * total_s)
-    if busy_frac > 0.05:
-        print(
-            f"\nwarning: other processes used {100 * busy_frac:.0f}% of the CPU time during the run; "
-            "the figures are disturbed (rerun on a quiet machine)",
-            file=sys.stderr,
-        )
-    facts["busy_frac"] = busy_frac
+    report.conclude(run, table, failures)
     # Written even when a cross-check failed (the failures are listed in the section), so that
     # the figures of a polygonizer still being worked on are on record; the exit status says so.
-    write_benchmarks(table, facts, results, total_s, failures)
-    print(f"\nwrote {BENCHMARKS.relative_to(ROOT)} ({total_s:.0f} s)", file=sys.stderr)
+    path = report.write_section(
+        "Polygonizer",
+        section(table, run, results, failures),
+        "bench/run-mesh.sh",
+        "about 2 minutes on 2 cores, after the first build and peer install",
+    )
+    report.wrote(path, run)
     return 1 if failures else 0
 
 
-HOWTO_ROW = (
-    "| Polygonizer | `bench/run-mesh.sh` | about 2 minutes on 2 cores, after the first build "
-    "and peer install |"
-)
+def bench_lattice(name, label, centers, radius, scene_path, cells):
+    """One scene at one lattice: every tool's rounds, the meshes' analysis and the
+    cross-checks: (the table row, the raw record, failed checks)."""
+    radii = np.full(len(centers), radius)
+    failures = []
+    n = cells + 1
+    h = 1.0 / cells
+    tag = f"{name} @ 1/{cells}"
+    vol = np.empty((n, n, n))
+    numpy_grid(centers, radii, n, vol)
+    vtk_fe = VtkFE(vol, h)  # wraps `vol`, which every round's field refills in place
+    prefix = OUT / f"mesh-{name}-{cells}"
+    # The peers' steps, in round order; the first round is an untimed warm-up of each.
+    steps = [
+        ("field", lambda: numpy_grid(centers, radii, n, vol)),
+        ("skimage", lambda: run_skimage(vol, h)),
+        ("vtk1", vtk_fe.update),
+        ("vtk2", vtk_fe.update),
+        ("mcubes", lambda: run_mcubes(vol)),
+    ]
+    walls = {k: [] for k, _ in steps}
+    cpus = {k: [] for k, _ in steps}
+    outputs, backends = {}, {}
+    rust_runs = {t: [] for t in THREADS}
+    for rnd in range(ROUNDS + 1):
+        for key, fn in steps:
+            if key.startswith("vtk"):
+                backends[int(key[3:])] = vtk_backend(int(key[3:]))
+            outputs[key], wall, cpu = timed_once(fn)
+            if rnd > 0:
+                walls[key].append(wall)
+                cpus[key].append(cpu)
+        if rnd > 0:
+            for t in THREADS:
+                dump = prefix if (t == 1 and rnd == 1) else None
+                rust_runs[t].append(run_rust(scene_path, n, t, dump))
+    timing = {k: summary(walls[k], cpus[k]) for k in walls}
+    field_s, field_all, field_cpu = (timing["field"][x] for x in ("median_s", "times_s", "cpu_median_s"))
+    sk_s, sk_all, sk_cpu = (timing["skimage"][x] for x in ("median_s", "times_s", "cpu_median_s"))
+    mc_s, mc_all, mc_cpu = (timing["mcubes"][x] for x in ("median_s", "times_s", "cpu_median_s"))
+    vtk_runs = {t: {**timing[f"vtk{t}"], "backend": backends[t]} for t in THREADS}
+    sk_verts, sk_faces, sk_normals, _ = outputs["skimage"]
+    vtk_verts, vtk_tris, vtk_normals = VtkFE.mesh(vtk_fe.fe.GetOutput())
+    mc_verts, mc_tris = mc = outputs["mcubes"]
+    sk = outputs["skimage"]
+    outputs.clear()
+    rust = {t: merge_rust(rust_runs[t]) for t in THREADS}
+    sx_verts, sx_tris = load_dump(prefix)
+    # Per-round ratios (each round's tools ran back to back): their medians are the
+    # reported ratios, less sensitive to drift than ratios of medians.
+    per_round_sk = [
+        (walls["field"][i] + walls["skimage"][i]) / rust_runs[2][i]["median_s"] for i in range(ROUNDS)
+    ]
+    per_round_vtk = [walls["vtk2"][i] / rust_runs[2][i]["median_s"] for i in range(ROUNDS)]
+
+    an = {
+        "softex": analyse(sx_verts, sx_tris),
+        "skimage": analyse(sk_verts, sk_faces),
+        "vtk": analyse(vtk_verts, vtk_tris),
+        "mcubes": analyse(mc_verts * h, mc_tris),
+    }
+    del sk, sk_verts, sk_faces, sk_normals, vtk_verts, vtk_tris, mc, mc_verts, mc_tris
+    r1, r2 = rust[1], rust[2]
+    off = lattice_offset(sx_verts, h)
+    del sx_verts, sx_tris
+
+    # Cross-checks.
+    st = r1["stats"]
+    if r1["hashes"] != r2["hashes"] or len(r1["hashes"]) != 1:
+        failures.append(f"{tag}: softex mesh differs between runs or thread counts")
+    if an["softex"]["components"] != st["components"] or an["softex"]["triangles"] != st["triangles"]:
+        failures.append(f"{tag}: union-find/stat mismatch {an['softex']} vs {st}")
+    if r1["max_distance_to_surface_cells"] > DISTANCE_TOL:
+        w = r1["worst_vertex"]
+        failures.append(
+            f"{tag}: softex vertex {w['position']} is "
+            f"{r1['max_distance_to_surface_cells']:.2e} cells "
+            f"off F = 0.5 (F = {w['f']:.6f}, |grad F| = {w['gradient_norm']:.3g}); "
+            f"max |F(v) - 0.5| = {r1['max_abs_f_minus_magic']:.2e}"
+        )
+    if off > LATTICE_TOL:
+        failures.append(f"{tag}: softex vertices off the peers' lattice by {off:.2e} cells")
+    if not (r1["has_normals"] and r1["has_fhc"]):
+        failures.append(f"{tag}: softex mesh lacks normals or <f,h,c>")
+    if not vtk_normals:
+        failures.append(f"{tag}: VTK output has no normals")
+    ref_t, ref_a = an["softex"]["triangles"], an["softex"]["area"]
+    for tool in TOOLS[1:]:
+        ratio = an[tool]["triangles"] / max(ref_t, 1)
+        if not (1 / TRI_FACTOR <= ratio <= TRI_FACTOR):
+            failures.append(f"{tag}: {tool} has {an[tool]['triangles']} triangles vs softex {ref_t}")
+        da = abs(an[tool]["area"] / ref_a - 1.0)
+        if da > AREA_TOL:
+            failures.append(f"{tag}: {tool} area {an[tool]['area']:.5f} vs softex {ref_a:.5f}")
+    if abs(r1["area"] / ref_a - 1) > 1e-9:
+        failures.append(f"{tag}: softex area from Rust {r1['area']} vs python {ref_a}")
+
+    s1, s2 = r1["median_s"], r2["median_s"]
+    sk_e2e, mc_e2e = field_s + sk_s, field_s + mc_s
+    v1, v2 = vtk_runs[1]["median_s"], vtk_runs[2]["median_s"]
+    rate1, rate2 = r1["triangles_per_s"], r2["triangles_per_s"]
+    ratio_sk, ratio_vtk = float(np.median(per_round_sk)), float(np.median(per_round_vtk))
+    misses = [
+        x
+        for x, ok in (
+            ("< 10× skimage", ratio_sk >= TARGET_SKIMAGE),
+            ("slower than VTK", ratio_vtk > 1.0),
+            ("< 20 M tri/s/core", rate1 >= TARGET_RATE),
+        )
+        if not ok
+    ]
+    met = "yes" if not misses else "no (" + ", ".join(misses) + ")"
+    tris = " / ".join(f"{an[t]['triangles']:,}" for t in TOOLS)
+    comps = " / ".join(components_cell(an[t]) for t in TOOLS)
+    row = (
+        f"| {label} | 1/{cells} | {ms(s1)} ({mrate(rate1)}) | {ms(s2)} ({mrate(rate2 / 2)}/thr) "
+        f"| {ms(field_s)} | {ms(sk_e2e)} | {ms(v1)} / {ms(v2)} | {ms(mc_e2e)} "
+        f"| {ratio_sk:.1f}× | {ratio_vtk:.2f}× | {tris} | {comps} | {met} |"
+    )
+    result = {
+        "scene": name,
+        "label": label,
+        "keys": len(centers),
+        "radius": radius,
+        "cells": cells,
+        "lattice_points": n,
+        "softex": {str(t): rust[t] for t in THREADS},
+        "numpy_field": {"median_s": field_s, "times_s": field_all, "cpu_median_s": field_cpu},
+        "skimage": {
+            "median_s": sk_s,
+            "times_s": sk_all,
+            "cpu_median_s": sk_cpu,
+            "end_to_end_s": sk_e2e,
+        },
+        "vtk": {str(t): vtk_runs[t] for t in THREADS},
+        "mcubes": {
+            "median_s": mc_s,
+            "times_s": mc_all,
+            "cpu_median_s": mc_cpu,
+            "end_to_end_s": mc_e2e,
+        },
+        "analysis": an,
+        "per_round_ratio_skimage": per_round_sk,
+        "per_round_ratio_vtk": per_round_vtk,
+        "softex_lattice_offset_cells": off,
+    }
+    return row, result, failures
 
 
-def write_benchmarks(table, facts, results, total_s, failures):
+def section(table, run, results, failures) -> str:
+    facts, total_s = run.facts, run.total_s
     notes = []
     for r in results:
         a = r["analysis"]
@@ -620,22 +583,21 @@ def write_benchmarks(table, facts, results, total_s, failures):
         if failures
         else ""
     )
-    frac = facts.get("busy_frac", 0.0)
     disturbed = (
-        f"**Disturbed run:** other processes used {100 * frac:.0f}% of the machine's CPU time "
+        f"**Disturbed run:** other processes used {100 * facts['busy_frac']:.0f}% of the machine's CPU time "
         "while it ran, so these figures (the 2-thread ones above all) understate every tool; "
         "rerun `bench/run-mesh.sh` on a quiet machine.\n\n"
-        if frac > 0.05
+        if run.disturbed
         else ""
     )
-    section = f"""## Polygonizer
+    return f"""## Polygonizer
 
 `bench/run-mesh.sh` (driver `bench/mesh.py`, Rust side `bench/src/bin/mesh-bench.rs`).
 
 - Scenes: the field benchmark's three random scenes (20, 200 and 2000 keys, R = 0.2, 0.1,
   0.05; drawn as in `bench/field.py`) and a 20-key helix: key i (t = i/19) at
   (0.5 + 0.25 cos 4πt, 0.5 + 0.25 sin 4πt, 0.25 + 0.5 t), two turns of radius 0.25 and pitch
-  0.25, R = {HELIX_R} (neighbours 0.164 apart merge into one tube; the turns stay apart).
+  0.25, R = {scenes.HELIX_R} (neighbours 0.164 apart merge into one tube; the turns stay apart).
   Wyvill kernel, strength 1, magic 0.5; written to `bench/out/mesh-*.toml`.
 - Lattice: cell 1/128 and 1/256, i.e. N = 129 and 257 points per axis over the unit cube at
   i/(N − 1). The peers get the whole N³ volume; softex gets `cell = 1/(N − 1)` and, as
@@ -656,8 +618,9 @@ def write_benchmarks(table, facts, results, total_s, failures):
 - Peers, in the driver's process; versions
   scikit-image {facts['skimage']}, VTK {facts['vtk']}, PyMCubes {facts['pymcubes']} (pinned in
   `bench/run-mesh.sh`):
-  - numpy field: the field benchmark's splatting (`numpy_grid` in `bench/field.py`, float64,
-    one thread) over the N³ lattice; included in the skimage and PyMCubes end-to-end times;
+  - numpy field: the field benchmark's splatting (`numpy_grid` in
+    `bench/softexbench/numpy_field.py`, float64, one thread) over the N³ lattice; included in
+    the skimage and PyMCubes end-to-end times;
   - scikit-image `measure.marching_cubes(vol, level=0.5, spacing=(h, h, h))`, method
     `"{facts['skimage_default_method']}"` (the default in this version, read from its
     signature); it converts the volume to float32 inside the call; outputs vertices, faces,
@@ -697,7 +660,7 @@ def write_benchmarks(table, facts, results, total_s, failures):
 {failed}- Machine: {facts['cpu']}, `nproc` = {facts['nproc']}; {facts['rustc']}; Python
   {facts['python']}, numpy {facts['numpy']}. Run on {facts['date']}, {total_s:.0f} s in all;
   1-minute load average {facts['loadavg']} at the start, and other processes used
-  {facts['other_cpu_s']:.1f} CPU-s of the {(os.cpu_count() or 1) * total_s:.0f} available during the run.
+  {facts['other_cpu_s']:.1f} CPU-s of the {facts['available_cpu_s']:.0f} available during the run.
   The CPU-time shares in the notes above (CPU time of the timed threads over wall time) show how much of each
   measurement the tool actually ran: below 100 % (200 % for two threads) it waited for a core.
 
@@ -705,23 +668,6 @@ def write_benchmarks(table, facts, results, total_s, failures):
 
 {table}
 """
-    text = BENCHMARKS.read_text() if BENCHMARKS.exists() else "# Benchmarks\n"
-    old = re.search(r"^\| Polygonizer \|.*$", text, re.M)
-    if old:
-        text = text[: old.start()] + HOWTO_ROW + text[old.end() :]
-    else:
-        # After the last row of the how-to-run table.
-        howto = re.search(r"^\| benchmark \| command \| takes \|\n(?:\|.*\n)*", text, re.M)
-        if howto:
-            text = text[: howto.end()] + HOWTO_ROW + "\n" + text[howto.end() :]
-    m = re.search(r"^## Polygonizer\s*$", text, re.M)
-    if m:
-        nxt = re.search(r"^## ", text[m.end() :], re.M)
-        end = m.end() + nxt.start() if nxt else len(text)
-        text = text[: m.start()] + section + ("\n" if nxt else "") + text[end:]
-    else:
-        text = text.rstrip("\n") + "\n\n" + section
-    BENCHMARKS.write_text(text)
 
 
 if __name__ == "__main__":

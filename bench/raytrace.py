@@ -4,9 +4,9 @@
 
 Run through `bench/run-raytrace.sh` (installs POV-Ray and the venv, builds the release binary).
 
-Scenes, camera, light, materials and the scene-file writers are bench/render.py's: the field
-benchmark's 20, 200 and 2000 random keys with softex's `kernel = "povray"`, so both trace the
-same surface (render.py explains the camera match).
+Scenes, camera, light, materials and the scene-file writers are the renderer benchmark's
+(bench/softexbench/view.py): the field benchmark's 20, 200 and 2000 random keys with softex's
+`kernel = "povray"`, so both trace the same surface (bench/render.py explains the camera match).
 
 Two comparisons, both without shadows (POV-Ray `no_shadow`, softex's default):
 
@@ -27,183 +27,157 @@ Two comparisons, both without shadows (POV-Ray `no_shadow`, softex's default):
 
 Timings: wall time around each command (start-up, parse, trace, PNG write), median of REPS
 runs after a warm-up, POV-Ray and softex alternating; in brackets the renderers' own trace
-times (POV-Ray's parse + bounding + trace statistics; softex's `trace` from its summary line).
+times (POV-Ray's parse + bounding + trace statistics; softex's `trace_s` from its summary,
+`--summary json`).
 Targets (issue 5): >= 3x faster than POV-Ray at one sample, >= 5x with antialiasing.
 
 Checks (the script fails if one is broken): IoU of the coverage masks (alpha >= 1/2) of softex
 and POV-Ray >= 0.97 and coverage centroids within 0.1 px, at both settings.
+
+BENCH_SMOKE=1: the 20-key scene only, one run of each (figures to bench/out/smoke/).
 """
 
 from __future__ import annotations
 
-import json
-import os
-import re
-import shutil
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-import render as R  # noqa: E402
-from field import SCENES, cpu_seconds, machine_facts, other_cpu_seconds  # noqa: E402
+from softexbench import env, images, report, runners, scenes
+from softexbench import view as V
+from softexbench.images import centroid, edge_errors, iou, read_alpha
+from softexbench.machine import Run
+from softexbench.timing import median_of, timed_pair
 
-OUT = HERE / "out" / "raytrace"
-REPS = int(os.environ.get("RAYTRACE_BENCH_REPS", "7"))
-SIZE = (R.WIDTH, R.HEIGHT)
+OUT = env.OUT / "raytrace"
+SCRIPT = "bench/raytrace.py"
+SCENES = env.smoke_subset(scenes.SCENES)
+REPS = env.reps("RAYTRACE_BENCH_REPS", 7)
+SIZE = (V.WIDTH, V.HEIGHT)
 AA_CANDIDATES = [9, 16, 25, 36]
 AA_THRESHOLD = 0.3
 TARGET_1SPP = 3.0
 TARGET_AA = 5.0
-POV_NO_AA = ["-A"]
-
-TRACE_LINE = re.compile(
-    r"(\d+)×(\d+), (\d+) samples/pixel, raytrace, (\d+) camera rays \((\d+) pixels supersampled\), "
-    r"(\d+) shadow rays, trace ([\d.]+) s"
-)
 
 
-def run_softex(scene: Path, out_png: Path, samples: int, threshold: float) -> dict:
-    cmd = [
-        str(R.BIN),
-        "render",
-        str(scene),
-        "-o",
-        str(out_png),
-        "--size",
-        f"{SIZE[0]}x{SIZE[1]}",
-        "--renderer",
-        "raytrace",
-        "--samples",
-        str(samples),
-        "--aa-threshold",
-        repr(threshold),
-        "--alpha",
-    ]
-    env = dict(os.environ, RAYON_NUM_THREADS=str(R.THREADS))
-    res, wall, cpu = R.run_child(cmd, env=env)
-    if res.returncode != 0:
-        sys.exit(f"softex failed ({' '.join(cmd)}):\n{res.stderr}")
-    m = TRACE_LINE.search(res.stderr)
-    if not m:
-        sys.exit(f"no summary line from softex:\n{res.stderr}")
+def run_softex(scene, out_png, samples: int, threshold: float) -> dict:
+    """One `softex render --renderer raytrace`: wall and CPU time, and the figures of its JSON
+    summary (camera rays, supersampled pixels, trace time)."""
+    args = [str(scene), "-o", str(out_png), "--size", f"{SIZE[0]}x{SIZE[1]}", "--renderer", "raytrace"]
+    args += ["--samples", str(samples), "--aa-threshold", repr(threshold), "--alpha"]
+    run = runners.softex_render(args, V.THREADS)
+    st = run["summary"]["stats"]
     return {
-        "wall_s": wall,
-        "cpu_s": cpu,
-        "rays": int(m.group(4)),
-        "supersampled": int(m.group(5)),
-        "trace_s": float(m.group(7)),
+        "wall_s": run["wall_s"],
+        "cpu_s": run["cpu_s"],
+        "rays": st["trace"]["primary_rays"],
+        "supersampled": st["trace"]["supersampled_pixels"],
+        "trace_s": st["trace_s"],
+        "summary": run["summary"],
     }
 
 
-def run_povray(pov: Path, out_png: Path, aa: list[str]) -> dict:
-    saved = R.POV_AA
-    R.POV_AA = aa
-    try:
-        return R.run_povray(pov, out_png, SIZE)
-    finally:
-        R.POV_AA = saved
-
-
-def pov_own(run: dict) -> float:
-    return run.get("parse_s", 0.0) + run.get("bounding_s", 0.0) + run.get("trace_s", 0.0)
+def run_povray(pov, out_png, aa: list[str]) -> dict:
+    return runners.povray(pov, out_png, SIZE, aa, V.THREADS)
 
 
 def main() -> int:
-    if not R.BIN.exists():
-        sys.exit(f"missing {R.BIN}: build it with `cargo build --release -p softex-cli`")
-    if shutil.which("povray") is None:
-        sys.exit("povray is not installed: run bench/run-raytrace.sh")
+    runners.require_softex()
+    runners.require_povray("bench/run-raytrace.sh")
     OUT.mkdir(parents=True, exist_ok=True)
-    facts = machine_facts()
-    facts["povray"] = R.povray_version()
-    cpu0 = cpu_seconds()
-    t0 = time.perf_counter()
+    run = Run(povray=runners.povray_version())
     results, failures = [], []
     for nkeys, radius in SCENES:
-        positions = R.keys_for(nkeys)
-        note = f"{nkeys} random keys (bench/render.py's scene), R = {radius!r}, POV-Ray kernel"
-        toml, pov = OUT / f"trace-{nkeys}.toml", OUT / f"trace-{nkeys}.pov"
-        toml.write_text(R.softex_toml(positions, radius, note))
-        pov.write_text(R.pov_scene(positions, radius, note, *SIZE))
-        png = lambda tag: OUT / f"trace-{nkeys}.{tag}.png"  # noqa: E731
-        # The reference: 64 jittered rays in every pixel.
-        ref = run_softex(toml, png("ref"), 64, 0.0)
-        a_ref = R.read_rgba(png("ref"))[..., 3]
-        entry = {"keys": nkeys, "radius": radius, "reference": ref}
-
-        # One sample per pixel.
-        povs, sfx = R.timed_pair(
-            lambda: run_povray(pov, png("pov1"), POV_NO_AA),
-            lambda: run_softex(toml, png("sfx1"), 1, AA_THRESHOLD),
-            REPS,
-        )
-        a_p, a_s = R.read_rgba(png("pov1"))[..., 3], R.read_rgba(png("sfx1"))[..., 3]
-        entry["one"] = {"povray": povs, "softex": sfx, "iou": R.iou(a_s, a_p),
-                        "centroid_px": (R.centroid(a_p) - R.centroid(a_s)).tolist()}
-
-        # Antialiased: POV-Ray once, softex at each candidate sample count.
-        povs_aa = None
-        aa = {}
-        for n in AA_CANDIDATES:
-            p_runs, s_runs = R.timed_pair(
-                lambda: run_povray(pov, png("pova"), R.POV_AA),
-                lambda n=n: run_softex(toml, png(f"sfx{n}"), n, AA_THRESHOLD),
-                REPS,
-            )
-            povs_aa = (povs_aa or []) + p_runs
-            a_s = R.read_rgba(png(f"sfx{n}"))[..., 3]
-            aa[n] = {"softex": s_runs, "alpha": a_s}
-        a_pa = R.read_rgba(png("pova"))[..., 3]
-        edges = R.edge_errors(a_ref, {"povray": a_pa, **{f"softex{n}": aa[n]["alpha"] for n in AA_CANDIDATES}})
-        matched = [n for n in AA_CANDIDATES if edges[f"softex{n}"]["mae"] <= edges["povray"]["mae"]]
-        # Without a match, the candidate with the smallest edge error stands in (and says so).
-        chosen = matched[0] if matched else min(AA_CANDIDATES, key=lambda n: edges[f"softex{n}"]["mae"])
-        entry["aa"] = {
-            "povray": povs_aa,
-            "softex": {n: aa[n]["softex"] for n in AA_CANDIDATES},
-            "edges": edges,
-            "chosen": chosen,
-            "matched": bool(matched),
-            "iou": R.iou(aa[chosen]["alpha"], a_pa),
-            "centroid_px": (R.centroid(a_pa) - R.centroid(aa[chosen]["alpha"])).tolist(),
-        }
-        for tag in ("one", "aa"):
-            e = entry[tag]
-            if e["iou"] < R.IOU_MIN:
-                failures.append(f"{nkeys} keys ({tag}): IoU {e['iou']:.4f} < {R.IOU_MIN}")
-            if np.hypot(*e["centroid_px"]) > R.CENTROID_MAX_PX:
-                failures.append(f"{nkeys} keys ({tag}): coverage centroids {e['centroid_px']} px apart")
+        entry, fails = bench_scene(nkeys, radius)
         results.append(entry)
-        print(f"{nkeys} keys done ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+        failures += fails
+        print(f"{nkeys} keys done ({run.elapsed():.0f} s)", file=sys.stderr)
 
-    total_s = time.perf_counter() - t0
-    facts["other_cpu_s"] = other_cpu_seconds(cpu0)
-    busy_frac = facts["other_cpu_s"] / ((os.cpu_count() or 1) * total_s)
-    (OUT / "raytrace-results.json").write_text(
-        json.dumps({"machine": facts, "total_s": total_s, "scenes": results}, indent=2,
-                   default=lambda o: None)
-    )
+    run.finish()
+    report.save_results(OUT / "raytrace-results.json", run, scenes=results)
     table = make_table(results)
-    print(table)
+    report.conclude(run, table, failures)
     if failures:
-        print("\nCROSS-CHECK FAILED:\n  " + "\n  ".join(failures), file=sys.stderr)
         return 1
-    if busy_frac > 0.05:
-        print(f"\nwarning: other processes used {100 * busy_frac:.0f}% of the CPU during the run; "
-              "the figures are disturbed (rerun on a quiet machine)", file=sys.stderr)
-    write_benchmarks(table, facts, results, total_s, busy_frac)
-    print(f"\nwrote {R.BENCHMARKS.relative_to(R.ROOT)} ({total_s:.0f} s)", file=sys.stderr)
+    path = report.write_section(
+        "Ray tracer",
+        section(table, run, results),
+        "bench/run-raytrace.sh",
+        report.takes_minutes(run.total_s, "the first build and POV-Ray install"),
+        after="Renderer",
+    )
+    report.wrote(path, run)
     return 0
 
 
+def bench_scene(nkeys, radius):
+    """One scene: a reference, then POV-Ray and softex timed alternately at one sample per
+    pixel and antialiased (softex at each candidate count), with the coverage checks: (the raw
+    record, failed checks)."""
+    positions = scenes.keys_for(nkeys)
+    note = f"{nkeys} random keys (bench/render.py's scene), R = {radius!r}, POV-Ray kernel"
+    toml, pov = OUT / f"trace-{nkeys}.toml", OUT / f"trace-{nkeys}.pov"
+    toml.write_text(V.softex_toml(positions, radius, note, SCRIPT))
+    pov.write_text(V.pov_scene(positions, radius, note, SCRIPT, *SIZE))
+    png = lambda tag: OUT / f"trace-{nkeys}.{tag}.png"  # noqa: E731
+    # The reference: 64 jittered rays in every pixel.
+    ref = run_softex(toml, png("ref"), 64, 0.0)
+    a_ref = read_alpha(png("ref"))
+    entry = {"keys": nkeys, "radius": radius, "reference": ref}
+
+    # One sample per pixel.
+    povs, sfx = timed_pair(
+        lambda: run_povray(pov, png("pov1"), runners.POV_NO_AA),
+        lambda: run_softex(toml, png("sfx1"), 1, AA_THRESHOLD),
+        REPS,
+    )
+    a_p, a_s = read_alpha(png("pov1")), read_alpha(png("sfx1"))
+    entry["one"] = {
+        "povray": povs,
+        "softex": sfx,
+        "iou": iou(a_s, a_p),
+        "centroid_px": (centroid(a_p) - centroid(a_s)).tolist(),
+    }
+
+    # Antialiased: POV-Ray once, softex at each candidate sample count.
+    povs_aa = []
+    aa = {}
+    for n in AA_CANDIDATES:
+        p_runs, s_runs = timed_pair(
+            lambda: run_povray(pov, png("pova"), runners.POV_AA),
+            lambda n=n: run_softex(toml, png(f"sfx{n}"), n, AA_THRESHOLD),
+            REPS,
+        )
+        povs_aa += p_runs
+        aa[n] = {"softex": s_runs, "alpha": read_alpha(png(f"sfx{n}"))}
+    a_pa = read_alpha(png("pova"))
+    edges = edge_errors(a_ref, {"povray": a_pa, **{f"softex{n}": aa[n]["alpha"] for n in AA_CANDIDATES}})
+    matched = [n for n in AA_CANDIDATES if edges[f"softex{n}"]["mae"] <= edges["povray"]["mae"]]
+    # Without a match, the candidate with the smallest edge error stands in (and says so).
+    chosen = matched[0] if matched else min(AA_CANDIDATES, key=lambda n: edges[f"softex{n}"]["mae"])
+    entry["aa"] = {
+        "povray": povs_aa,
+        "softex": {n: aa[n]["softex"] for n in AA_CANDIDATES},
+        "edges": edges,
+        "chosen": chosen,
+        "matched": bool(matched),
+        "iou": iou(aa[chosen]["alpha"], a_pa),
+        "centroid_px": (centroid(a_pa) - centroid(aa[chosen]["alpha"])).tolist(),
+    }
+    failures = []
+    for tag in ("one", "aa"):
+        e = entry[tag]
+        if e["iou"] < images.IOU_MIN:
+            failures.append(f"{nkeys} keys ({tag}): IoU {e['iou']:.4f} < {images.IOU_MIN}")
+        if np.hypot(*e["centroid_px"]) > images.CENTROID_MAX_PX:
+            failures.append(f"{nkeys} keys ({tag}): coverage centroids {e['centroid_px']} px apart")
+    return entry, failures
+
+
 def ratio_cells(povs, sfx) -> tuple[str, str, str, float]:
-    pw, sw = R.median_of(povs, "wall_s"), R.median_of(sfx, "wall_s")
-    po = float(np.median([pov_own(r) for r in povs]))
-    so = R.median_of(sfx, "trace_s")
+    pw, sw = median_of(povs, "wall_s"), median_of(sfx, "wall_s")
+    po = float(np.median([runners.pov_own_s(r) for r in povs]))
+    so = median_of(sfx, "trace_s")
     return (f"{pw:.2f} s ({po:.2f} s)", f"{sw:.2f} s ({so:.2f} s)", f"{pw / sw:.2f}× ({po / so:.2f}×)", pw / sw)
 
 
@@ -232,7 +206,8 @@ def make_table(results) -> str:
     return "\n".join(rows)
 
 
-def write_benchmarks(table, facts, results, total_s, busy_frac):
+def section(table, run, results) -> str:
+    facts, total_s = run.facts, run.total_s
     notes = []
     for r in results:
         aa = r["aa"]
@@ -245,10 +220,11 @@ def write_benchmarks(table, facts, results, total_s, busy_frac):
             f"POV-Ray traced {aa['povray'][-1]['pixels_traced']:,} + {aa['povray'][-1]['aa_samples']:,} rays"
         )
     disturbed = (
-        f"**Disturbed run**: other processes used {100 * busy_frac:.0f} % of the CPU time.\n\n"
-        if busy_frac > 0.05 else ""
+        f"**Disturbed run**: other processes used {100 * facts['busy_frac']:.0f} % of the CPU time.\n\n"
+        if run.disturbed
+        else ""
     )
-    section = f"""## Ray tracer
+    return f"""## Ray tracer
 
 `bench/run-raytrace.sh` (driver `bench/raytrace.py`; peer POV-Ray {facts['povray']}, Debian's
 `povray` package, installed by the script).
@@ -256,7 +232,7 @@ def write_benchmarks(table, facts, results, total_s, busy_frac):
 - Scenes, view, light and materials: the renderer benchmark's (above), no shadows on either
   side, 640×480, 2 threads (POV-Ray `+WT2`, softex `RAYON_NUM_THREADS=2`).
 - One sample per pixel: POV-Ray `-A`, softex `--samples 1`: one ray through each pixel centre.
-- Antialiased: POV-Ray `{' '.join(R.POV_AA)}`; softex `--samples N --aa-threshold {AA_THRESHOLD}`
+- Antialiased: POV-Ray `{' '.join(runners.POV_AA)}`; softex `--samples N --aa-threshold {AA_THRESHOLD}`
   (adaptive: N correlated multi-jittered rays where the centre ray and one of its 4-neighbours'
   differ by more than the threshold, the same sRGB + alpha measure as POV-Ray's, or the centre ray
   passes within a pixel of the surface). Edge quality is matched by measurement: the edge error (mean
@@ -275,40 +251,15 @@ def write_benchmarks(table, facts, results, total_s, busy_frac):
   warm-up, alternating; in brackets the renderers' own times (POV-Ray: parse + bounding + trace
   from its statistics, which excludes its ~0.7 s fixed start-up; softex: `trace` from its summary
   line). Targets (issue): ≥ {TARGET_1SPP:g}× at one sample, ≥ {TARGET_AA:g}× antialiased.
-- Cross-checks (the script fails if one is broken): IoU of the coverage masks ≥ {R.IOU_MIN},
-  coverage centroids within {R.CENTROID_MAX_PX} px, at both settings.
+- Cross-checks (the script fails if one is broken): IoU of the coverage masks ≥ {images.IOU_MIN},
+  coverage centroids within {images.CENTROID_MAX_PX} px, at both settings.
 {chr(10).join(notes)}
 - Machine: {facts['cpu']}, `nproc` = {facts['nproc']}; {facts['rustc']}. Run on {facts['date']},
   {total_s:.0f} s in all; 1-minute load average {facts['loadavg']} at the start; other processes
-  used {facts['other_cpu_s']:.1f} CPU-s of the {(os.cpu_count() or 1) * total_s:.0f} available.
+  used {facts['other_cpu_s']:.1f} CPU-s of the {facts['available_cpu_s']:.0f} available.
 
 {disturbed}{table}
 """
-    text = R.BENCHMARKS.read_text()
-    minutes = max(1, round(total_s / 60))
-    row = (f"| Ray tracer | `bench/run-raytrace.sh` | about {minutes} minute{'s' if minutes > 1 else ''} "
-           "on 2 cores, after the first build and POV-Ray install |")
-    if re.search(r"^\| Ray tracer \|.*$", text, re.M):
-        text = re.sub(r"^\| Ray tracer \|.*$", row, text, count=1, flags=re.M)
-    else:
-        m = re.search(r"^\| benchmark \| command \| takes \|\n\| --- \| --- \| --- \|\n(?:\|.*\|\n)*", text, re.M)
-        if m:
-            text = text[: m.end()] + row + "\n" + text[m.end():]
-    m = re.search(r"^## Ray tracer\s*$", text, re.M)
-    if m:
-        nxt = re.search(r"^## ", text[m.end():], re.M)
-        end = m.end() + nxt.start() if nxt else len(text)
-        text = text[: m.start()] + section + ("\n" if nxt else "") + text[end:]
-    else:
-        # After the renderer's section.
-        m = re.search(r"^## Renderer\s*$", text, re.M)
-        nxt = re.search(r"^## ", text[m.end():], re.M) if m else None
-        if m and nxt:
-            at = m.end() + nxt.start()
-            text = text[:at] + section + "\n" + text[at:]
-        else:
-            text = text.rstrip("\n") + "\n\n" + section
-    R.BENCHMARKS.write_text(text)
 
 
 if __name__ == "__main__":

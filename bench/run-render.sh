@@ -4,24 +4,10 @@
 # Pillow) if missing, builds the release CLI, runs bench/render.py, which writes the
 # "## Renderer" section of BENCHMARKS.md (raw JSON, scenes and images: bench/out/render/;
 # the side-by-side picture: docs/images/bench/).
+# BENCH_SMOKE=1: a quick check of the script (see bench/render.py).
 set -euo pipefail
-here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-root="$(dirname "$here")"
-venv="$here/.venv"
-
-if ! command -v povray >/dev/null 2>&1; then
-    export DEBIAN_FRONTEND=noninteractive
-    apt-get update
-    apt-get install -y povray
-fi
-
-if [ ! -x "$venv/bin/python" ]; then
-    python3 -m venv "$venv"
-fi
-if ! "$venv/bin/python" -c 'import numpy, PIL' 2>/dev/null; then
-    "$venv/bin/pip" install --quiet --disable-pip-version-check numpy pillow
-fi
-
-(cd "$root" && cargo build --release --quiet -p softex-cli)
-
+. "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+need_povray
+need_venv numpy pillow
+build softex-cli
 exec "$venv/bin/python" "$here/render.py" "$@"
