@@ -9,7 +9,6 @@ never a skip.
 
 import json
 import os
-import re
 import subprocess
 from pathlib import Path
 
@@ -63,13 +62,15 @@ class Softex:
         return r
 
     def mesh(self, scene, out, *extra):
-        """`softex mesh [scene] -o out extra...`; returns the summary's counts and stderr."""
-        args = ["mesh", *([scene] if scene else []), "-o", out, *extra]
+        """`softex mesh [scene] -o out extra... --summary json`; returns the summary's counts
+        (vertices, triangles, components) and stderr."""
+        args = ["mesh", *([scene] if scene else []), "-o", out, *extra, "--summary", "json"]
         r = self.run(*args)
-        line = r.stderr.strip().splitlines()[-1]
-        m = re.search(r"(\d+) vertices, (\d+) triangles, (\d+) components?, [0-9.]+ s$", line)
-        assert m, f"no summary line in: {r.stderr}"
-        counts = dict(zip(("vertices", "triangles", "components"), map(int, m.groups())))
+        lines = r.stdout.strip().splitlines()
+        assert len(lines) == 1, f"expected one JSON summary line on stdout, got: {r.stdout!r}"
+        summary = json.loads(lines[0])
+        assert summary["command"] == "mesh", summary
+        counts = {k: summary[k] for k in ("vertices", "triangles", "components")}
         return counts, r.stderr
 
     def eval(self, scene, points):
