@@ -6,6 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
+# The API documentation builds without a warning (broken or private links included).
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 # Before the Rust tests: softex animate's video tests need ffmpeg and ffprobe (and fail under CI
 # without them).
 bash scripts/setup-test-tools.sh

@@ -157,7 +157,8 @@ impl Bvh {
     }
 }
 
-/// What [`Bvh::walk`] reports.
+/// What a walk of the key hierarchy reports, key by key in order of entry along the ray (a
+/// recorded walk, [`Tracer::bundle`](crate::Tracer::bundle), replays it for nearby rays).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Walk {
     /// An item whose box the ray meets.

@@ -1,84 +1,6 @@
 //! The ray tracer: rays against the exact iso-surface `F = magic`, no mesh.
-//!
-//! It shares everything but visibility with the rasterizer: the scene, camera ([`View::ray`]),
-//! lights, textures and the one shading function ([`Surface::shade`](crate::Surface::shade)), which it
-//! calls at the exact hit with the analytic normal `−∇F/|∇F|`, `<f,h,c>` from
-//! [`Field::sample`] and the tangential Jacobian `∂<f,h,c>/∂P` by central differences. Its
-//! output (image with coverage alpha, and [`AovPlanes`]) is what the rasterizer is checked
-//! against.
-//!
-//! # Finding the first hit of a ray `o + s·d`
-//!
-//! 1. **Culling.** A [`Bvh`](bvh::Bvh) over the keys' support boxes lists the keys whose box the ray
-//!    meets, nearest subtree first ([`Bvh::walk`](bvh::Bvh::walk)), with a *frontier*: no key not listed yet
-//!    starts before it. The sweep below runs up to each new frontier, so a ray stops at its
-//!    first hit without visiting (or even finding) the keys behind it.
-//! 2. **Intervals.** For each listed key, the ray's exact entry and exit of its support: in the
-//!    key's unit frame `q(s) = a + s·b`, a point key's `u(s) = |q(s)|²` is a quadratic, written
-//!    `u = u_c + c·(s − s_c)²` about the ray's closest approach (no cancellation near the hit).
-//!    A segment key's support (a capsule) is cut where `q_x = ±half` into up to three *pieces*
-//!    (cap, cylinder, cap), each again `u_c + c·(s − s_c)²` over its own span, so on any piece
-//!    `u` is one quadratic. The pieces' ends split the ray into sub-intervals on each of which
-//!    the set of active pieces is fixed; a sweep visits them front to back (in order of the
-//!    pieces' starts) and stops at the first hit. Outside every piece `F = 0 < magic`: nothing
-//!    to search.
-//! 3. **Rejection.** Every kernel decreases with `u`, so over a sub-interval `[a, b]` each
-//!    term's range follows exactly from the range of its `u` (the quadratic's minimum and
-//!    maximum on `[a, b]`): `F ≤ Σ_{strength>0} strength·K(u_min) + Σ_{strength<0}
-//!    strength·K(u_max)`. When that bound is below `magic` the sub-interval holds no surface
-//!    (most sub-intervals of most rays end here).
-//! 4. **Safe stepping.** Otherwise, with `M` a bound on `|F''(s)|` over `[a, b]` (per term
-//!    `|strength|·(max|K''|·max|u′|² + max|K′|·2c)`, with `max|K′|` and `max|K″|` taken over
-//!    the term's `u` range — both are non-increasing in `u` for every kernel — and
-//!    `max|u′| = 2c·max(|a − s_c|, |b − s_c|)`), Taylor's theorem gives
-//!    `F(s + h) ≤ F(s) + F′(s)·h + M·h²/2`. From a point where `F < magic` the step
-//!    `h` solving `F + F′h + Mh²/2 = magic` therefore cannot pass a point where `F ≥ magic`:
-//!    no step can cross a thin part or skip a grazing hit. Near a transversal crossing the step
-//!    tends to the Newton step from outside (quadratic convergence, no bracketing needed);
-//!    at a near miss it shrinks to `√(2·gap/M)` only while the ray is near the surface. The
-//!    sweep stops when a step is below `1e-12·(|s| + L)` (`L`: the size of the model): the
-//!    hit is then on `F = magic` to full double precision. This works for all five kernels,
-//!    including the non-polynomial Blinn and metaball kernels, which is why it was chosen over
-//!    POV-Ray's per-interval polynomial (exact only for the polynomial kernels).
-//!
-//! Guarantees: a ray reports a hit exactly when `F ≥ magic` somewhere along it (up to rounding
-//! of `F` itself), at the first such point, to about 1e-12 relative; a ray that grazes a
-//! surface, even touching it over a span of 1e-9, is hit; a sub-interval is never skipped
-//! unless a bound proves it empty. (A sub-interval that would take more than
-//! [`MAX_STEPS`](intersect::MAX_STEPS) steps, which no test has produced, is reported as hit
-//! rather than missed.) A ray starting inside the surface (`F ≥ magic` at `s_min`) hits at
-//! `s_min`.
-//!
-//! # Images
-//!
-//! The image is cut into 16×16 tiles traced in parallel (rayon), each with its own scratch
-//! buffers (no allocation per ray once they have grown). With one sample, a pixel is its
-//! centre ray. With `samples = n²`, a supersampled pixel is the mean of `n × n` rays placed
-//! by correlated multi-jittered sampling (one per cell of the `n × n` grid and one per row and
-//! column of the fine `n² × n²` grid, jittered by a hash of the pixel and sample index), the
-//! background standing in for the rays that miss; its alpha is the fraction that hit.
-//!
-//! Antialiasing is adaptive, as POV-Ray's: a first pass traces every pixel's centre ray; the
-//! pixels whose centre sample differs from one of its four neighbours' by more than
-//! [`RenderRequest::aa_threshold`] (silhouettes, texture edges, shadow edges; both pixels of
-//! each such pair), and those whose centre ray missed by less than a pixel
-//! ([`RayQuery::near`]: the pixels just outside a silhouette, thin parts and slivers
-//! between pixel centres), get a second pass. It first traces the four corner samples of the
-//! pixel's pattern: when they agree with its centre (all hit or all miss, within half the
-//! threshold), the contrast belongs to a neighbour and those five samples are the pixel;
-//! otherwise it gets all `n × n` (the four reused). The rays of one pixel share one walk of
-//! the key hierarchy ([`Tracer::bundle`]: the centre ray's, against boxes grown by the
-//! pixel's footprint), so a supersample costs only its own sweep. A threshold of 0
-//! supersamples every pixel. What the adaptive pass can miss: a feature smaller than a pixel
-//! that no centre ray comes near and that falls between the five probes (a whole key thinner
-//! than a pixel between two centres), which `aa_threshold = 0` renders.
-//! Each pass depends only on the scene, the options and pixel positions, so results do not
-//! depend on the number of threads or the order of tiles.
-//!
-//! Hard shadows (optional) cast one ray from each shaded point towards each light, from a
-//! point offset off the surface along the normal (`1e-6` of the thinnest key). AOVs per
-//! pixel come from the hit sample nearest the pixel centre (the centre ray itself where it
-//! hits).
+//! The algorithm and its guarantees are documented on [`render_trace`], the public face of
+//! this module.
 //!
 //! # Where things are
 //!
@@ -130,7 +52,7 @@ pub struct TraceStats {
     pub supersampled_pixels: u64,
     /// Safe root-finding steps, all rays together.
     pub steps: u64,
-    /// Sub-intervals reported as hit after [`MAX_STEPS`](intersect::MAX_STEPS) steps (expected 0).
+    /// Sub-intervals reported as hit after the safety cap of 10 000 steps (expected 0).
     pub step_limit_hits: u64,
 }
 
@@ -380,6 +302,86 @@ fn blocks((x0, y0): (u32, u32), (tw, th): (u32, u32)) -> impl Iterator<Item = (u
 
 /// Render `scene` with the ray tracer: rays against the exact iso-surface, shaded at each hit
 /// by the same [`Surface::shade`](crate::Surface::shade) as the rasterizer, no mesh.
+///
+/// It shares everything but visibility with the rasterizer: the scene, camera ([`View::ray`](crate::View::ray)),
+/// lights, textures and the one shading function ([`Surface::shade`](crate::Surface::shade)), which it
+/// calls at the exact hit with the analytic normal `−∇F/|∇F|`, `<f,h,c>` from
+/// [`Field::sample`] and the tangential Jacobian `∂<f,h,c>/∂P` by central differences. Its
+/// output (image with coverage alpha, and [`AovPlanes`]) is what the rasterizer is checked
+/// against.
+///
+/// # Finding the first hit of a ray `o + s·d`
+///
+/// 1. **Culling.** A bounding-volume hierarchy over the keys' support boxes lists the keys whose box the ray
+///    meets, nearest subtree first (a [`Walk`](crate::Walk)), with a *frontier*: no key not listed yet
+///    starts before it. The sweep below runs up to each new frontier, so a ray stops at its
+///    first hit without visiting (or even finding) the keys behind it.
+/// 2. **Intervals.** For each listed key, the ray's exact entry and exit of its support: in the
+///    key's unit frame `q(s) = a + s·b`, a point key's `u(s) = |q(s)|²` is a quadratic, written
+///    `u = u_c + c·(s − s_c)²` about the ray's closest approach (no cancellation near the hit).
+///    A segment key's support (a capsule) is cut where `q_x = ±half` into up to three *pieces*
+///    (cap, cylinder, cap), each again `u_c + c·(s − s_c)²` over its own span, so on any piece
+///    `u` is one quadratic. The pieces' ends split the ray into sub-intervals on each of which
+///    the set of active pieces is fixed; a sweep visits them front to back (in order of the
+///    pieces' starts) and stops at the first hit. Outside every piece `F = 0 < magic`: nothing
+///    to search.
+/// 3. **Rejection.** Every kernel decreases with `u`, so over a sub-interval `[a, b]` each
+///    term's range follows exactly from the range of its `u` (the quadratic's minimum and
+///    maximum on `[a, b]`): `F ≤ Σ_{strength>0} strength·K(u_min) + Σ_{strength<0}
+///    strength·K(u_max)`. When that bound is below `magic` the sub-interval holds no surface
+///    (most sub-intervals of most rays end here).
+/// 4. **Safe stepping.** Otherwise, with `M` a bound on `|F''(s)|` over `[a, b]` (per term
+///    `|strength|·(max|K''|·max|u′|² + max|K′|·2c)`, with `max|K′|` and `max|K″|` taken over
+///    the term's `u` range — both are non-increasing in `u` for every kernel — and
+///    `max|u′| = 2c·max(|a − s_c|, |b − s_c|)`), Taylor's theorem gives
+///    `F(s + h) ≤ F(s) + F′(s)·h + M·h²/2`. From a point where `F < magic` the step
+///    `h` solving `F + F′h + Mh²/2 = magic` therefore cannot pass a point where `F ≥ magic`:
+///    no step can cross a thin part or skip a grazing hit. Near a transversal crossing the step
+///    tends to the Newton step from outside (quadratic convergence, no bracketing needed);
+///    at a near miss it shrinks to `√(2·gap/M)` only while the ray is near the surface. The
+///    sweep stops when a step is below `1e-12·(|s| + L)` (`L`: the size of the model): the
+///    hit is then on `F = magic` to full double precision. This works for all five kernels,
+///    including the non-polynomial Blinn and metaball kernels, which is why it was chosen over
+///    POV-Ray's per-interval polynomial (exact only for the polynomial kernels).
+///
+/// Guarantees: a ray reports a hit exactly when `F ≥ magic` somewhere along it (up to rounding
+/// of `F` itself), at the first such point, to about 1e-12 relative; a ray that grazes a
+/// surface, even touching it over a span of 1e-9, is hit; a sub-interval is never skipped
+/// unless a bound proves it empty. (A sub-interval that would take more than
+/// 10 000 steps (a safety cap), which no test has produced, is reported as hit
+/// rather than missed.) A ray starting inside the surface (`F ≥ magic` at `s_min`) hits at
+/// `s_min`.
+///
+/// # Images
+///
+/// The image is cut into 16×16 tiles traced in parallel (rayon), each with its own scratch
+/// buffers (no allocation per ray once they have grown). With one sample, a pixel is its
+/// centre ray. With `samples = n²`, a supersampled pixel is the mean of `n × n` rays placed
+/// by correlated multi-jittered sampling (one per cell of the `n × n` grid and one per row and
+/// column of the fine `n² × n²` grid, jittered by a hash of the pixel and sample index), the
+/// background standing in for the rays that miss; its alpha is the fraction that hit.
+///
+/// Antialiasing is adaptive, as POV-Ray's: a first pass traces every pixel's centre ray; the
+/// pixels whose centre sample differs from one of its four neighbours' by more than
+/// [`RenderRequest::aa_threshold`] (silhouettes, texture edges, shadow edges; both pixels of
+/// each such pair), and those whose centre ray missed by less than a pixel
+/// ([`RayQuery::near`]: the pixels just outside a silhouette, thin parts and slivers
+/// between pixel centres), get a second pass. It first traces the four corner samples of the
+/// pixel's pattern: when they agree with its centre (all hit or all miss, within half the
+/// threshold), the contrast belongs to a neighbour and those five samples are the pixel;
+/// otherwise it gets all `n × n` (the four reused). The rays of one pixel share one walk of
+/// the key hierarchy ([`Tracer::bundle`]: the centre ray's, against boxes grown by the
+/// pixel's footprint), so a supersample costs only its own sweep. A threshold of 0
+/// supersamples every pixel. What the adaptive pass can miss: a feature smaller than a pixel
+/// that no centre ray comes near and that falls between the five probes (a whole key thinner
+/// than a pixel between two centres), which `aa_threshold = 0` renders.
+/// Each pass depends only on the scene, the options and pixel positions, so results do not
+/// depend on the number of threads or the order of tiles.
+///
+/// Hard shadows (optional) cast one ray from each shaded point towards each light, from a
+/// point offset off the surface along the normal (`1e-6` of the thinnest key). AOVs per
+/// pixel come from the hit sample nearest the pixel centre (the centre ray itself where it
+/// hits).
 pub fn render_trace(
     scene: &Scene,
     field: &Field,
