@@ -24,10 +24,8 @@ pub struct ImageArgs {
     /// Image size, e.g. 1920x1080 (default: the scene's `[render]`, else 640x480).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
-    /// Sub-samples per pixel: 1, 4, 16 (4×4) or 64 (8×8); the ray tracer also takes 9, 25, 36
-    /// and 49 (any n×n up to 8×8: correlated multi-jittered rays). Default: the scene's `[render]`,
-    /// else 16.
-    #[arg(long, value_name = "N", value_parser = parse_samples)]
+    // The help text is built from `RendererKind`, where the sample counts are defined.
+    #[arg(long, value_name = "N", value_parser = parse_samples, help = samples_help())]
     pub samples: Option<u32>,
     /// Polygonizer cell size (world units; rasterizer only); default: from the pixel size at the
     /// object and the smallest key's curvature, so that silhouettes stay within 0.1 pixel of
@@ -41,11 +39,9 @@ pub struct ImageArgs {
     /// rasterizer).
     #[arg(long, value_name = "N", value_parser = parse_count)]
     pub max_cells: Option<u64>,
-    /// Renderer: `raster` (the paper's pipeline: mesh, A-buffer, deferred shading) or
-    /// `raytrace` (rays against the exact iso-surface, no mesh; the same shading). Default:
-    /// the scene's `[render] renderer`, else raster.
-    #[arg(long, value_name = "NAME", value_parser = ["raster", "raytrace"])]
-    pub renderer: Option<String>,
+    // The help text and the accepted names come from `RendererKind`.
+    #[arg(long, value_name = "NAME", value_parser = parse_renderer, help = renderer_help())]
+    pub renderer: Option<RendererKind>,
     /// Hard shadows from every light (ray tracer only; default: the scene's `[render]
     /// shadows`, else off).
     #[arg(long)]
@@ -66,7 +62,7 @@ impl ImageArgs {
         let mut o = RenderOverrides::NONE;
         o.size = self.size;
         o.samples = self.samples;
-        o.renderer = self.renderer.as_deref().and_then(RendererKind::from_name);
+        o.renderer = self.renderer;
         o.cell = self.cell;
         o.max_triangles = self.max_triangles;
         o.max_cells = self.max_cells;
@@ -112,6 +108,31 @@ pub fn parse_samples(s: &str) -> Result<u32, String> {
             RendererKind::Raytrace.describe_samples()
         )),
     }
+}
+
+/// `--samples`' help: the counts each renderer takes.
+fn samples_help() -> String {
+    format!(
+        "Sub-samples per pixel: the rasterizer takes {} (regular n×n grids); the ray tracer {} \
+         (correlated multi-jittered rays). Default: the scene's `[render]`, else 16",
+        RendererKind::Raster.describe_samples(),
+        RendererKind::Raytrace.describe_samples()
+    )
+}
+
+/// `--renderer`'s help: every renderer and what it is.
+fn renderer_help() -> String {
+    let each: Vec<String> =
+        RendererKind::ALL.iter().map(|k| format!("`{}` ({})", k.name(), k.describe())).collect();
+    format!("Renderer: {}. Default: the scene's `[render] renderer`, else raster", each.join(" or "))
+}
+
+/// `--renderer`: one of [`RendererKind::ALL`] by name.
+pub fn parse_renderer(s: &str) -> Result<RendererKind, String> {
+    RendererKind::from_name(s.trim()).ok_or_else(|| {
+        let names: Vec<String> = RendererKind::ALL.iter().map(|k| format!("`{}`", k.name())).collect();
+        format!("`{s}` is not a renderer: use {}", names.join(" or "))
+    })
 }
 
 /// `--aa-threshold`: a finite number ≥ 0.
