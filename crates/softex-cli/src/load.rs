@@ -58,11 +58,34 @@ pub fn read_scene_text(path: &Path) -> Result<String, CliError> {
             format!("the file is {} bytes; scene files are limited to {MAX_SCENE_BYTES} bytes", meta.len()),
         ));
     }
-    let bytes = std::fs::read(path).map_err(unreadable)?;
+    // Read through the limit, not after it: /dev/zero, a pipe or a growing file report no size.
+    let mut bytes = Vec::new();
+    let file = std::fs::File::open(path).map_err(unreadable)?;
+    std::io::Read::read_to_end(&mut std::io::Read::take(file, MAX_SCENE_BYTES + 1), &mut bytes)
+        .map_err(unreadable)?;
+    if bytes.len() as u64 > MAX_SCENE_BYTES {
+        return Err(CliError::new(
+            &name,
+            format!("the file is over {MAX_SCENE_BYTES} bytes; scene files are limited to {MAX_SCENE_BYTES} bytes"),
+        ));
+    }
     String::from_utf8(bytes).map_err(|e| {
         CliError::new(
             &name,
             format!("the file is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
         )
     })
+}
+
+/// Refuse an output path that names the scene file being read (`softex render s.toml -o
+/// s.toml` would replace the scene with an image).
+pub fn refuse_overwriting_scene(scene: Option<&Path>, out: &Path) -> Result<(), CliError> {
+    let (Some(scene), Ok(out_real)) = (scene, std::fs::canonicalize(out)) else { return Ok(()) };
+    if std::fs::canonicalize(scene).is_ok_and(|s| s == out_real) {
+        return Err(CliError::new(
+            out.display(),
+            "is the scene file being read; choose another output name (the scene would be overwritten)",
+        ));
+    }
+    Ok(())
 }

@@ -75,11 +75,12 @@ pub use anim::{
 };
 pub use scene::{image_size_ok, RenderSettings, RendererKind, Scene, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
 pub use spec::{
-    json_schema, SceneError, SceneSyntax, DEFAULT_BACKGROUND, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML,
-    DEFAULT_SURFACE_COLOR,
+    json_schema, ErrorSnippet, SceneError, SceneSyntax, DEFAULT_BACKGROUND, DEFAULT_SCENE_NAME,
+    DEFAULT_SCENE_TOML, DEFAULT_SURFACE_COLOR,
 };
 
 // The model: keys, kernels, the field and its point queries; texture space.
+pub use math::text::clip as clip_text;
 pub use math::Aabb;
 pub use model::{
     apply_groups, degrees_from_rotation, euler_xyz_degrees, rest_poses, Field, GridSpec, GroupConflict,

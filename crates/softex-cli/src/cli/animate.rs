@@ -71,6 +71,7 @@ struct Json<'a> {
 pub fn run(args: &AnimateArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let output = Output::new(&args.output, args.resume, args.shard)?;
+    load::refuse_overwriting_scene(args.scene.as_deref(), &args.output)?;
     let (scene_name, animation) = match args.scene.as_deref() {
         None => load::default_animation(),
         path => load::load_animation(path)?,

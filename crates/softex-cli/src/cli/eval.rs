@@ -1,6 +1,6 @@
 //! `softex eval`: the field, gradient and `<f,h,c>` at points read from standard input.
 
-use std::io::{BufRead, BufWriter, Write};
+use std::io::{BufRead, BufReader, BufWriter, Read, Write};
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -9,8 +9,12 @@ use softex_cli::{load, CliError};
 
 use super::args::SceneArgs;
 
-/// Lines parsed and evaluated together (bounded memory, parallel evaluation).
+/// Most points evaluated together (bounded memory, parallel evaluation).
 const CHUNK: usize = 1 << 16;
+
+/// The longest input line accepted, in bytes: a point is three numbers, so anything longer is a
+/// mistake, and refusing it bounds the memory a runaway input can take.
+const MAX_LINE_BYTES: usize = 64 * 1024;
 
 #[derive(Serialize)]
 struct Row {
@@ -20,31 +24,50 @@ struct Row {
 }
 
 /// Evaluate every line of standard input at the scene; stop at the first malformed line.
+///
+/// Lines are answered as soon as no more input is waiting: the points read so far are evaluated
+/// (in parallel) and the answers flushed before the next read can block, so a program that
+/// writes one line and waits for its answer gets it.
 pub fn run(args: &SceneArgs) -> Result<(), CliError> {
     let (_, scene) = load::load_scene(args.scene.as_deref(), args.time)?;
     let field = scene.model.field();
     let output = |e: &dyn std::fmt::Display| CliError::general(format!("cannot write the output: {e}"));
-    let stdin = std::io::stdin().lock();
+    let mut input = BufReader::with_capacity(1 << 20, std::io::stdin().lock());
     let mut out = BufWriter::new(std::io::stdout().lock());
-    let mut lines = stdin.lines();
     let mut line_no = 0usize;
+    let mut line = Vec::new();
     let mut points: Vec<DVec3> = Vec::with_capacity(CHUNK);
     loop {
         points.clear();
         let mut failure = None;
+        let mut eof = false;
+        // Read while input is already waiting (an empty buffer means the next read may block).
         while points.len() < CHUNK {
-            let Some(line) = lines.next() else { break };
-            line_no += 1;
-            let line = line.map_err(|e| {
-                CliError::new(format!("<stdin>:{line_no}"), format!("cannot read the line: {e}"))
-            })?;
-            match parse_point(&line) {
+            match read_line(&mut input, &mut line) {
+                Ok(false) => {
+                    eof = true;
+                    break;
+                }
+                Ok(true) => line_no += 1,
+                Err(msg) => {
+                    line_no += 1;
+                    failure = Some(CliError::new(format!("<stdin>:{line_no}"), msg));
+                    break;
+                }
+            }
+            match std::str::from_utf8(&line)
+                .map_err(|_| "the line is not UTF-8 text".to_string())
+                .and_then(parse_point)
+            {
                 Ok(Some(p)) => points.push(p),
                 Ok(None) => {}
                 Err(msg) => {
                     failure = Some(CliError::new(format!("<stdin>:{line_no}"), msg));
                     break;
                 }
+            }
+            if input.buffer().is_empty() {
+                break;
             }
         }
         let rows: Vec<Row> = points
@@ -62,11 +85,37 @@ pub fn run(args: &SceneArgs) -> Result<(), CliError> {
             out.flush().map_err(|e| output(&e))?;
             return Err(f);
         }
-        if points.len() < CHUNK {
+        if eof {
             break;
+        }
+        if input.buffer().is_empty() {
+            out.flush().map_err(|e| output(&e))?;
         }
     }
     out.flush().map_err(|e| output(&e))
+}
+
+/// The next line of `input` (without its `\n` or `\r\n`) into `line`; `false` at the end of the
+/// input. A line over [`MAX_LINE_BYTES`] is an error, found without reading the rest of it.
+fn read_line(input: &mut impl BufRead, line: &mut Vec<u8>) -> Result<bool, String> {
+    line.clear();
+    let mut limited = input.take(MAX_LINE_BYTES as u64 + 1);
+    let n = limited.read_until(b'\n', line).map_err(|e| format!("cannot read the line: {e}"))?;
+    if n == 0 {
+        return Ok(false);
+    }
+    if line.last() == Some(&b'\n') {
+        line.pop();
+        if line.last() == Some(&b'\r') {
+            line.pop();
+        }
+    } else if line.len() > MAX_LINE_BYTES {
+        return Err(format!(
+            "the line is longer than {} KiB; each line is one point `x y z`",
+            MAX_LINE_BYTES / 1024
+        ));
+    }
+    Ok(true)
 }
 
 /// `x y z` (spaces, tabs or commas between); blank lines and `#` comments are skipped.
@@ -75,19 +124,21 @@ fn parse_point(line: &str) -> Result<Option<DVec3>, String> {
     if body.is_empty() {
         return Ok(None);
     }
+    let shown = softex::clip_text(body, 60);
     let parts: Vec<&str> =
         body.split(|c: char| c.is_whitespace() || c == ',').filter(|s| !s.is_empty()).collect();
     if parts.len() != 3 {
         return Err(format!(
-            "expected three numbers `x y z`, found {} value{} in `{body}`",
+            "expected three numbers `x y z`, found {} value{} in `{shown}`",
             parts.len(),
             if parts.len() == 1 { "" } else { "s" }
         ));
     }
     let mut v = [0.0; 3];
     for (i, s) in parts.iter().enumerate() {
-        let x: f64 =
-            s.parse().map_err(|_| format!("`{s}` is not a number (coordinate {})", ["x", "y", "z"][i]))?;
+        let x: f64 = s.parse().map_err(|_| {
+            format!("`{}` is not a number (coordinate {})", softex::clip_text(s, 60), ["x", "y", "z"][i])
+        })?;
         if !x.is_finite() {
             return Err(format!("coordinate {} is `{s}`; coordinates must be finite", ["x", "y", "z"][i]));
         }

@@ -92,6 +92,7 @@ pub fn run(args: &MeshArgs) -> Result<(), CliError> {
     }
     let ply_encoding = if args.ascii { PlyEncoding::Ascii } else { PlyEncoding::BinaryLittleEndian };
     atomic::check_destination(out)?;
+    load::refuse_overwriting_scene(args.scene.scene.as_deref(), out)?;
     let (scene_name, scene) = load::load_scene(args.scene.scene.as_deref(), args.scene.time)?;
 
     interrupt::remove_on_interrupt()?;

@@ -71,7 +71,11 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
         ));
     }
     atomic::check_destination(out)?;
+    load::refuse_overwriting_scene(args.scene.scene.as_deref(), out)?;
     let exr_path = args.aov.then(|| out.with_extension("exr"));
+    if let Some(exr) = &exr_path {
+        load::refuse_overwriting_scene(args.scene.scene.as_deref(), exr)?;
+    }
     let (scene_name, scene) = load::load_scene(args.scene.scene.as_deref(), args.scene.time)?;
     let renderer = Renderer::resolve(&scene, &args.image.overrides(), &name)?;
 

@@ -18,8 +18,19 @@ pub struct SceneError {
     pub path: String,
     /// What is wrong and what is allowed.
     pub message: String,
-    /// The offending source line and how many chars to underline from `column`.
-    pub snippet: Option<(String, usize)>,
+    /// The offending source line, cut to a window around the column when it is long.
+    pub snippet: Option<ErrorSnippet>,
+}
+
+/// The part of the offending source line an error shows, and what to underline in it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ErrorSnippet {
+    /// The line, or a window of about 100 chars of it marked with `…` where cut.
+    pub text: String,
+    /// 0-based char offset in `text` of the first offending char.
+    pub caret: usize,
+    /// How many chars to underline from `caret` (at least 1).
+    pub len: usize,
 }
 
 impl std::error::Error for SceneError {}
@@ -35,14 +46,15 @@ impl fmt::Display for SceneError {
             write!(f, "in `{}`: ", self.path)?;
         }
         write!(f, "{}", self.message)?;
-        if let Some((text, len)) = &self.snippet {
+        if let Some(s) = &self.snippet {
             let n = self.line.to_string();
             let pad = " ".repeat(n.len());
             write!(
                 f,
-                "\n{pad} |\n{n} | {text}\n{pad} | {}{}",
-                " ".repeat(self.column.saturating_sub(1)),
-                "^".repeat((*len).max(1))
+                "\n{pad} |\n{n} | {}\n{pad} | {}{}",
+                s.text,
+                " ".repeat(s.caret),
+                "^".repeat(s.len.max(1))
             )?;
         }
         Ok(())
@@ -60,7 +72,8 @@ impl SceneError {
     pub(crate) fn at(origin: &str, src: &str, path: String, raw: &str, spot: Option<Spot>) -> SceneError {
         let (message, expr) = split_expr_mark(raw);
         let (message, element) = split_element_mark(&message);
-        let message = improve_message(&message);
+        // User text quoted in the message (a value, an expression) is clipped, like the snippet.
+        let message = crate::math::text::clip_quoted(&improve_message(&message));
         // The error is about one element of the array at `spot`: from the marker, or from the
         // path's last `[i]` (TOML reports errors inside arrays at the array).
         let element = element.or_else(|| {
@@ -88,9 +101,9 @@ impl SceneError {
             let line_end = src[start..].find('\n').map_or(src.len(), |i| start + i);
             line = src[..start].matches('\n').count() + 1;
             column = src[line_start..start].chars().count() + 1;
-            let text = src[line_start..line_end].trim_end_matches('\r').to_string();
-            let room = text.chars().count().saturating_sub(column - 1).max(1);
-            snippet = Some((text, spot.len_chars.clamp(1, room)));
+            let full = src[line_start..line_end].trim_end_matches('\r');
+            let (text, caret, len) = crate::math::text::window(full, column - 1, spot.len_chars);
+            snippet = Some(ErrorSnippet { text, caret, len });
         }
         SceneError { origin: origin.to_string(), line, column, path: clean_path(&path), message, snippet }
     }

@@ -16,7 +16,7 @@ mod locate;
 mod view;
 
 pub(crate) use build::build;
-pub use error::SceneError;
+pub use error::{ErrorSnippet, SceneError};
 pub(crate) use file::SceneFile;
 
 use error::{json_value_start, Spot};

@@ -1,0 +1,119 @@
+//! Regression tests for the hostile-input findings (issue 18), one per finding, named after it.
+
+mod common;
+
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use common::*;
+
+/// Finding 2: an error about a huge one-line scene prints a window of the line, not the line.
+#[test]
+fn error_messages_do_not_echo_a_huge_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut keys: Vec<String> = (0..60_000)
+        .map(|i| format!("{{\"position\": [{}, 0, 0], \"radius\": 1.0}}", i as f64 * 0.1))
+        .collect();
+    keys.push("{\"position\": [0, 0, 0], \"radius\": -1}".into());
+    let path = dir.path().join("big.json");
+    std::fs::write(&path, format!("{{\"key\": [{}]}}", keys.join(", "))).unwrap();
+    let o = softex(&["check", path_str(&path)]);
+    let err = stderr(&o);
+    assert!(!o.status.success());
+    assert!(err.len() < 1000, "{} bytes of error", err.len());
+    assert!(err.contains("key[60000].radius") && err.contains("\"radius\": -1}]}"), "{err}");
+    // The caret still sits under the offending value.
+    let lines: Vec<&str> = err.lines().collect();
+    let (shown, carets) = (lines[2], lines[3]);
+    let at = carets.find('^').unwrap();
+    let under: String = shown.chars().skip(at).take(2).collect();
+    assert_eq!(under, "-1", "{err}");
+}
+
+/// Finding 2: a long `fhc` expression is quoted by its head and tail.
+#[test]
+fn error_messages_clip_a_long_expression() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.toml");
+    let expr = "x+".repeat(100_000);
+    std::fs::write(&path, format!("[[key]]\nposition = [0, 0, 0]\nradius = 1\nfhc = \"{expr}((\"\n"))
+        .unwrap();
+    let o = softex(&["check", path_str(&path)]);
+    let err = stderr(&o);
+    assert!(!o.status.success());
+    assert!(err.len() < 1000, "{} bytes of error", err.len());
+    assert!(err.contains("key[0].fhc") && err.contains('…'), "{err}");
+}
+
+/// Finding 2 (eval): a 20 MB input line gets a short error, found without reading it all.
+#[test]
+fn eval_refuses_a_runaway_line_with_a_short_error() {
+    let o = softex_with_input(&["eval"], &"1 ".repeat(10_000_000));
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.len() < 300 && err.contains("<stdin>:1") && err.contains("longer than 64 KiB"), "{err}");
+    let o = softex_with_input(&["eval"], &format!("1 2 {}\n", "x".repeat(5000)));
+    assert!(stderr(&o).len() < 300, "{}", stderr(&o));
+}
+
+/// Finding 3: `eval` answers a line while its input stays open.
+#[test]
+fn eval_answers_each_line_before_the_input_ends() {
+    let mut child = Command::new(SOFTEX)
+        .arg("eval")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut input = child.stdin.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    let stdout = child.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            if tx.send(line.unwrap()).is_err() {
+                break;
+            }
+        }
+    });
+    for point in ["0 0 0", "0.5 0 0"] {
+        writeln!(input, "{point}").unwrap();
+        input.flush().unwrap();
+        let answer = rx.recv_timeout(Duration::from_secs(30)).expect("an answer while the input is open");
+        assert!(answer.starts_with("{\"field\":"), "{answer}");
+    }
+    drop(input);
+    assert!(child.wait().unwrap().success());
+}
+
+/// Finding 11: a scene "file" without a size (a device, a pipe) is read through the limit.
+#[test]
+fn check_dev_zero_stops_at_the_size_limit() {
+    let o = softex(&["check", "/dev/zero"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("/dev/zero") && err.contains("limited to 67108864 bytes"), "{err}");
+}
+
+/// Finding 11: an output path equal to the scene's path is refused, and the scene survives.
+#[test]
+fn an_output_path_equal_to_the_input_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "[[key]]\nposition = [0, 0, 0]\nradius = 1\n";
+    // A scene file whose name has the output's extension (read as TOML), named the same way or
+    // by another spelling of the same path.
+    for (command, name) in [("render", "s.png"), ("mesh", "s.ply"), ("animate", "s.gif")] {
+        let scene = dir.path().join(name);
+        std::fs::write(&scene, text).unwrap();
+        let other = format!("{}/./{name}", dir.path().display());
+        for out in [path_str(&scene), other.as_str()] {
+            let o = softex(&[command, path_str(&scene), "-o", out]);
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(1), "{command} {out}: {err}");
+            assert!(err.contains("is the scene file being read"), "{command} {out}: {err}");
+            assert_eq!(std::fs::read_to_string(&scene).unwrap(), text, "{command} {out}");
+        }
+    }
+}
