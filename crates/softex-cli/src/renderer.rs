@@ -4,7 +4,9 @@
 //!
 //! The rules themselves are the core's ([`RenderRequest::resolve`]); this adds only the words.
 
-use softex::{RenderError, RenderOverrides, RenderRequest, RenderSetting, Rendered, Scene, Stage};
+use softex::{
+    PolygonizeError, RenderError, RenderOverrides, RenderRequest, RenderSetting, Rendered, Scene, Stage,
+};
 
 use crate::error::CliError;
 
@@ -60,12 +62,50 @@ impl Renderer {
         progress: &(dyn Fn(Stage) + Sync),
     ) -> Result<Rendered, String> {
         softex::render(scene, &self.request.with_aov(aov), progress).map_err(|e| match e {
-            RenderError::Mesh(m) => {
-                format!("{m} (raise --max-cells or --max-triangles, or use a larger --cell)")
-            }
+            RenderError::Mesh(m) => format!("cannot polygonize: {}", polygonize_problem(&m)),
             other => other.to_string(),
         })
     }
+}
+
+/// The polygonizer's error with its caps named as the command line's options (`--max-cells`,
+/// `--max-triangles`, `--cell`), once; `softex mesh` and `softex render` word it the same.
+#[must_use]
+pub fn polygonize_problem(e: &PolygonizeError) -> String {
+    match e {
+        PolygonizeError::TooManyCells { cell, limit, estimate } => format!(
+            "cell size {cell} needs more than {limit} lattice cells (at least {estimate}); raise \
+             --max-cells or use a larger --cell"
+        ),
+        PolygonizeError::TooManyTriangles { cell, limit, estimate } => format!(
+            "cell size {cell} gives more than {limit} triangles (about {estimate}); raise \
+             --max-triangles or use a larger --cell"
+        ),
+        PolygonizeError::BelowPrecision { cell, coordinate } => format!(
+            "cell size {cell} is below f32 resolution at coordinate {coordinate} (vertices would \
+             merge); use a larger --cell or move the model nearer the origin"
+        ),
+        other => other.to_string(),
+    }
+}
+
+/// A warning for an image that shows no surface at all (every pixel background), with the
+/// likely reason; `None` when some pixel is covered.
+#[must_use]
+pub fn blank_image_warning(rendered: &Rendered) -> Option<String> {
+    if rendered.image.alpha.iter().any(|&a| a > 0.0) {
+        return None;
+    }
+    Some(match rendered.stats.mesh {
+        Some(m) if m.triangles == 0 => format!(
+            "the image is empty: the mesh has no triangles at cell {} (keys too small for the cell \
+             size? use a smaller --cell)",
+            m.cell
+        ),
+        _ => "the image is empty: no surface is in view (check the camera, or the keys' sizes and \
+              positions)"
+            .to_string(),
+    })
 }
 
 /// The command-line flag of a render setting.

@@ -117,3 +117,31 @@ fn an_output_path_equal_to_the_input_is_refused() {
         }
     }
 }
+
+/// Finding 6: a render that shows no surface says so (exit 0, a warning with the reason).
+#[test]
+fn render_warns_when_the_image_is_empty() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("empty.png");
+    let o = softex(&["render", &example("droplets.toml"), "--cell", "2", "-o", path_str(&out)]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("warning: the image is empty: the mesh has no triangles at cell 2"), "{err}");
+    let o = softex(&["render", &example("droplets.toml"), "--size", "64x48", "-o", path_str(&out)]);
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+}
+
+/// Finding 12: `render`'s polygonizer errors name the command's options, once, and no
+/// internal names.
+#[test]
+fn render_errors_name_options_not_internals() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.png");
+    let o = softex(&["render", &example("droplets.toml"), "--cell", "0.0005", "-o", path_str(&out)]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("PolygonizeOptions"), "{err}");
+    assert_eq!(err.matches("--max-cells").count(), 1, "{err}");
+    assert!(err.contains("use a larger --cell"), "{err}");
+    assert!(!out.exists());
+}

@@ -168,18 +168,7 @@ pub fn run(args: &MeshArgs) -> Result<(), CliError> {
 
 /// The polygonizer's error, with the caps named as this command's options.
 fn polygonize_error(e: &PolygonizeError) -> CliError {
-    let detail = match e {
-        PolygonizeError::TooManyCells { cell, limit, estimate } => format!(
-            "cell size {cell} needs more than {limit} lattice cells (at least {estimate}); raise \
-             --max-cells or use a larger --cell"
-        ),
-        PolygonizeError::TooManyTriangles { cell, limit, estimate } => format!(
-            "cell size {cell} gives more than {limit} triangles (about {estimate}); raise \
-             --max-triangles or use a larger --cell"
-        ),
-        other => other.to_string(),
-    };
-    CliError::general(format!("cannot polygonize: {detail}"))
+    CliError::general(format!("cannot polygonize: {}", softex_cli::renderer::polygonize_problem(e)))
 }
 
 fn write(

@@ -89,7 +89,11 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
     let progress = |stage: Stage| bar.set_message(stage.describe());
     let result = renderer.render(&scene, exr_path.is_some(), &progress);
     bar.finish_and_clear();
-    let Rendered { image, aov: planes, stats } = result.map_err(|e| CliError::new(&name, e))?;
+    let rendered = result.map_err(|e| CliError::new(&name, e))?;
+    if let Some(w) = softex_cli::renderer::blank_image_warning(&rendered) {
+        eprintln!("{name}: warning: {w}");
+    }
+    let Rendered { image, aov: planes, stats } = rendered;
     let depth = if args.png16 { PngDepth::Sixteen } else { PngDepth::Eight };
     let png_error = |e: &dyn std::fmt::Display| CliError::new(&name, format!("cannot write the PNG: {e}"));
     let mut buf = std::io::BufWriter::new(png_file.file());

@@ -19,7 +19,7 @@ pub struct SceneError {
     /// What is wrong and what is allowed.
     pub message: String,
     /// The offending source line, cut to a window around the column when it is long.
-    pub snippet: Option<ErrorSnippet>,
+    pub snippet: Option<Box<ErrorSnippet>>,
 }
 
 /// The part of the offending source line an error shows, and what to underline in it.
@@ -103,7 +103,7 @@ impl SceneError {
             column = src[line_start..start].chars().count() + 1;
             let full = src[line_start..line_end].trim_end_matches('\r');
             let (text, caret, len) = crate::math::text::window(full, column - 1, spot.len_chars);
-            snippet = Some(ErrorSnippet { text, caret, len });
+            snippet = Some(Box::new(ErrorSnippet { text, caret, len }));
         }
         SceneError { origin: origin.to_string(), line, column, path: clean_path(&path), message, snippet }
     }
