@@ -145,3 +145,25 @@ fn render_errors_name_options_not_internals() {
     assert!(err.contains("use a larger --cell"), "{err}");
     assert!(!out.exists());
 }
+
+/// Finding 12: a typo anywhere in a track's target is reported at `target`, with a suggestion.
+#[test]
+fn track_target_typos_are_reported_at_target_with_a_suggestion() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("t.toml");
+    for (target, suggestion) in [("kye.upper.position", "`key`"), ("key.upper.positon", "`position`")] {
+        std::fs::write(
+            &path,
+            format!(
+                "duration = 1\n[[key]]\nname = \"upper\"\nposition = [0, 0, 0]\nradius = 1\n\n\
+                 [[track]]\ntarget = \"{target}\"\nkeys = [[0, [0, 0, 0]], [1, [1, 0, 0]]]\n"
+            ),
+        )
+        .unwrap();
+        let o = softex(&["check", path_str(&path)]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains(":8:10: error: in `track[0].target`"), "{target}: {err}");
+        assert!(err.contains(&format!("did you mean {suggestion}?")), "{target}: {err}");
+    }
+}

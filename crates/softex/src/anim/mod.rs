@@ -266,6 +266,15 @@ impl Animation {
                 path == p || path.starts_with(&format!("{p}.")) || path.starts_with(&format!("{p}["))
             });
             match by_track {
+                // A typo in the target's last field (which may be absent from the file) shows
+                // as an unknown field of the value the track set: blame the target itself.
+                Some(i) if message.starts_with("unknown field `") => spec::error_at(
+                    &src.text,
+                    &src.origin,
+                    src.syntax,
+                    &format!("track[{i}].target"),
+                    &format!("`{path}`: {message}"),
+                ),
                 Some(i) => spec::error_at(
                     &src.text,
                     &src.origin,

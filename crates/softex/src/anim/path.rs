@@ -146,7 +146,10 @@ impl Path {
                     steps.push(Step::Field(name.clone()));
                     v = map.get(name);
                     if v.is_none() && !last {
-                        return Err(format!("`{}` does not exist in the scene", DocPath(steps)));
+                        let hint = crate::math::suggest::nearest(name, map.keys().map(String::as_str))
+                            .map(|best| format!("; did you mean `{best}`?"))
+                            .unwrap_or_default();
+                        return Err(format!("`{}` does not exist in the scene{hint}", DocPath(steps)));
                     }
                 }
                 Value::Array(items) => {

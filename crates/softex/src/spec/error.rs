@@ -238,24 +238,25 @@ fn string_char_offset(src: &str, start: usize, n: usize) -> Option<usize> {
 /// Reword serde's generic messages: suggest the nearest name, say what types are allowed.
 fn improve_message(m: &str) -> String {
     for (what, noun) in [("unknown field `", "field"), ("unknown variant `", "value")] {
-        if let Some(rest) = m.strip_prefix(what) {
-            let Some(end) = rest.find('`') else { break };
-            let bad = &rest[..end];
-            let allowed: Vec<&str> = rest[end..].split('`').skip(2).step_by(2).collect();
-            let mut out = format!("unknown {noun} `{bad}`");
-            if let Some(best) = crate::math::suggest::nearest(bad, allowed.iter().copied()) {
-                out += &format!("; did you mean `{best}`?");
-            }
-            if allowed.is_empty() {
-                out += "; no fields are allowed here";
-            } else {
-                out += &format!(
-                    " (allowed: {})",
-                    allowed.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>().join(", ")
-                );
-            }
-            return out;
+        // At the start, or after a context such as "`key[0].positon`: ".
+        let Some(at) = m.find(what) else { continue };
+        let (context, rest) = (&m[..at], &m[at + what.len()..]);
+        let Some(end) = rest.find('`') else { break };
+        let bad = &rest[..end];
+        let allowed: Vec<&str> = rest[end..].split('`').skip(2).step_by(2).collect();
+        let mut out = format!("{context}unknown {noun} `{bad}`");
+        if let Some(best) = crate::math::suggest::nearest(bad, allowed.iter().copied()) {
+            out += &format!("; did you mean `{best}`?");
         }
+        if allowed.is_empty() {
+            out += "; no fields are allowed here";
+        } else {
+            out += &format!(
+                " (allowed: {})",
+                allowed.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>().join(", ")
+            );
+        }
+        return out;
     }
     if m == "missing field `key`" {
         return "a scene needs at least one key: add a `[[key]]` table with `position` and `radius`".into();
