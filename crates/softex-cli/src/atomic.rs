@@ -1,6 +1,6 @@
 //! Atomic file output: write to a temporary file beside the destination, then rename it over.
 //!
-//! [`AtomicFile::create`] makes `.NAME.XXXXXX.tmp` in the destination's directory (so the final
+//! [`AtomicFile::create`] makes `.NAME.PID.XXXXXX.tmp` in the destination's directory (so the final
 //! rename stays on one file system), [`AtomicFile::commit`] flushes it to disk (`fsync`), renames
 //! it to the destination and syncs the directory. Until then the destination is untouched: an
 //! old file of that name stays as it was, and no partial output ever appears under its name.
@@ -11,7 +11,9 @@
 //! pending temporary file and holds the lock that a commit takes, so an interrupt either
 //! removes the temporary file before the rename or finds the rename done and the output
 //! complete. This module installs no handler itself: a host such as Python has its own.
-//! (SIGKILL cannot be caught: a killed process may leave a `*.tmp` file, never a partial output.)
+//! (SIGKILL cannot be caught: a killed process may leave a `*.tmp` file, never a partial output;
+//! the next [`AtomicFile::create`] for the same destination removes such leftovers, recognised
+//! by the process id in their name no longer running — on Linux, where `/proc` tells.)
 //!
 //! A child process that writes a temporary file itself (ffmpeg, for `softex animate`) is
 //! registered with [`register_child`]: [`abandon_pending`] kills it first, so it cannot create
@@ -122,6 +124,25 @@ pub fn check_destination(dest: &Path) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Remove `.STEM.PID.XXXXXX.tmp` files in `dir` whose process is gone (a killed earlier run's).
+/// Only where `/proc` says which processes run; best effort (an error leaves the file).
+fn remove_leftovers(dir: &Path, stem: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let prefix = format!(".{stem}.");
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(rest) = name.strip_prefix(&prefix).and_then(|r| r.strip_suffix(".tmp")) else { continue };
+        let Some(pid) = rest.split('.').next().and_then(|p| p.parse::<u32>().ok()) else { continue };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 /// The directory a path's file lives in (`.` for a bare file name).
 fn parent_dir(path: &Path) -> &Path {
     match path.parent() {
@@ -144,7 +165,8 @@ impl AtomicFile {
         check_destination(dest)?;
         let dir = parent_dir(dest);
         let stem = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let prefix = format!(".{stem}.");
+        remove_leftovers(dir, &stem);
+        let prefix = format!(".{stem}.{}.", std::process::id());
         let mut builder = tempfile::Builder::new();
         builder.prefix(&prefix).suffix(".tmp");
         #[cfg(unix)]

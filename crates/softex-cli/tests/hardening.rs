@@ -167,3 +167,21 @@ fn track_target_typos_are_reported_at_target_with_a_suggestion() {
         assert!(err.contains(&format!("did you mean {suggestion}?")), "{target}: {err}");
     }
 }
+
+/// Finding 11: the hidden temporary file a killed run left beside its output is removed by the
+/// next run writing that output (a running process's temporary file stays).
+#[test]
+fn leftovers_of_a_killed_run_are_removed_by_the_next_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let dead = dir.path().join(".out.png.4000000000.Ab12Cd.tmp");
+    let alive = dir.path().join(format!(".out.png.{}.Xy34Zw.tmp", std::process::id()));
+    let other = dir.path().join(".notes.txt.4000000000.Ab12Cd.tmp");
+    for p in [&dead, &alive, &other] {
+        std::fs::write(p, "partial").unwrap();
+    }
+    let out = dir.path().join("out.png");
+    let o = softex(&["render", "--size", "32x24", "-o", path_str(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.exists() && !dead.exists(), "{:?}", entries(dir.path()));
+    assert!(alive.exists() && other.exists(), "{:?}", entries(dir.path()));
+}
