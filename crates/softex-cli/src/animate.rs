@@ -8,7 +8,8 @@
 //! memory stays bounded however long the animation) and written in order. Outputs go through
 //! [`AtomicFile`](crate::atomic::AtomicFile): a video, GIF or APNG appears complete or not at
 //! all, and each frame of a directory appears complete, so `--resume` can trust every frame
-//! file it finds. A cancel flag stops the work between frames, leaving no partial file.
+//! file it finds. A cancel flag stops the work between frames and within a frame's render,
+//! leaving no partial file.
 //!
 //! ```no_run
 //! use std::sync::atomic::AtomicBool;
@@ -257,7 +258,7 @@ pub struct Size {
 
 /// Render `job`: check the frame range, resolve the render options at the first frame, open
 /// the output, render the frames a window at a time and write them in order, finish the
-/// output. Stops between frames once `cancel` is set (the error then
+/// output. Stops once `cancel` is set, between frames and within a frame's render (the error then
 /// [is cancelled](CliError::is_cancelled)); on any error no partial file is left (the finished
 /// frames of a directory stay). Installs no signal handler.
 pub fn run(
@@ -398,7 +399,11 @@ fn write_frames(
                 let t = Timing::frame_time(k, fps);
                 let fail = |e: &str| frame_error(out, k, t, e);
                 let scene = job.animation.scene_at(t).map_err(|e| fail(&e.to_string()))?;
-                let image = renderer.render(&scene, false, &|_| {}).map_err(|e| fail(&e))?.image;
+                // A cancel during the render stops it too (the frame is then not written).
+                let image = renderer
+                    .render_cancellable(&scene, false, &|_| {}, cancel)
+                    .map_err(|e| if cancel.load(Ordering::Relaxed) { cancelled(out) } else { fail(&e) })?
+                    .image;
                 shared.encode(k, image).map_err(|e| fail(&e))
             })
             .collect();

@@ -4,6 +4,8 @@
 //!
 //! The rules themselves are the core's ([`RenderRequest::resolve`]); this adds only the words.
 
+use std::sync::atomic::AtomicBool;
+
 use softex::{RenderError, RenderOverrides, RenderRequest, RenderSetting, Rendered, Scene, Stage};
 
 use crate::error::CliError;
@@ -59,7 +61,19 @@ impl Renderer {
         aov: bool,
         progress: &(dyn Fn(Stage) + Sync),
     ) -> Result<Rendered, String> {
-        softex::render(scene, &self.request.with_aov(aov), progress).map_err(|e| match e {
+        self.render_cancellable(scene, aov, progress, &AtomicBool::new(false))
+    }
+
+    /// [`Renderer::render`], stopping early (with the error `cancelled`) once `cancel` is set:
+    /// the core reads it between and within the slow stages.
+    pub fn render_cancellable(
+        &self,
+        scene: &Scene,
+        aov: bool,
+        progress: &(dyn Fn(Stage) + Sync),
+        cancel: &AtomicBool,
+    ) -> Result<Rendered, String> {
+        softex::render_cancellable(scene, &self.request.with_aov(aov), progress, cancel).map_err(|e| match e {
             RenderError::Mesh(m) => {
                 format!("{m} (raise --max-cells or --max-triangles, or use a larger --cell)")
             }
