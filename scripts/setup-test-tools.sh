@@ -3,6 +3,8 @@
 #
 #   ffmpeg, ffprobe              softex animate's video output and its tests (apt, only if missing)
 #   .venv-test/                  Python venv with tests/python/requirements.txt (every package pinned)
+#                                and the softex package (crates/softex-py, `pip install`ed: one release
+#                                build of the extension, redone only when its inputs change)
 #   tests/python/node_modules/   the Khronos glTF validator (npm package gltf-validator, pinned below)
 #
 # Needs python3 (>= 3.11, with the venv module), node and npm on PATH, PyPI and the npm
@@ -38,11 +40,36 @@ if ! "$VENV/bin/python" -c 'import sys' 2>/dev/null; then
     rm -rf "$VENV"
     python3 -m venv "$VENV"
 fi
-# Install only when `pip freeze` differs from the pins.
+# Install only when `pip freeze` (less softex itself) differs from the pins.
 wanted="$(grep -Ev '^\s*(#|$)' "$REQUIREMENTS" | tr 'A-Z' 'a-z' | sort)"
-installed="$("$VENV/bin/python" -m pip freeze --disable-pip-version-check 2>/dev/null | tr 'A-Z' 'a-z' | sort)"
+installed="$("$VENV/bin/python" -m pip freeze --disable-pip-version-check 2>/dev/null | tr 'A-Z' 'a-z' \
+    | grep -Ev '^softex( |=|$)' | sort)"
 if [ "$wanted" != "$installed" ]; then
     "$VENV/bin/python" -m pip install --disable-pip-version-check --quiet -r "$REQUIREMENTS"
+fi
+
+# The Python package, exactly as the README installs it (`pip install ./crates/softex-py`: maturin,
+# the PEP 517 backend, builds a release abi3 wheel), with the pinned maturin of the venv rather
+# than a fresh download, and Cargo.lock as it is. Rebuilt only when what goes into it changed:
+# the key is a hash of the Rust sources of the three crates, the manifests, the lock file and
+# the package's Python files, kept in the venv.
+package_key="$(
+    {
+        find crates/softex/src crates/softex-cli/src crates/softex-py/src crates/softex-py/python -type f \
+            ! -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum
+        sha256sum Cargo.toml Cargo.lock crates/softex/Cargo.toml crates/softex-cli/Cargo.toml \
+            crates/softex-py/Cargo.toml crates/softex-py/pyproject.toml crates/softex-py/README.md
+    } | sha256sum | cut -d' ' -f1
+)"
+package_stamp="$VENV/softex-package.sha256"
+if [ "$(cat "$package_stamp" 2>/dev/null)" != "$package_key" ] \
+    || ! "$VENV/bin/python" -c 'import softex' 2>/dev/null; then
+    started=$SECONDS
+    # (maturin's PEP 517 hooks run `maturin` from the PATH: the venv's.)
+    PATH="$PWD/$VENV/bin:$PATH" MATURIN_PEP517_ARGS="--locked" "$VENV/bin/python" -m pip install --disable-pip-version-check --quiet \
+        --no-build-isolation --no-deps --force-reinstall ./crates/softex-py
+    echo "$package_key" >"$package_stamp"
+    echo "setup-test-tools: built and installed the softex package in $((SECONDS - started)) s"
 fi
 
 have="$(node -e 'try { console.log(require(process.argv[1]).version) } catch (e) {}' \
@@ -53,4 +80,4 @@ if [ "$have" != "$GLTF_VALIDATOR_VERSION" ]; then
         "gltf-validator@$GLTF_VALIDATOR_VERSION"
 fi
 
-echo "setup-test-tools: ok ($("$VENV/bin/python" --version); $(grep -Ec '^[A-Za-z]' "$REQUIREMENTS") Python packages; gltf-validator $GLTF_VALIDATOR_VERSION; $(ffmpeg -version | head -n 1 | cut -d' ' -f1-3))"
+echo "setup-test-tools: ok ($("$VENV/bin/python" --version); $(grep -Ec '^[A-Za-z]' "$REQUIREMENTS") Python packages; softex $("$VENV/bin/python" -c 'import softex; print(softex.__version__)'); gltf-validator $GLTF_VALIDATOR_VERSION; $(ffmpeg -version | head -n 1 | cut -d' ' -f1-3))"

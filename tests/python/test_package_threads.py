@@ -1,0 +1,158 @@
+"""The Python package and threads: the GIL is released while softex works (other Python
+threads run, two renders overlap), and Ctrl-C (SIGINT) stops a long mesh, render or animation
+promptly, leaving no partial file."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from PIL import Image as PILImage
+
+import softex as sx
+
+
+def blobs(n, radius, seed=1):
+    """`n` random keys in the unit cube (the benchmark scenes' layout), as a scene dict."""
+    rng = np.random.default_rng(seed)
+    return {
+        "magic": 0.5,
+        "key": [{"position": p, "radius": radius} for p in rng.uniform(0.2, 0.8, size=(n, 3))],
+    }
+
+
+@pytest.fixture(scope="module")
+def busy_scene():
+    return sx.Scene.from_dict(blobs(200, 0.1))
+
+
+def test_python_threads_run_while_softex_renders(busy_scene):
+    # A render on another thread; this thread keeps ticking. Were the GIL held for the
+    # render, the longest gap between ticks would be the render's whole time.
+    done = threading.Event()
+    took = []
+
+    def render():
+        t = time.perf_counter()
+        busy_scene.render(size=(640, 480), cell=0.004)
+        took.append(time.perf_counter() - t)
+        done.set()
+
+    worker = threading.Thread(target=render)
+    ticks = [time.perf_counter()]
+    worker.start()
+    while not done.is_set():
+        time.sleep(0.005)
+        ticks.append(time.perf_counter())
+    worker.join()
+    gap = float(np.max(np.diff(ticks)))
+    assert took[0] > 0.3, f"the render took only {took[0]:.2f} s: too short to show anything"
+    assert gap < 0.2, f"this thread stalled for {gap:.2f} s of a {took[0]:.2f} s render"
+
+
+def test_eval_and_mesh_release_the_gil(busy_scene):
+    pts = np.random.default_rng(0).uniform(0, 1, size=(2_000_000, 3))
+    for work in (lambda: busy_scene.eval(pts), lambda: busy_scene.mesh(cell=0.003)):
+        done = threading.Event()
+        worker = threading.Thread(target=lambda: (work(), done.set()))
+        ticks = [time.perf_counter()]
+        worker.start()
+        while not done.is_set():
+            time.sleep(0.005)
+            ticks.append(time.perf_counter())
+        worker.join()
+        assert float(np.max(np.diff(ticks))) < 0.2
+
+
+def test_two_renders_in_threads_take_clearly_less_than_twice_one(busy_scene):
+    def one():
+        return busy_scene.render(size=(640, 480), cell=0.004)
+
+    one()  # warm-up
+    t = time.perf_counter()
+    first = one()
+    single = time.perf_counter() - t
+    with ThreadPoolExecutor(2) as pool:
+        t = time.perf_counter()
+        a, b = pool.submit(one), pool.submit(one)
+        images = [a.result(), b.result()]
+        both = time.perf_counter() - t
+    for img in images:
+        assert np.array_equal(np.asarray(img), np.asarray(first)), "threads give the same image"
+    print(f"one render {single:.2f} s, two in threads {both:.2f} s ({both / single:.2f}x)")
+    assert both < 1.8 * single, f"one render {single:.2f} s, two in threads {both:.2f} s"
+
+
+# A child that starts long work, says so, and reports how it ended.
+CHILD = textwrap.dedent(
+    r"""
+    import sys, time, numpy as np, softex
+    rng = np.random.default_rng(1)
+    scene = softex.Scene.from_dict({"magic": 0.5, "key": [
+        {"position": p, "radius": 0.1} for p in rng.uniform(0.2, 0.8, size=(200, 3))]})
+    big = dict(max_cells=10**12, max_triangles=10**12)
+    work = {
+        "mesh": lambda: scene.mesh(cell=0.0005, **big),
+        "render": lambda: scene.render(size=(640, 480), cell=0.0005, **big),
+        "eval": lambda: [scene.eval(pts) for pts in [rng.uniform(0.2, 0.8, (5_000_000, 3))] * 1000],
+        "gif": lambda: scene.animate("out.gif", size=(320, 240), cell=0.001, **big, progress=False),
+        "frames": lambda: softex.default_animation().animate("frames/", fps=600, size=(64, 48), samples=1,
+                                                             progress=False),
+    }[sys.argv[1]]
+    print("started", flush=True)
+    t = time.perf_counter()
+    try:
+        work()
+        print("finished", flush=True)
+    except KeyboardInterrupt:
+        print("interrupted", flush=True)
+    """
+)
+
+
+@pytest.mark.parametrize("what", ["mesh", "render", "eval", "gif"])
+def test_ctrl_c_stops_long_work_promptly_and_leaves_no_file(tmp_path, what):
+    child = subprocess.Popen([sys.executable, "-c", CHILD, what], cwd=tmp_path, stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "started"
+        time.sleep(1.0)
+        assert child.poll() is None, "the work ended before the interrupt"
+        sent = time.perf_counter()
+        child.send_signal(signal.SIGINT)
+        out, _ = child.communicate(timeout=30)
+        took = time.perf_counter() - sent
+    finally:
+        child.kill()
+        child.wait()
+    assert out.strip() == "interrupted", out
+    assert took < 1.5, f"{what}: {took:.2f} s from SIGINT to exit"
+    assert list(tmp_path.iterdir()) == [], "no partial or temporary file"
+
+
+def test_ctrl_c_during_an_animation_into_a_directory_keeps_only_whole_frames(tmp_path):
+    # Many small frames: the interrupt lands between or within frames; every frame file
+    # there is complete, and no temporary file is left.
+    child = subprocess.Popen([sys.executable, "-c", CHILD, "frames"], cwd=tmp_path, stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "started"
+        time.sleep(1.5)
+        assert child.poll() is None, "the animation ended before the interrupt"
+        child.send_signal(signal.SIGINT)
+        out, _ = child.communicate(timeout=30)
+    finally:
+        child.kill()
+        child.wait()
+    assert out.strip() == "interrupted", out
+    files = sorted(os.listdir(tmp_path / "frames"))
+    assert 0 < len(files) < 1200, f"{len(files)} frames"
+    assert all(f.startswith("frame_") and f.endswith(".png") for f in files), files
+    for f in files:
+        with PILImage.open(tmp_path / "frames" / f) as im:
+            im.load()
+            assert im.size == (64, 48)
