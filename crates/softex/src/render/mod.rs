@@ -21,7 +21,7 @@ pub use raster::{
     RasterOutput, ShadePoint, Shader,
 };
 pub use request::{RenderError, RenderOverrides, RenderRequest, RenderSetting, Stage, DEFAULT_AA_THRESHOLD};
-pub use trace::{jitter, render_trace, RayScratch, TraceOutput, TraceStats, Tracer, Walk};
+pub use trace::{jitter, render_trace, RayHit, RayQuery, RayScratch, TraceOutput, TraceStats, Tracer, Walk};
 
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -122,7 +122,7 @@ pub fn render_cancellable(
             Ok(Rendered { image: r.image, aov, stats })
         }
         RendererKind::Raytrace => {
-            let r = render_trace(scene, &field, request, progress)?;
+            let r = trace::render_trace_cancellable(scene, &field, request, progress, cancel)?;
             stats.trace = Some(r.stats);
             stats.trace_time = r.trace_time;
             Ok(Rendered { image: r.image, aov: request.aov.then_some(r.aov), stats })
