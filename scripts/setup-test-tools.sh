@@ -43,7 +43,7 @@ fi
 # Install only when `pip freeze` (less softex itself) differs from the pins.
 wanted="$(grep -Ev '^\s*(#|$)' "$REQUIREMENTS" | tr 'A-Z' 'a-z' | sort)"
 installed="$("$VENV/bin/python" -m pip freeze --disable-pip-version-check 2>/dev/null | tr 'A-Z' 'a-z' \
-    | grep -Ev '^softex( |=|$)' | sort)"
+    | { grep -Ev '^softex( |=|$)' || true; } | sort)"
 if [ "$wanted" != "$installed" ]; then
     "$VENV/bin/python" -m pip install --disable-pip-version-check --quiet -r "$REQUIREMENTS"
 fi

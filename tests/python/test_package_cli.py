@@ -31,7 +31,7 @@ def points_around(scene, n, seed=0):
 def test_eval_is_bitwise_softex_eval(softex, name):
     scene = sx.load(EXAMPLES / name)
     pts = points_around(scene, 2000)
-    pts[0] = [1e3, 1e3, 1e3]  # out of every key's reach: fhc undefined
+    pts[0] = [1e3, 1e3, 1e3]  # out of every key's reach: fhc undefined (in key texture space)
     field, grad, fhc = scene.eval(pts)
     cli_field, cli_grad, cli_fhc = softex.eval(EXAMPLES / name, pts)
     # Bitwise: the CLI prints shortest round-trip floats, which parse back to the same bits.
@@ -39,7 +39,11 @@ def test_eval_is_bitwise_softex_eval(softex, name):
     assert grad.tobytes() == cli_grad.tobytes()
     assert np.array_equal(np.isnan(fhc), np.isnan(cli_fhc))
     assert fhc.tobytes() == cli_fhc.tobytes()
-    assert np.isnan(fhc[0]).all()
+    # Per-key texture spaces leave <f,h,c> undefined out of reach; "centroid" and "world"
+    # define it everywhere.
+    undefined_far = "texture_space" not in scene.to_dict()
+    assert np.isnan(fhc[0]).all() == undefined_far
+    assert not np.isnan(fhc[1:]).all()
 
 
 def test_eval_at_a_time_is_softex_eval_at_that_time(softex, tmp_path):
