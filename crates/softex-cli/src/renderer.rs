@@ -73,12 +73,14 @@ impl Renderer {
         progress: &(dyn Fn(Stage) + Sync),
         cancel: &AtomicBool,
     ) -> Result<Rendered, String> {
-        softex::render_cancellable(scene, &self.request.with_aov(aov), progress, cancel).map_err(|e| match e {
-            RenderError::Mesh(m) => {
-                format!("{m} (raise --max-cells or --max-triangles, or use a larger --cell)")
-            }
-            other => other.to_string(),
-        })
+        softex::render_cancellable(scene, &self.request.with_aov(aov), progress, cancel).map_err(
+            |e| match e {
+                RenderError::Mesh(m) => {
+                    format!("{m} (raise --max-cells or --max-triangles, or use a larger --cell)")
+                }
+                other => other.to_string(),
+            },
+        )
     }
 }
 
