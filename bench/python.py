@@ -1,234 +1,207 @@
 #!/usr/bin/env python3
 """Python package benchmark: `scene.eval`, `scene.mesh` and `scene.render` of the `softex`
-package against the same work done by the core in Rust (`python-baseline`), and `scene.eval`
-against the numpy field of the field benchmark on the same points. Run through
-`bench/run-python.sh`, which installs the package (release build) into bench/.venv and builds
-the Rust binary first.
+package (crates/softex-py) against the same work done by the core in Rust
+(`bench/src/bin/python-baseline.rs`), and `scene.eval` against the numpy field of the field
+benchmark on the same points.
+
+Run through `bench/run-python.sh`, which makes the venv, installs the package into it as the
+README does (`pip install ./crates/softex-py`, a release wheel) and builds the Rust side first.
 
 Workloads:
 - eval: the field benchmark's 200-key scene (bench/field.py: positions uniform in
   [0.2, 0.8]^3 from `default_rng(1)`, R = 0.1, Wyvill kernel, magic 0.5) at its 1 M
-  near-surface points (drawn exactly as bench/field.py draws them). `scene.eval(points)`
-  returns field, gradient and <f,h,c>; numpy (`field.numpy_points`, single-threaded, as in the
-  field benchmark) computes the field value only.
-- mesh and render: the renderer benchmark's 200-key scene (bench/render.py `keys_for(200)`,
-  R = 0.1, POV-Ray kernel, its camera and light), `scene.mesh()` (default cell) and
-  `scene.render()` (the scene's defaults: 640x480, 16 samples, the rasterizer).
+  near-surface points, drawn exactly as bench/field.py draws them (the same generator, the same
+  order), so they are that benchmark's points. `scene.eval(points)` returns the field, its
+  gradient and <f,h,c>; the Rust side fills the same three arrays with `Field::sample`;
+  numpy (`softexbench.numpy_field.numpy_points`, single-threaded) computes the field only.
+- mesh and render: the renderer benchmark's 200-key scene (bench/render.py: `keys_for(200)`,
+  R = 0.1, POV-Ray kernel, the view of bench/softexbench/view.py), `scene.mesh()` (the
+  automatic cell) and `scene.render()` (the scene's defaults: 640x480, 16 samples, the
+  rasterizer); in Rust `polygonize` with the default options and `RenderRequest::resolve` +
+  `render_cancellable`.
 
-Timings: rounds alternate Rust (a child process, each workload once as a warm-up and then
-REPS times) and Python (in this process, the same), ROUNDS rounds; the median of all runs of
-each side is reported. Both sides use rayon's global pool (every core). Checks: the Python
-results equal the Rust ones (the same field sum, triangle count and image size).
+Both sides use rayon's global pool (every core) and compile the field once, outside the
+timing. Timings: ROUNDS rounds, each running the Rust binary (a child process: each workload
+once as a warm-up, then REPS times) and then the package in this process (the same); the
+median of all runs of each side is reported. Python's figure includes reading the points array,
+the checks, running the work on its own thread with the GIL released, and handing the results
+back as numpy arrays.
+
+Checks (the script fails if one is broken): the same field sum (bitwise), triangle count and
+image size on both sides; numpy's field within 1e-9 of `scene.eval`'s.
+
+BENCH_SMOKE=1: 100 k points, one round of one run each (figures to bench/out/smoke/).
 """
 
 from __future__ import annotations
 
-import datetime
 import json
-import os
-import platform
-import re
 import subprocess
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 
 import softex
+from field import near_surface_points  # bench/field.py: the field benchmark's point draw
+from softexbench import env, report, scenes
+from softexbench import view as V
+from softexbench.machine import Run
+from softexbench.numpy_field import numpy_grid, numpy_points
+from softexbench.timing import timed
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-OUT = HERE / "out" / "python"
-BIN = ROOT / "target" / "release" / "python-baseline"
-BENCHMARKS = ROOT / "BENCHMARKS.md"
-sys.path.insert(0, str(HERE))
-from field import near_surface_points, numpy_grid, numpy_points, scene_toml  # noqa: E402
+OUT = env.OUT / "python"
+SCRIPT = "bench/python.py"
+BIN = env.RELEASE / "python-baseline"
 
-KEYS, RADIUS = 200, 0.1
-N_POINTS = 1_000_000
-RES = 256
-ROUNDS = int(os.environ.get("PYTHON_BENCH_ROUNDS", "3"))
-REPS = int(os.environ.get("PYTHON_BENCH_REPS", "3"))
-NP_REPS = int(os.environ.get("PYTHON_BENCH_NP_REPS", "3"))
-TARGET_OVERHEAD = 0.10  # Python at most 10 % slower than Rust
-
-# The renderer benchmark's scene (bench/render.py: its camera, light and materials).
-LOOK_AT = np.array([0.5, 0.5, 0.5])
-VIEW_FROM = np.array([0.45, 0.35, 1.0])
-EYE = LOOK_AT + VIEW_FROM / np.linalg.norm(VIEW_FROM) * 2.4
-
-
-def render_scene_toml(positions: np.ndarray, radius: float) -> str:
-    v3 = lambda v: ", ".join(f"{float(x)!r}" for x in v)  # noqa: E731
-    lines = [
-        f"# {len(positions)} keys of bench/render.py (keys_for), R = {radius!r}. Written by bench/python.py.",
-        "magic = 0.5",
-        'kernel = "povray"',
-        'background = "#1d2330"',
-        "ambient = [0.1, 0.1, 0.1]",
-        "",
-        "[camera]",
-        f"position = [{v3(EYE)}]",
-        f"look_at = [{v3(LOOK_AT)}]",
-        "up = [0.0, 1.0, 0.0]",
-        "fov = 30.0",
-        "",
-        "[[light]]",
-        'type = "point"',
-        "position = [-1.5, 3.5, 3.0]",
-        "color = [1.0, 1.0, 1.0]",
-        "",
-        "[surface]",
-        'color = { type = "solid", color = "#d9c7ab" }',
-        "diffuse = 0.8",
-        "specular = 0.3",
-        "shininess = 40.0",
-        "",
-    ]
-    for p in positions.tolist():
-        lines += ["[[key]]", f"position = [{v3(p)}]", f"radius = {radius!r}", "strength = 1.0", ""]
-    return "\n".join(lines)
-
-
-def timed(fn, reps):
-    fn()  # warm-up
-    times, out = [], None
-    for _ in range(reps):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return times, out
+KEYS, EVAL_R, RENDER_R = 200, 0.1, 0.1
+RES = 256  # the field benchmark's lattice, from which its near-surface points are drawn
+N_POINTS = 100_000 if env.SMOKE else 1_000_000
+ROUNDS = env.reps("PYTHON_BENCH_ROUNDS", 3)
+REPS = env.reps("PYTHON_BENCH_REPS", 3)
+NP_REPS = env.reps("PYTHON_BENCH_NP_REPS", 3)
+TARGET_OVERHEAD = 0.10  # the issue: Python at most 10 % slower than Rust
+WORKLOADS = ("eval_s", "mesh_s", "render_s")
 
 
 def main() -> int:
     if not BIN.exists():
         sys.exit(f"missing {BIN}: build it with `cargo build --release -p softex-bench`")
     OUT.mkdir(parents=True, exist_ok=True)
-    started = time.perf_counter()
-    load0 = Path("/proc/loadavg").read_text().split()[0]
+    run = Run(softex=softex.__version__)
 
-    # The field benchmark's 200-key scene and its 1 M near-surface points.
-    rng = np.random.default_rng(1)
-    centers = rng.uniform(0.2, 0.8, size=(KEYS, 3))
-    radii = np.full(KEYS, RADIUS)
-    eval_path = OUT / "eval-200.toml"
-    eval_path.write_text(scene_toml(centers, RADIUS))
+    # The field benchmark's 200-key scene and its near-surface points.
+    centers, rng = scenes.random_keys(KEYS)
+    radii = np.full(KEYS, EVAL_R)
+    eval_path = OUT / f"eval-{KEYS}.toml"
+    note = scenes.random_note(KEYS, EVAL_R) + " Written by bench/python.py (bench/field.py's scene)."
+    eval_path.write_text(scenes.wyvill_toml(centers, EVAL_R, note))
     grid = numpy_grid(centers, radii, RES, np.empty((RES, RES, RES)))
-    pts, _ = near_surface_points(grid, 0.5, rng, 1.0 / (RES - 1), N_POINTS)
+    pts, _ = near_surface_points(grid, scenes.MAGIC, rng, 1.0 / (RES - 1), N_POINTS)
     del grid
     pts = np.ascontiguousarray(pts, dtype=np.float64)
     points_path = OUT / "points.f64"
     pts.astype("<f8").tofile(points_path)
 
-    render_path = OUT / "render-200.toml"
-    render_path.write_text(render_scene_toml(np.random.default_rng(1).uniform(0.2, 0.8, size=(KEYS, 3)), RADIUS))
+    # The renderer benchmark's 200-key scene.
+    render_path = OUT / f"render-{KEYS}.toml"
+    note = scenes.random_note(KEYS, RENDER_R) + " POV-Ray kernel (bench/render.py's scene)."
+    render_path.write_text(V.softex_toml(scenes.keys_for(KEYS), RENDER_R, note, SCRIPT))
 
     eval_scene, render_scene = softex.load(eval_path), softex.load(render_path)
-    rust = {"eval_s": [], "mesh_s": [], "render_s": []}
-    py = {"eval_s": [], "mesh_s": [], "render_s": []}
-    for _ in range(ROUNDS):
+    rust = {k: [] for k in WORKLOADS}
+    py = {k: [] for k in WORKLOADS}
+    failures = []
+    for i in range(ROUNDS):
         r = subprocess.run(
             [str(BIN), "--eval-scene", str(eval_path), "--points", str(points_path),
              "--render-scene", str(render_path), "--reps", str(REPS)],
             capture_output=True, text=True, check=True,
         )
         got = json.loads(r.stdout)
-        for k in rust:
+        for k in WORKLOADS:
             rust[k] += got[k]
-        t, (field, _, _) = timed(lambda: eval_scene.eval(pts), REPS)
-        py["eval_s"] += t
-        t, mesh = timed(lambda: render_scene.mesh(), REPS)
-        py["mesh_s"] += t
-        t, img = timed(lambda: render_scene.render(), REPS)
-        py["render_s"] += t
+        _, times, (field, _, _) = timed(lambda: eval_scene.eval(pts), REPS)
+        py["eval_s"] += times
+        _, times, mesh = timed(lambda: render_scene.mesh(), REPS)
+        py["mesh_s"] += times
+        _, times, img = timed(lambda: render_scene.render(), REPS)
+        py["render_s"] += times
         # The same work: the same numbers, mesh and image.
-        total = float(np.cumsum(field)[-1])  # in index order, as the Rust side sums
-        assert total == got["field_sum"], (total, got["field_sum"])
-        assert mesh.triangle_count == got["triangles"]
-        assert list(img.size) == got["image"]
+        total = float(np.cumsum(field)[-1])  # summed in index order, as the Rust side sums
+        if total != got["field_sum"]:
+            failures.append(f"round {i}: field sum {total!r} (Python) != {got['field_sum']!r} (Rust)")
+        if mesh.triangle_count != got["triangles"]:
+            failures.append(f"round {i}: {mesh.triangle_count} triangles (Python) != {got['triangles']} (Rust)")
+        if list(img.size) != got["image"]:
+            failures.append(f"round {i}: image {img.size} (Python) != {got['image']} (Rust)")
+        print(f"round {i + 1}/{ROUNDS} done ({run.elapsed():.0f} s)", file=sys.stderr)
 
-    np_times, np_field = timed(lambda: numpy_points(centers, radii, pts), NP_REPS)
+    np_s, np_all, np_field = timed(lambda: numpy_points(centers, radii, pts), NP_REPS)
     max_diff = float(np.abs(np_field - field).max())
-    assert max_diff < 1e-9, max_diff
+    if not max_diff <= 1e-9:
+        failures.append(f"numpy vs scene.eval: max |difference| {max_diff:.3e} > 1e-9")
 
-    med = lambda xs: float(np.median(xs))  # noqa: E731
-    result = {
-        "rust": {k: med(v) for k, v in rust.items()},
-        "python": {k: med(v) for k, v in py.items()},
-        "numpy_eval_s": med(np_times),
-        "runs": {"rust": rust, "python": py, "numpy": np_times},
+    run.finish()
+    med = {side: {k: float(np.median(v[k])) for k in WORKLOADS} for side, v in (("rust", rust), ("python", py))}
+    results = {
+        "median_s": med,
+        "numpy_eval_s": np_s,
+        "runs_s": {"rust": rust, "python": py, "numpy": np_all},
         "threads": got["threads"],
+        "points": len(pts),
         "triangles": got["triangles"],
+        "image": got["image"],
         "max_numpy_diff": max_diff,
     }
-    (OUT / "result.json").write_text(json.dumps(result, indent=2))
-    write_section(result, time.perf_counter() - started, load0)
-    for k in ("eval_s", "mesh_s", "render_s"):
-        print(f"{k[:-2]:7s} rust {result['rust'][k] * 1e3:8.1f} ms  python {result['python'][k] * 1e3:8.1f} ms  "
-              f"({result['python'][k] / result['rust'][k] - 1:+.1%})")
-    print(f"numpy field only: {result['numpy_eval_s'] * 1e3:.0f} ms")
+    report.save_results(OUT / "python-results.json", run, **results)
+    table = make_table(results)
+    report.conclude(run, table, failures)
+    if failures:
+        return 1
+    path = report.write_section("Python package", section(table, run, results), "bench/run-python.sh",
+                                report.takes_minutes(run.total_s, "the first build"))
+    report.wrote(path, run)
     return 0
 
 
-def write_section(r: dict, total_s: float, load0: str) -> None:
-    def cmd(*args):
-        try:
-            return subprocess.run(args, capture_output=True, text=True, check=True).stdout.strip()
-        except (OSError, subprocess.CalledProcessError):
-            return "unknown"
-
-    cpu = re.search(r"^model name\s*:\s*(.+)$", Path("/proc/cpuinfo").read_text(), re.M)
-    rows = []
+def make_table(r: dict) -> str:
     names = {
-        "eval_s": f"`scene.eval`, {N_POINTS // 1_000_000} M points (field, gradient, <f,h,c>)",
+        "eval_s": f"`scene.eval`, {r['points']:,} points (field, gradient, <f,h,c>)",
         "mesh_s": f"`scene.mesh()` ({r['triangles']:,} triangles)",
-        "render_s": "`scene.render()` (640×480, 16 samples, raster)",
+        "render_s": f"`scene.render()` ({r['image'][0]}×{r['image'][1]}, 16 samples, raster)",
     }
+    rows = [
+        "| workload | Rust (core) | Python (`softex`) | Python / Rust | target met? (≤ 1.10) |",
+        "| --- | ---: | ---: | ---: | --- |",
+    ]
     for k, what in names.items():
-        rs, ps = r["rust"][k], r["python"][k]
-        over = ps / rs - 1
-        rows.append(f"| {what} | {rs * 1e3:.1f} ms | {ps * 1e3:.1f} ms | {over:+.1%} | "
-                    f"{'yes' if over <= TARGET_OVERHEAD else 'no'} |")
-    np_s, py_eval = r["numpy_eval_s"], r["python"]["eval_s"]
-    section = f"""## Python package
+        rs, ps = r["median_s"]["rust"][k], r["median_s"]["python"][k]
+        ratio = ps / rs
+        rows.append(f"| {what} | {rs * 1e3:.1f} ms | {ps * 1e3:.1f} ms | {ratio:.3f} | "
+                    f"{'yes' if ratio <= 1 + TARGET_OVERHEAD else 'no'} |")
+    return "\n".join(rows)
+
+
+def section(table: str, run: Run, r: dict) -> str:
+    facts = run.facts
+    np_s, py_eval = r["numpy_eval_s"], r["median_s"]["python"]["eval_s"]
+    disturbed = (
+        f"**Disturbed run:** other processes used {100 * facts['busy_frac']:.0f}% of the machine's CPU time "
+        "while it ran, so both sides' figures are slower than on a quiet machine (the ratios less "
+        "so: the sides alternate); rerun `bench/run-python.sh` on a quiet machine.\n\n"
+        if run.disturbed
+        else ""
+    )
+    return f"""## Python package
 
 `bench/run-python.sh` (driver `bench/python.py`, Rust side `bench/src/bin/python-baseline.rs`).
 
-- The `softex` package (`crates/softex-py`, release wheel, installed into `bench/.venv`)
-  against the same work done by the core in Rust with nothing around it: `Field::sample` per
-  point into three new arrays (the field compiled once), `polygonize` with the defaults,
-  `RenderRequest::resolve` + `render_cancellable`. Both use rayon's global pool
-  ({r['threads']} threads). Python's time includes reading the points array, the checks, and
-  handing the results back as numpy arrays.
-- Scenes: eval on the field benchmark's 200-key scene (R = 0.1, Wyvill) at its 1 M
-  near-surface points; mesh and render on the renderer benchmark's 200-key scene (R = 0.1,
-  POV-Ray kernel, its camera). Checked: the same field sum, triangle count and image size.
-- Figures: medians of {ROUNDS} rounds × {REPS} runs each side (after a warm-up per round),
-  Rust and Python alternating. Target (issue): Python at most {TARGET_OVERHEAD:.0%} slower.
-- Machine: {cpu.group(1).strip() if cpu else 'unknown'}, `nproc` = {cmd('nproc')}; {cmd('rustc', '--version')};
-  Python {platform.python_version()}, numpy {np.__version__}. Run on
-  {datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}, {total_s:.0f} s in all; 1-minute load
-  average {load0} at the start (a shared 2-vCPU VM: runs vary by about ±20 %).
+- The `softex` package ({facts['softex']}, `crates/softex-py`, the release wheel that
+  `pip install ./crates/softex-py` builds, in `bench/.venv`) against the same work done by the
+  core in Rust with nothing around it: `Field::sample` at every point into three new arrays,
+  `polygonize` with the default options, `RenderRequest::resolve` + `render_cancellable`. Both
+  in rayon's global pool ({r['threads']} threads), the field compiled once outside the timing.
+  Python's figure includes reading the points array, the checks, the work's own thread (the
+  GIL released, Ctrl-C watched) and handing the results back as numpy arrays.
+- Scenes: eval on the field benchmark's 200-key scene (R = 0.1, Wyvill kernel) at its
+  {r['points']:,} near-surface points (drawn as `bench/field.py` draws them); mesh and render on
+  the renderer benchmark's 200-key scene (R = 0.1, POV-Ray kernel, its camera and light).
+  Checked: the same field sum (bitwise), triangle count and image size on both sides.
+- Figures: medians of {ROUNDS} rounds × {REPS} runs of each side (a warm-up per round), Rust (a
+  child process) then Python (in the driver's process) in each round. Target (issue): Python
+  at most {TARGET_OVERHEAD:.0%} slower than Rust.
+- Machine: {facts['cpu']}, `nproc` = {facts['nproc']}; {facts['rustc']}; Python
+  {facts['python']}, numpy {facts['numpy']}. Run on {facts['date']}, {run.total_s:.0f} s in all;
+  1-minute load average {facts['loadavg']} at the start, and other processes used
+  {facts['other_cpu_s']:.1f} CPU-s of the {facts['available_cpu_s']:.0f} available during the run.
 
-| workload | Rust (core) | Python (`softex`) | Python overhead | target met? |
-| --- | ---: | ---: | ---: | --- |
-{chr(10).join(rows)}
+{disturbed}{table}
 
-Against numpy (bench/field.py's `numpy_points`, single-threaded, field value only) on the same
-1 M points: numpy {np_s * 1e3:.0f} ms, `scene.eval` {py_eval * 1e3:.0f} ms with the gradient and
-<f,h,c> as well: {np_s / py_eval:.1f}× faster (max |numpy − softex| = {r['max_numpy_diff']:.1e}).
+Against numpy (the field benchmark's `numpy_points`, float64, single-threaded, the field
+value only) on the same {r['points']:,} points: numpy {np_s * 1e3:.0f} ms, `scene.eval`
+{py_eval * 1e3:.0f} ms with the gradient and <f,h,c> as well: **{np_s / py_eval:.1f}×** numpy's
+speed (max |numpy − softex| = {r['max_numpy_diff']:.1e}).
 """
-    text = BENCHMARKS.read_text()
-    m = re.search(r"^## Python package\s*$", text, re.M)
-    if m:
-        nxt = re.search(r"^## ", text[m.end():], re.M)
-        end = m.end() + nxt.start() if nxt else len(text)
-        text = text[: m.start()] + section + ("\n" if nxt else "") + text[end:]
-    else:
-        text = text.rstrip("\n") + "\n\n" + section
-    BENCHMARKS.write_text(text)
-    print(f"wrote {BENCHMARKS.relative_to(ROOT)} ({total_s:.0f} s)", file=sys.stderr)
 
 
 if __name__ == "__main__":

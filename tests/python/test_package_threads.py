@@ -71,20 +71,27 @@ def test_eval_and_mesh_release_the_gil(busy_scene):
 
 
 def test_two_renders_in_threads_take_clearly_less_than_twice_one(busy_scene):
+    # Each render already runs on rayon's pool (every core), so two at once gain only from
+    # the parts of a render that leave a core idle; were the GIL held, they would run one
+    # after the other (twice one render, or more). One render and a pair in two threads,
+    # alternating three times, the best of each: other processes on a shared machine slow a
+    # single trial, seldom all three.
     def one():
         return busy_scene.render(size=(640, 480), cell=0.004)
 
-    one()  # warm-up
-    t = time.perf_counter()
-    first = one()
-    single = time.perf_counter() - t
+    first = one()  # warm-up, and the reference image
+    singles, pairs = [], []
     with ThreadPoolExecutor(2) as pool:
-        t = time.perf_counter()
-        a, b = pool.submit(one), pool.submit(one)
-        images = [a.result(), b.result()]
-        both = time.perf_counter() - t
-    for img in images:
-        assert np.array_equal(np.asarray(img), np.asarray(first)), "threads give the same image"
+        for _ in range(3):
+            t = time.perf_counter()
+            one()
+            singles.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            images = [f.result() for f in [pool.submit(one), pool.submit(one)]]
+            pairs.append(time.perf_counter() - t)
+            for img in images:
+                assert np.array_equal(np.asarray(img), np.asarray(first)), "threads give the same image"
+    single, both = min(singles), min(pairs)
     print(f"one render {single:.2f} s, two in threads {both:.2f} s ({both / single:.2f}x)")
     assert both < 1.8 * single, f"one render {single:.2f} s, two in threads {both:.2f} s"
 

@@ -5,9 +5,9 @@
 //! (`softex_cli`: scene loading, atomic files, the animation engine), so that Python gets the
 //! command line's defaults, limits, numbers, files and messages:
 //!
-//! - `scene.rs`: [`scene::Scene`] (load, properties, `at`, `eval`), `load`/`loads`;
-//! - `mesh.rs`: `Scene.mesh` and [`mesh::Mesh`]; `image.rs`: `Scene.render` and
-//!   [`image::Image`]; `animate.rs`: `Scene.animate`;
+//! - `scene.rs`: `Scene` (load, properties, `at`, `eval`), `load`/`loads`;
+//! - `mesh.rs`: `Scene.mesh` and `Mesh`; `image.rs`: `Scene.render` and
+//!   `Image`; `animate.rs`: `Scene.animate`;
 //! - `run.rs`: long work on a thread of its own, the GIL released, stopped by Ctrl-C;
 //! - `arrays.rs`: numpy in and out; `options.rs`: keyword arguments checked as the command
 //!   line checks its flags; `error.rs`: errors as Python exceptions (`softex.SceneError`).
