@@ -244,3 +244,30 @@ def test_docstrings_everywhere():
         for m in dir(cls):
             if not m.startswith("_") or m in ("__array__", "_repr_png_"):
                 assert getattr(cls, m).__doc__, f"{cls.__name__}.{m}"
+
+
+def test_animate_progress(tmp_path, capsys):
+    scene = sx.default_animation()  # (fps=25 below: GIF delays are whole hundredths)
+    calls = []
+    summary = scene.animate(tmp_path / "a.gif", frames=(0, 5), fps=25, size=(16, 12), samples=1,
+                            progress=lambda done, total: calls.append((done, total)))
+    assert summary["frames"]["rendered"] == 6
+    assert calls[-1] == (6, 6) and calls.count((6, 6)) == 1, calls
+    assert [d for d, _ in calls] == sorted(set(d for d, _ in calls)), "each count once, in order"
+    assert all(t == 6 for _, t in calls)
+    scene.animate(tmp_path / "b.gif", frames=(0, 5), fps=25, size=(16, 12), samples=1, progress=True)
+    err = capsys.readouterr().err
+    assert err.endswith("6/6 frames\n") and err.count("6/6 frames") == 1, repr(err)
+    scene.animate(tmp_path / "c.gif", frames=(0, 5), fps=25, size=(16, 12), samples=1, progress=False)
+    assert capsys.readouterr().err == ""
+
+    # A callback's error stops the animation, and nothing is written.
+    def fail(done, total):
+        raise RuntimeError("stop here")
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        scene.animate(tmp_path / "d.gif", fps=25, size=(64, 48), progress=fail)
+    assert not (tmp_path / "d.gif").exists()
+    with pytest.raises(TypeError, match="progress must be"):
+        scene.animate(tmp_path / "e.gif", progress=3)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif", "b.gif", "c.gif"]

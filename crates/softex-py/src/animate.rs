@@ -98,7 +98,9 @@ pub fn animate<'py>(
     let mut shown = usize::MAX;
     let mut report = |py: Python<'_>, last: bool| -> PyResult<()> {
         let (done, total) = (watch.done.load(Ordering::Relaxed), watch.total.load(Ordering::Relaxed));
-        if done == shown && !last {
+        // Each count once; the last report only ends the line when its count was shown.
+        let new = done != shown;
+        if !new && !last {
             return Ok(());
         }
         shown = done;
@@ -107,13 +109,16 @@ pub fn animate<'py>(
             Progress::Call(f) if f.bind(py).is_none() => Ok(()),
             Progress::Show(true) => {
                 let stderr = py.import("sys")?.getattr("stderr")?;
+                let line = if new {
+                    format!("\r{}: {done}/{total} frames", job.output.name())
+                } else {
+                    String::new()
+                };
                 let end = if last { "\n" } else { "" };
-                stderr.call_method1(
-                    "write",
-                    (format!("\r{}: {done}/{total} frames{end}", job.output.name()),),
-                )?;
+                stderr.call_method1("write", (format!("{line}{end}"),))?;
                 stderr.call_method0("flush").map(|_| ())
             }
+            Progress::Call(_) if !new => Ok(()),
             Progress::Call(f) => f.call1(py, (done, total)).map(|_| ()),
         }
     };
