@@ -20,17 +20,20 @@ Workloads:
   rasterizer); in Rust `polygonize` with the default options and `RenderRequest::resolve` +
   `render_cancellable`.
 
-Both sides use rayon's global pool (every core) and compile the field once, outside the
-timing. Timings: ROUNDS rounds, each running the Rust binary (a child process: each workload
-once as a warm-up, then REPS times) and then the package in this process (the same); the
-median of all runs of each side is reported. Python's figure includes reading the points array,
-the checks, running the work on its own thread with the GIL released, and handing the results
-back as numpy arrays.
+Both sides use rayon's global pool (every core) and compile the fields once, outside the
+timing. Timings: the Rust side is one child process that runs a workload each time the driver
+asks (a line on its standard input) and answers with its seconds; the driver alternates a Rust
+run and a Python run (in this process), RUNS pairs per workload after a warm-up of each, the
+order flipped every pair, so that both sides see the same machine even while other processes
+come and go. Reported: each side's median, and the median of the per-pair ratios Python / Rust.
+Python's figure includes reading the points array, the checks, running the work on its own
+thread with the GIL released, and handing the results back as numpy arrays; neither side
+times dropping the previous result.
 
 Checks (the script fails if one is broken): the same field sum (bitwise), triangle count and
 image size on both sides; numpy's field within 1e-9 of `scene.eval`'s.
 
-BENCH_SMOKE=1: 100 k points, one round of one run each (figures to bench/out/smoke/).
+BENCH_SMOKE=1: 100 k points, one pair of runs per workload (figures to bench/out/smoke/).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 
 import numpy as np
 
@@ -56,8 +60,7 @@ BIN = env.RELEASE / "python-baseline"
 KEYS, EVAL_R, RENDER_R = 200, 0.1, 0.1
 RES = 256  # the field benchmark's lattice, from which its near-surface points are drawn
 N_POINTS = 100_000 if env.SMOKE else 1_000_000
-ROUNDS = env.reps("PYTHON_BENCH_ROUNDS", 3)
-REPS = env.reps("PYTHON_BENCH_REPS", 3)
+RUNS = env.reps("PYTHON_BENCH_RUNS", 21)  # alternating Rust / Python pairs per workload
 NP_REPS = env.reps("PYTHON_BENCH_NP_REPS", 3)
 TARGET_OVERHEAD = 0.10  # the issue: Python at most 10 % slower than Rust
 WORKLOADS = ("eval_s", "mesh_s", "render_s")
@@ -88,33 +91,56 @@ def main() -> int:
     render_path.write_text(V.softex_toml(scenes.keys_for(KEYS), RENDER_R, note, SCRIPT))
 
     eval_scene, render_scene = softex.load(eval_path), softex.load(render_path)
+    python = {
+        "eval_s": lambda: eval_scene.eval(pts),
+        "mesh_s": lambda: render_scene.mesh(),
+        "render_s": lambda: render_scene.render(),
+    }
+    child = subprocess.Popen(
+        [str(BIN), "--eval-scene", str(eval_path), "--points", str(points_path), "--render-scene", str(render_path)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )
+
+    def rust_run(workload: str) -> dict:
+        child.stdin.write(workload[: -len("_s")] + "\n")
+        child.stdin.flush()
+        line = child.stdout.readline()
+        if not line:
+            sys.exit(f"{BIN} stopped")
+        return json.loads(line)
+
+    last = [None]  # the latest Python result
+
+    def python_run(workload: str) -> float:
+        last[0] = None  # the previous result is dropped outside the timing, as on the Rust side
+        t = time.perf_counter()
+        last[0] = python[workload]()
+        return time.perf_counter() - t
+
     rust = {k: [] for k in WORKLOADS}
     py = {k: [] for k in WORKLOADS}
     failures = []
-    for i in range(ROUNDS):
-        r = subprocess.run(
-            [str(BIN), "--eval-scene", str(eval_path), "--points", str(points_path),
-             "--render-scene", str(render_path), "--reps", str(REPS)],
-            capture_output=True, text=True, check=True,
-        )
-        got = json.loads(r.stdout)
-        for k in WORKLOADS:
-            rust[k] += got[k]
-        _, times, (field, _, _) = timed(lambda: eval_scene.eval(pts), REPS)
-        py["eval_s"] += times
-        _, times, mesh = timed(lambda: render_scene.mesh(), REPS)
-        py["mesh_s"] += times
-        _, times, img = timed(lambda: render_scene.render(), REPS)
-        py["render_s"] += times
-        # The same work: the same numbers, mesh and image.
-        total = float(np.cumsum(field)[-1])  # summed in index order, as the Rust side sums
-        if total != got["field_sum"]:
-            failures.append(f"round {i}: field sum {total!r} (Python) != {got['field_sum']!r} (Rust)")
-        if mesh.triangle_count != got["triangles"]:
-            failures.append(f"round {i}: {mesh.triangle_count} triangles (Python) != {got['triangles']} (Rust)")
-        if list(img.size) != got["image"]:
-            failures.append(f"round {i}: image {img.size} (Python) != {got['image']} (Rust)")
-        print(f"round {i + 1}/{ROUNDS} done ({run.elapsed():.0f} s)", file=sys.stderr)
+    threads = None
+    for k in WORKLOADS:
+        rust_run(k), python_run(k)  # warm-up
+        for i in range(RUNS):
+            for side in (("rust", "python") if i % 2 == 0 else ("python", "rust")):
+                if side == "rust":
+                    got = rust_run(k)
+                    threads, answer = got["threads"], got["result"]
+                    rust[k].append(answer["s"])
+                else:
+                    py[k].append(python_run(k))
+            failures += check(k, i, answer, last[0])
+        print(f"{k[:-2]} done ({run.elapsed():.0f} s)", file=sys.stderr)
+        if k == "eval_s":
+            field = last[0][0]
+        elif k == "mesh_s":
+            triangles = last[0].triangle_count
+        else:
+            image = list(last[0].size)
+    child.stdin.close()
+    child.wait()
 
     np_s, np_all, np_field = timed(lambda: numpy_points(centers, radii, pts), NP_REPS)
     max_diff = float(np.abs(np_field - field).max())
@@ -123,14 +149,16 @@ def main() -> int:
 
     run.finish()
     med = {side: {k: float(np.median(v[k])) for k in WORKLOADS} for side, v in (("rust", rust), ("python", py))}
+    ratio = {k: float(np.median(np.array(py[k]) / np.array(rust[k]))) for k in WORKLOADS}
     results = {
         "median_s": med,
+        "ratio": ratio,
         "numpy_eval_s": np_s,
         "runs_s": {"rust": rust, "python": py, "numpy": np_all},
-        "threads": got["threads"],
+        "threads": threads,
         "points": len(pts),
-        "triangles": got["triangles"],
-        "image": got["image"],
+        "triangles": triangles,
+        "image": image,
         "max_numpy_diff": max_diff,
     }
     report.save_results(OUT / "python-results.json", run, **results)
@@ -144,6 +172,21 @@ def main() -> int:
     return 0
 
 
+def check(workload: str, i: int, rust: dict, result) -> list[str]:
+    """The same work on both sides: the same field sum (bitwise, summed in index order), triangle
+    count, image size."""
+    if workload == "eval_s":
+        total = float(np.cumsum(result[0])[-1])
+        if total != rust["field_sum"]:
+            return [f"eval run {i}: field sum {total!r} (Python) != {rust['field_sum']!r} (Rust)"]
+    elif workload == "mesh_s":
+        if result.triangle_count != rust["triangles"]:
+            return [f"mesh run {i}: {result.triangle_count} triangles (Python) != {rust['triangles']} (Rust)"]
+    elif list(result.size) != rust["image"]:
+        return [f"render run {i}: image {result.size} (Python) != {rust['image']} (Rust)"]
+    return []
+
+
 def make_table(r: dict) -> str:
     names = {
         "eval_s": f"`scene.eval`, {r['points']:,} points (field, gradient, <f,h,c>)",
@@ -151,12 +194,13 @@ def make_table(r: dict) -> str:
         "render_s": f"`scene.render()` ({r['image'][0]}×{r['image'][1]}, 16 samples, raster)",
     }
     rows = [
-        "| workload | Rust (core) | Python (`softex`) | Python / Rust | target met? (≤ 1.10) |",
+        "| workload | Rust (core), median | Python (`softex`), median | Python / Rust, median of pairs "
+        "| target met? (≤ 1.10) |",
         "| --- | ---: | ---: | ---: | --- |",
     ]
     for k, what in names.items():
         rs, ps = r["median_s"]["rust"][k], r["median_s"]["python"][k]
-        ratio = ps / rs
+        ratio = r["ratio"][k]
         rows.append(f"| {what} | {rs * 1e3:.1f} ms | {ps * 1e3:.1f} ms | {ratio:.3f} | "
                     f"{'yes' if ratio <= 1 + TARGET_OVERHEAD else 'no'} |")
     return "\n".join(rows)
@@ -187,9 +231,10 @@ def section(table: str, run: Run, r: dict) -> str:
   {r['points']:,} near-surface points (drawn as `bench/field.py` draws them); mesh and render on
   the renderer benchmark's 200-key scene (R = 0.1, POV-Ray kernel, its camera and light).
   Checked: the same field sum (bitwise), triangle count and image size on both sides.
-- Figures: medians of {ROUNDS} rounds × {REPS} runs of each side (a warm-up per round), Rust (a
-  child process) then Python (in the driver's process) in each round. Target (issue): Python
-  at most {TARGET_OVERHEAD:.0%} slower than Rust.
+- Figures: {RUNS} runs of each side per workload after a warm-up, Rust (one child process,
+  asked for one run at a time) and Python (in the driver's process) alternating, the order
+  flipped every pair; each side's median, and the median of the {RUNS} per-pair ratios.
+  Target (issue): Python at most {TARGET_OVERHEAD:.0%} slower than Rust.
 - Machine: {facts['cpu']}, `nproc` = {facts['nproc']}; {facts['rustc']}; Python
   {facts['python']}, numpy {facts['numpy']}. Run on {facts['date']}, {run.total_s:.0f} s in all;
   1-minute load average {facts['loadavg']} at the start, and other processes used
