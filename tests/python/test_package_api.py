@@ -265,8 +265,9 @@ def test_animate_progress(tmp_path, capsys):
     def fail(done, total):
         raise RuntimeError("stop here")
 
+    # (Frames big enough that the animation outlasts the first report, 50 ms in.)
     with pytest.raises(RuntimeError, match="stop here"):
-        scene.animate(tmp_path / "d.gif", fps=25, size=(64, 48), progress=fail)
+        scene.animate(tmp_path / "d.gif", fps=25, size=(320, 240), progress=fail)
     assert not (tmp_path / "d.gif").exists()
     with pytest.raises(TypeError, match="progress must be"):
         scene.animate(tmp_path / "e.gif", progress=3)

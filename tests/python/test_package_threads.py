@@ -3,6 +3,7 @@ threads run, two renders overlap), and Ctrl-C (SIGINT) stops a long mesh, render
 promptly, leaving no partial file."""
 
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -10,6 +11,7 @@ import textwrap
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -70,17 +72,30 @@ def test_eval_and_mesh_release_the_gil(busy_scene):
         assert float(np.max(np.diff(ticks))) < 0.2
 
 
+def busy_cpu_seconds():
+    """(CPU seconds the whole machine has used, from /proc/stat; those of this process)."""
+    fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
+    user, nice, system, _idle, _iowait, irq, softirq, steal = (int(x) for x in fields[:8])
+    machine = (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    return machine, own.ru_utime + own.ru_stime
+
+
 def test_two_renders_in_threads_take_clearly_less_than_twice_one(busy_scene):
     # Each render already runs on rayon's pool (every core), so two at once gain only from
     # the parts of a render that leave a core idle; were the GIL held, they would run one
-    # after the other (twice one render, or more). One render and a pair in two threads,
-    # alternating three times, the best of each: other processes on a shared machine slow a
-    # single trial, seldom all three.
+    # after the other. One render and a pair in two threads, alternating three times.
     def one():
         return busy_scene.render(size=(640, 480), cell=0.004)
 
+    def inside(img):
+        # The render's own stage timings, taken in the core around each stage.
+        st = img.stats
+        return st["mesh_s"] + st["raster_s"] + st["shade_s"]
+
     first = one()  # warm-up, and the reference image
-    singles, pairs = [], []
+    singles, pairs, overlap = [], [], []
+    cpu0, t0 = busy_cpu_seconds(), time.perf_counter()
     with ThreadPoolExecutor(2) as pool:
         for _ in range(3):
             t = time.perf_counter()
@@ -89,11 +104,24 @@ def test_two_renders_in_threads_take_clearly_less_than_twice_one(busy_scene):
             t = time.perf_counter()
             images = [f.result() for f in [pool.submit(one), pool.submit(one)]]
             pairs.append(time.perf_counter() - t)
+            # Two renders one after the other fit their stages into the pair's time; running
+            # at the same time, their stages together last longer than it.
+            overlap.append(sum(inside(img) for img in images) / pairs[-1])
             for img in images:
                 assert np.array_equal(np.asarray(img), np.asarray(first)), "threads give the same image"
+    cpu1, wall = busy_cpu_seconds(), time.perf_counter() - t0
+    others = ((cpu1[0] - cpu0[0]) - (cpu1[1] - cpu0[1])) / ((os.cpu_count() or 1) * wall)
     single, both = min(singles), min(pairs)
-    print(f"one render {single:.2f} s, two in threads {both:.2f} s ({both / single:.2f}x)")
-    assert both < 1.8 * single, f"one render {single:.2f} s, two in threads {both:.2f} s"
+    note = (f"one render {single:.2f} s, two in threads {both:.2f} s ({both / single:.2f}x); the pair's "
+            f"stages add up to {min(overlap):.2f}x its time; other processes took {others:.0%} of the CPU")
+    print(note)
+    assert min(overlap) > 1.3, f"the two renders did not run at the same time: {note}"
+    # The time itself says something only where the cores are this test's: on a machine that
+    # other processes keep busy, they take the core time a second render would have used.
+    if others < 0.10:
+        assert both < 1.8 * single, note
+    else:
+        print("(the machine is busy: two renders' time is not judged)")
 
 
 # A child that starts long work, says so, and reports how it ended.
