@@ -4,6 +4,8 @@
 //!
 //! The rules themselves are the core's ([`RenderRequest::resolve`]); this adds only the words.
 
+use std::sync::atomic::AtomicBool;
+
 use softex::{
     PolygonizeError, RenderError, RenderOverrides, RenderRequest, RenderSetting, Rendered, Scene, Stage,
 };
@@ -61,10 +63,24 @@ impl Renderer {
         aov: bool,
         progress: &(dyn Fn(Stage) + Sync),
     ) -> Result<Rendered, String> {
-        softex::render(scene, &self.request.with_aov(aov), progress).map_err(|e| match e {
-            RenderError::Mesh(m) => format!("cannot polygonize: {}", polygonize_problem(&m)),
-            other => other.to_string(),
-        })
+        self.render_cancellable(scene, aov, progress, &AtomicBool::new(false))
+    }
+
+    /// [`Renderer::render`], stopping early (with the error `cancelled`) once `cancel` is set:
+    /// the core reads it between and within the slow stages.
+    pub fn render_cancellable(
+        &self,
+        scene: &Scene,
+        aov: bool,
+        progress: &(dyn Fn(Stage) + Sync),
+        cancel: &AtomicBool,
+    ) -> Result<Rendered, String> {
+        softex::render_cancellable(scene, &self.request.with_aov(aov), progress, cancel).map_err(
+            |e| match e {
+                RenderError::Mesh(m) => format!("cannot polygonize: {}", polygonize_problem(&m)),
+                other => other.to_string(),
+            },
+        )
     }
 }
 
