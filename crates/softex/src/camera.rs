@@ -159,6 +159,38 @@ impl View {
         ((x / self.half_w + 1.0) * 0.5 * self.width, (1.0 - y / self.half_h) * 0.5 * self.height)
     }
 
+    /// The world-space extent of one pixel on the surface at `p` with unit normal `n`: the
+    /// displacements across the tangent plane that one pixel step along the screen's x and y
+    /// axes makes (ray differentials). Towards grazing angles the stretch is capped at 16 times
+    /// the head-on extent.
+    #[must_use]
+    pub fn pixel_axes(&self, p: DVec3, n: DVec3) -> (DVec3, DVec3) {
+        let spacing = 2.0 * self.half_h / self.height;
+        let (d, step) = if self.ortho {
+            (self.forward, spacing)
+        } else {
+            let v = p - self.eye;
+            (v.normalize_or_zero(), spacing * v.dot(self.forward).max(0.0))
+        };
+        let (dx, dy) = (self.right * step, -self.up * step);
+        let dn = d.dot(n);
+        if dn.abs() < 1e-12 {
+            return (dx, dy);
+        }
+        // Slide each screen-parallel step along the ray onto the tangent plane.
+        let cap = 16.0 * step;
+        let onto = |e: DVec3| {
+            let t = e - d * (e.dot(n) / dn);
+            let l = t.length();
+            if l > cap {
+                t * (cap / l)
+            } else {
+                t
+            }
+        };
+        (onto(dx), onto(dy))
+    }
+
     /// The ray through screen position `(sx, sy)` (pixels): origin and unit direction.
     #[must_use]
     pub fn ray(&self, sx: f64, sy: f64) -> (DVec3, DVec3) {

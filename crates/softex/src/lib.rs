@@ -73,7 +73,9 @@ pub mod texture;
 pub use anim::{
     parse_scene, Animation, Timing, DEFAULT_ANIMATION_TOML, DEFAULT_DURATION, DEFAULT_FPS, MAX_FRAMES,
 };
-pub use scene::{image_size_ok, RenderSettings, RendererKind, Scene, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
+pub use scene::{
+    image_size_ok, RenderSettings, RendererKind, Scene, TextureFilter, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE,
+};
 pub use spec::{
     json_schema, SceneError, SceneSyntax, DEFAULT_BACKGROUND, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML,
     DEFAULT_SURFACE_COLOR,

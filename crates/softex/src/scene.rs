@@ -95,6 +95,8 @@ pub struct RenderSettings {
     pub shadows: bool,
     /// The ray tracer's antialiasing threshold; `None`: its default.
     pub aa_threshold: Option<f32>,
+    /// Texture filtering. Default [`TextureFilter::Box`].
+    pub texture_filter: TextureFilter,
 }
 
 impl RenderSettings {
@@ -107,12 +109,40 @@ impl RenderSettings {
         renderer: RendererKind::Raster,
         shadows: false,
         aa_threshold: None,
+        texture_filter: TextureFilter::Box,
     };
 }
 
 impl Default for RenderSettings {
     fn default() -> Self {
         RenderSettings::DEFAULT
+    }
+}
+
+/// How textures are looked up at a shaded point (`[render] texture_filter`), in both renderers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum TextureFilter {
+    /// Antialiased: every node averaged over the pixel's footprint in `<f,h,c>` (box-filtered
+    /// bands and checks, noise octaves past the Nyquist limit faded to their mean; see
+    /// `docs/textures.md`), and bumps from the filtered heights.
+    #[default]
+    Box,
+    /// The paper's exact look: each texture read at the one `<f,h,c>` of the point.
+    None,
+}
+
+impl TextureFilter {
+    /// Every filter, in the order front ends list them.
+    pub const ALL: [TextureFilter; 2] = [TextureFilter::Box, TextureFilter::None];
+
+    /// The name used in scene files and on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            TextureFilter::Box => "box",
+            TextureFilter::None => "none",
+        }
     }
 }
 

@@ -4,7 +4,7 @@
 
 use crate::mesh::{PolygonizeError, PolygonizeOptions};
 use crate::model::ModelError;
-use crate::scene::{image_size_ok, RendererKind, Scene, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
+use crate::scene::{image_size_ok, RendererKind, Scene, TextureFilter, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
 
 /// The ray tracer's default adaptive antialiasing threshold ([`RenderRequest::aa_threshold`]).
 pub const DEFAULT_AA_THRESHOLD: f32 = 0.1;
@@ -39,6 +39,8 @@ pub struct RenderRequest {
     /// and alpha between a pixel's centre sample and a 4-neighbour's; 0 supersamples every
     /// pixel). Default [`DEFAULT_AA_THRESHOLD`].
     pub aa_threshold: f32,
+    /// Both renderers: how textures are filtered. Default [`TextureFilter::Box`].
+    pub texture_filter: TextureFilter,
     /// Also return the A-buffer's planes ([`AovPlanes`](crate::AovPlanes)). Default false.
     pub aov: bool,
 }
@@ -56,6 +58,7 @@ impl Default for RenderRequest {
             max_cells: mesh.max_cells,
             shadows: false,
             aa_threshold: DEFAULT_AA_THRESHOLD,
+            texture_filter: TextureFilter::Box,
             aov: false,
         }
     }
@@ -82,6 +85,8 @@ pub struct RenderOverrides {
     pub shadows: Option<bool>,
     /// The ray tracer's antialiasing threshold.
     pub aa_threshold: Option<f32>,
+    /// Texture filtering.
+    pub texture_filter: Option<TextureFilter>,
     /// Return the AOV planes.
     pub aov: bool,
 }
@@ -97,6 +102,7 @@ impl RenderOverrides {
         max_cells: None,
         shadows: None,
         aa_threshold: None,
+        texture_filter: None,
         aov: false,
     };
 }
@@ -182,6 +188,7 @@ impl RenderRequest {
             cell: r.cell,
             shadows: r.shadows,
             aa_threshold: r.aa_threshold.unwrap_or(DEFAULT_AA_THRESHOLD),
+            texture_filter: r.texture_filter,
             ..RenderRequest::default()
         }
     }
@@ -221,6 +228,7 @@ impl RenderRequest {
             .aa_threshold
             .or(scene.render.aa_threshold.filter(|_| scene_trace))
             .unwrap_or(DEFAULT_AA_THRESHOLD);
+        r.texture_filter = o.texture_filter.unwrap_or(r.texture_filter);
         r.aov = o.aov;
         r.validate()?;
         Ok(r)
@@ -298,6 +306,13 @@ impl RenderRequest {
     #[must_use]
     pub fn with_aa_threshold(mut self, aa_threshold: f32) -> RenderRequest {
         self.aa_threshold = aa_threshold;
+        self
+    }
+
+    /// With another texture filter.
+    #[must_use]
+    pub fn with_texture_filter(mut self, texture_filter: TextureFilter) -> RenderRequest {
+        self.texture_filter = texture_filter;
         self
     }
 

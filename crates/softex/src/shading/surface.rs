@@ -7,7 +7,8 @@ use serde::Deserialize;
 
 use super::light::{blinn_phong, Finish, Lighting};
 use crate::model::{Field, Key};
-use crate::texture::{TextureId, TextureLibrary};
+use crate::texture::bump::{angular, blinn};
+use crate::texture::{Footprint, TextureId, TextureLibrary};
 
 /// How the textures of several keys combine where their fields overlap (`[surface] blend`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, JsonSchema)]
@@ -91,6 +92,9 @@ pub struct SurfacePoint {
     pub to_eye: DVec3,
     /// Gouraud vertex colour, when the renderer has one and `texture_at = "vertex"`.
     pub vertex_color: Option<Vec3>,
+    /// The pixel's (or sub-pixel sample's) footprint in `<f,h,c>` when textures are filtered
+    /// (`[render] texture_filter = "box"`); `None` looks textures up at `fhc` alone.
+    pub footprint: Option<Footprint>,
 }
 
 impl Surface {
@@ -114,20 +118,25 @@ impl Surface {
         if let Some(c) = p.vertex_color {
             return c;
         }
+        let color = |id: TextureId, fhc: DVec3| match &p.footprint {
+            None => self.textures.color_f64(id, fhc),
+            Some(fp) => self.textures.color_filtered(id, fhc, fp),
+        };
         match self.blend {
-            BlendMode::Coordinates => self.textures.color(self.color, p.fhc),
+            BlendMode::Coordinates => color(self.color, p.fhc).as_vec3(),
             BlendMode::Colours => {
                 let mut sum = DVec3::ZERO;
                 let mut weight = 0.0;
+                // Each key's own coordinates see about the blended ones' footprint.
                 per_key(&mut |key, w, fhc| {
                     let id = self.key_colors.get(key).copied().unwrap_or(self.color);
-                    sum += w * self.textures.color_f64(id, fhc);
+                    sum += w * color(id, fhc);
                     weight += w;
                 });
                 if weight > 0.0 {
                     (sum / weight).as_vec3()
                 } else {
-                    self.textures.color(self.color, p.fhc)
+                    color(self.color, p.fhc).as_vec3()
                 }
             }
         }
@@ -136,14 +145,26 @@ impl Surface {
     /// The shading normal: `p.normal` perturbed by the bump map.
     #[must_use]
     pub fn shading_normal(&self, p: &SurfacePoint) -> DVec3 {
-        match self.bump {
-            Bump::None => p.normal,
-            Bump::Height { texture, strength } => {
-                self.textures.bump_blinn(texture, p.fhc, p.normal, p.jacobian, strength)
+        let t = &self.textures;
+        match (self.bump, &p.footprint) {
+            (Bump::None, _) => p.normal,
+            (Bump::Height { texture, strength }, None) => {
+                t.bump_blinn(texture, p.fhc, p.normal, p.jacobian, strength)
             }
-            Bump::Angles { alpha, beta, strength } => {
-                self.textures.bump_angular(alpha, beta, p.fhc, p.normal, p.jacobian, strength)
+            (Bump::Angles { alpha, beta, strength }, None) => {
+                t.bump_angular(alpha, beta, p.fhc, p.normal, p.jacobian, strength)
             }
+            // Bumps from the filtered heights: detail finer than the pixel flattens instead of
+            // sparkling.
+            (Bump::Height { texture, strength }, Some(fp)) => {
+                blinn(p.normal, p.jacobian, t.scalar_gradient_filtered(texture, p.fhc, fp).1, strength)
+            }
+            (Bump::Angles { alpha, beta, strength }, Some(fp)) => angular(
+                p.normal,
+                p.jacobian,
+                strength * t.scalar_filtered(alpha, p.fhc, fp),
+                strength * t.scalar_filtered(beta, p.fhc, fp),
+            ),
         }
     }
 

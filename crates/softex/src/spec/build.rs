@@ -134,6 +134,7 @@ pub(crate) fn build(
     }
     render.shadows = r.shadows.unwrap_or(false);
     render.aa_threshold = r.aa_threshold.map(|a| a.0 as f32);
+    render.texture_filter = r.texture_filter.unwrap_or_default();
     render.cell = r.cell.map(|c| c.0);
     Ok(Scene {
         model: Model { keys, magic: file.magic.0, texture_space: file.texture_space },

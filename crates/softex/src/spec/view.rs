@@ -5,7 +5,7 @@ use serde::Deserialize;
 
 use crate::camera::{Camera, Projection, DEFAULT_FOV_Y};
 use crate::de::{Finite, NonNegative, Positive, Vec3};
-use crate::scene::RendererKind;
+use crate::scene::{RendererKind, TextureFilter};
 use crate::shading::{BlendMode, Light, Lighting, TextureAt};
 use crate::texture::{Color, TextureRef};
 
@@ -166,6 +166,10 @@ pub struct RenderSpec {
     /// Default 0.1.
     #[serde(default)]
     pub aa_threshold: Option<NonNegative>,
+    /// `"box"` (default: textures antialiased, averaged over each pixel's footprint) or
+    /// `"none"` (the paper's exact look: each texture read at one point). Both renderers.
+    #[serde(default)]
+    pub texture_filter: Option<TextureFilter>,
 }
 
 /// Lighting from the scene's lights and ambient term, or the documented defaults.

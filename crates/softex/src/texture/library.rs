@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use glam::{DVec3, Vec3};
 
 use super::def::node_table;
+use super::filter::Footprint;
 use super::nodes::{self, Eval};
 
 /// The handle of a compiled texture node.
@@ -98,6 +99,38 @@ impl TextureLibrary {
     pub fn scalar_gradient(&self, id: TextureId, p: DVec3) -> (f64, DVec3) {
         self.nodes[id.index()].gradient(self, p)
     }
+
+    /// Linear RGB colour of texture `id` averaged over the footprint `fp` about `fhc`
+    /// (antialiased; see [`Footprint`]). Exactly [`color_f64`](Self::color_f64) for
+    /// [`Footprint::ZERO`].
+    ///
+    /// # Panics
+    /// If `id` is not from this library.
+    #[must_use]
+    pub fn color_filtered(&self, id: TextureId, p: DVec3, fp: &Footprint) -> DVec3 {
+        self.nodes[id.index()].color_filtered(self, p, fp)
+    }
+
+    /// Scalar of texture `id` averaged over the footprint `fp` about `fhc`. Exactly
+    /// [`scalar`](Self::scalar) for [`Footprint::ZERO`].
+    ///
+    /// # Panics
+    /// If `id` is not from this library.
+    #[must_use]
+    pub fn scalar_filtered(&self, id: TextureId, p: DVec3, fp: &Footprint) -> f64 {
+        self.nodes[id.index()].scalar_filtered(self, p, fp)
+    }
+
+    /// [`scalar_filtered`](Self::scalar_filtered) and its gradient with respect to `fhc`
+    /// (analytic where [`scalar_gradient`](Self::scalar_gradient) is, else central
+    /// differences): what bumps read from filtered textures.
+    ///
+    /// # Panics
+    /// If `id` is not from this library.
+    #[must_use]
+    pub fn scalar_gradient_filtered(&self, id: TextureId, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        self.nodes[id.index()].gradient_filtered(self, p, fp)
+    }
 }
 
 /// Generates [`Node`] and its evaluation `match`es from the node table.
@@ -132,6 +165,27 @@ macro_rules! compiled {
             fn gradient(&self, lib: &TextureLibrary, p: DVec3) -> (f64, DVec3) {
                 match self {
                     $(Node::$variant(n) => n.gradient(lib, p),)*
+                }
+            }
+
+            #[inline]
+            fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+                match self {
+                    $(Node::$variant(n) => n.color_filtered(lib, p, fp),)*
+                }
+            }
+
+            #[inline]
+            fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+                match self {
+                    $(Node::$variant(n) => n.scalar_filtered(lib, p, fp),)*
+                }
+            }
+
+            #[inline]
+            fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+                match self {
+                    $(Node::$variant(n) => n.gradient_filtered(lib, p, fp),)*
                 }
             }
         }

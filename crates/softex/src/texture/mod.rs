@@ -39,6 +39,7 @@ mod check;
 pub mod color;
 mod compile;
 mod def;
+pub mod filter;
 mod lerp;
 mod library;
 mod nodes;
@@ -49,6 +50,7 @@ mod read;
 pub use check::{TextureError, TextureErrorKind};
 pub use color::Color;
 pub use def::{Kind, TextureDef, TextureRef};
+pub use filter::Footprint;
 pub use lerp::{inline_names, lerp_defs};
 pub use library::{TextureId, TextureLibrary};
 /// Every node's definition (`*Def`) and its parameter types ([`Stop`], [`Layer`],

@@ -20,8 +20,9 @@ use super::request::{RenderError, RenderRequest, Stage};
 use crate::camera::View;
 use crate::mesh::{polygonize, ColorFn, Mesh, PolygonizeError, PolygonizeOptions, PolygonizeStats};
 use crate::model::Field;
-use crate::scene::{RendererKind, Scene};
+use crate::scene::{RendererKind, Scene, TextureFilter};
 use crate::shading::{per_key_fhc, Bump, SurfacePoint, TextureAt};
+use crate::texture::Footprint;
 
 /// A finished raster render and what it took: the image with the A-buffer it was shaded from
 /// and the mesh that was rasterized.
@@ -105,15 +106,33 @@ pub(crate) fn render_raster_cancellable(
     progress(Stage::Shade);
     let t2 = Instant::now();
     let bumps = surface.bump != Bump::None;
+    // Vertex colours are looked up at the vertices: nothing to filter per fragment.
+    let side = (1..=8u32).find(|n| n * n >= opts.samples).unwrap_or(8);
+    let filtered = req.texture_filter == TextureFilter::Box && surface.texture_at == TextureAt::Pixel;
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
+        let (position, normal) = (f.position.as_dvec3(), f.normal.as_dvec3());
+        let jacobian = if bumps || filtered { sp.jacobian() } else { DMat3::ZERO };
+        // The footprint of the part of the pixel the fragment covers (the bounding box of its
+        // sub-samples; its position is their centroid): the pixel's extent on the fragment's
+        // tangent plane, through the triangle's `∂<f,h,c>/∂P`, scaled to that box.
+        let footprint = filtered.then(|| {
+            let (dx, dy) = view.pixel_axes(position, normal);
+            let (sx, sy) = mask_extent(f.mask, side);
+            Footprint::from_world(jacobian, dx * sx, dy * sy)
+        });
+        // With filtering, `<f,h,c>` is read on the true surface: one Newton step along the eye
+        // ray from the interpolated point. Linear interpolation across a triangle shifts texture
+        // edges by a fraction of a pixel, as much as the filter's own width.
+        let fhc = if filtered { on_surface(field, position, sp.to_eye) } else { None };
         let p = SurfacePoint {
-            position: f.position.as_dvec3(),
-            normal: f.normal.as_dvec3(),
-            fhc: f.fhc.as_dvec3(),
-            jacobian: if bumps { sp.jacobian() } else { DMat3::ZERO },
+            position,
+            normal,
+            fhc: fhc.unwrap_or(f.fhc.as_dvec3()),
+            jacobian,
             to_eye: sp.to_eye,
             vertex_color: f.color.filter(|_| surface.texture_at == TextureAt::Vertex),
+            footprint,
         };
         surface.shade(
             &p,
@@ -144,6 +163,37 @@ pub fn auto_cell(scene: &Scene, field: &Field, view: &View) -> Option<f64> {
     let radius_px = 4.0 * base / pixel;
     let cell_px = ((8.0 * radius_px * 0.1).sqrt() / 1.7).clamp(1.0, 6.0);
     Some((cell_px * pixel).clamp(base / 32.0, base))
+}
+
+/// `<f,h,c>` where the eye ray through `p` (direction `to_eye` back to the eye) meets the
+/// iso-surface, after one Newton step from `p`; `None` where the step is not trustworthy
+/// (grazing, or not defined).
+fn on_surface(field: &Field, p: DVec3, to_eye: DVec3) -> Option<DVec3> {
+    let s = field.sample(p);
+    let slope = s.gradient.dot(to_eye);
+    if slope.abs() < 0.2 * s.gradient.length() {
+        return s.fhc;
+    }
+    let t = (field.magic() - s.value) / slope;
+    field.fhc(p + to_eye * t).or(s.fhc)
+}
+
+/// The bounding box of the sub-samples set in `mask` (an `n × n` grid, bit `i + n·j`), as
+/// fractions `(width, height)` of the pixel.
+fn mask_extent(mask: u64, n: u32) -> (f64, f64) {
+    if mask == 0 || n <= 1 {
+        return (1.0, 1.0);
+    }
+    let (mut cols, mut rows) = (0u32, 0u32);
+    for j in 0..n {
+        let row = (mask >> (n * j)) & ((1u64 << n) - 1);
+        if row != 0 {
+            rows |= 1 << j;
+            cols |= row as u32;
+        }
+    }
+    let span = |bits: u32| f64::from(32 - bits.leading_zeros() - bits.trailing_zeros());
+    (span(cols) / f64::from(n), span(rows) / f64::from(n))
 }
 
 /// [`RenderError::Cancelled`] once `cancel` is set.

@@ -14,8 +14,9 @@ use crate::camera::View;
 use crate::model::Field;
 use crate::render::image::linear_to_srgb;
 use crate::render::request::RenderRequest;
-use crate::scene::Scene;
+use crate::scene::{Scene, TextureFilter};
 use crate::shading::{per_key_fhc, Bump, SurfacePoint};
+use crate::texture::Footprint;
 
 /// What a camera sample found, for the AOVs.
 #[derive(Debug, Clone, Copy)]
@@ -65,6 +66,8 @@ pub(super) struct Context<'a> {
     pub(super) n: u32,
     shadows: bool,
     bump: bool,
+    /// Textures filtered over each sample's footprint.
+    filtered: bool,
     /// Central-difference step for the Jacobian.
     jac_eps: f64,
     /// Shadow rays start this far off the surface.
@@ -86,6 +89,7 @@ impl<'a> Context<'a> {
             n: grid_side(opts.samples),
             shadows: opts.shadows && !scene.lighting.lights.is_empty(),
             bump: scene.surface.bump != Bump::None,
+            filtered: opts.texture_filter == TextureFilter::Box,
             jac_eps: 1e-5 * tracer.min_extent,
             shadow_offset: 1e-6 * tracer.min_extent,
             footprint: {
@@ -106,11 +110,14 @@ impl<'a> Context<'a> {
 
     /// Trace and shade the camera ray through screen point `(sx, sy)` from the recorded walk
     /// `walk`; with `near`, a miss also says whether the ray passed within a pixel of the
-    /// surface.
+    /// surface. `share` is the sample's side as a fraction of the pixel's: its texture
+    /// footprint (1 for a sample that stands for the whole pixel, `1/n` for one of `n × n`).
+    #[allow(clippy::too_many_arguments)]
     fn sample(
         &self,
         sx: f64,
         sy: f64,
+        share: f64,
         near: bool,
         walk: &[Walk],
         scratch: &mut RayScratch,
@@ -122,15 +129,18 @@ impl<'a> Context<'a> {
         let hit = self.tracer.first_hit(&ray, scratch);
         let s = hit.at.ok_or(hit.near_miss)?;
         stats.hits += 1;
-        Ok(self.shade(o, d, s, scratch, stats))
+        Ok(self.shade(o, d, s, share, scratch, stats))
     }
 
-    /// Shade the hit at `s` along `(o, d)`: colour and attributes.
+    /// Shade the hit at `s` along `(o, d)` (footprint `share` of a pixel): colour and
+    /// attributes.
+    #[allow(clippy::too_many_arguments)]
     fn shade(
         &self,
         o: DVec3,
         d: DVec3,
         s: f64,
+        share: f64,
         scratch: &mut RayScratch,
         stats: &mut TraceStats,
     ) -> (Vec3, HitAttributes) {
@@ -140,8 +150,13 @@ impl<'a> Context<'a> {
         let sample = field.sample(p);
         let normal = (-sample.gradient).try_normalize().unwrap_or(-d);
         let fhc = sample.fhc.unwrap_or(DVec3::ZERO);
-        let jacobian = if self.bump { self.jacobian(p, normal, fhc) } else { DMat3::ZERO };
-        let sp = SurfacePoint { position: p, normal, fhc, jacobian, to_eye: -d, vertex_color: None };
+        let jacobian = if self.bump || self.filtered { self.jacobian(p, normal, fhc) } else { DMat3::ZERO };
+        let footprint = self.filtered.then(|| {
+            let (dx, dy) = self.view.pixel_axes(p, normal);
+            Footprint::from_world(jacobian, dx, dy).scaled(share)
+        });
+        let sp =
+            SurfacePoint { position: p, normal, fhc, jacobian, to_eye: -d, vertex_color: None, footprint };
         let start = p + normal * self.shadow_offset;
         let tracer = self.tracer;
         let shadows = self.shadows;
@@ -243,7 +258,7 @@ impl<'a> Context<'a> {
         for j in 0..h {
             for i in 0..w {
                 let (sx, sy) = (f64::from(x0 + i) + 0.5, f64::from(y0 + j) + 0.5);
-                out[(i + w * j) as usize] = match self.sample(sx, sy, near, &bundle, scratch, stats) {
+                out[(i + w * j) as usize] = match self.sample(sx, sy, 1.0, near, &bundle, scratch, stats) {
                     Ok((color, aov)) => Pixel::hit(color, Some(aov)),
                     Err(near_miss) => Pixel::miss(self.scene.background, near_miss),
                 };
@@ -280,7 +295,8 @@ impl<'a> Context<'a> {
         let mut sum = centre.color;
         for (k, &(i, j)) in corners.iter().enumerate() {
             let (fx, fy) = sample_offset(x, y, n, i, j, &px, &py);
-            let r = self.sample(f64::from(x) + fx, f64::from(y) + fy, false, bundle, scratch, stats).ok();
+            let r =
+                self.sample(f64::from(x) + fx, f64::from(y) + fy, 1.0, false, bundle, scratch, stats).ok();
             let p = match &r {
                 Some((c, _)) => Pixel::hit(*c, None),
                 None => Pixel::miss(self.scene.background, false),
@@ -354,7 +370,9 @@ impl<'a> Context<'a> {
         }
         let trace = |i: usize, j: usize, scratch: &mut RayScratch, stats: &mut TraceStats| -> TracedSample {
             let (fx, fy) = sample_offset(x, y, self.n, i as u32, j as u32, &px, &py);
-            let r = self.sample(f64::from(x) + fx, f64::from(y) + fy, false, bundle, scratch, stats).ok();
+            let share = 1.0 / f64::from(self.n);
+            let r =
+                self.sample(f64::from(x) + fx, f64::from(y) + fy, share, false, bundle, scratch, stats).ok();
             (fx, fy, r)
         };
         if let (Some(threshold), true) = (refine, n >= 3) {

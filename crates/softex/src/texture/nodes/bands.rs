@@ -8,8 +8,8 @@ use serde::Serialize;
 
 use super::fractal::Warp;
 use super::{
-    black_white, colors, direction, four, is_default_scale, join, luminance, one, positive, same, width,
-    Axis, Bag, Color, Compiler, Eval, Lerp, NodeDef, Scale, TextureError, TextureLibrary,
+    black_white, colors, direction, filter, four, is_default_scale, join, luminance, one, positive, same,
+    width, Axis, Bag, Color, Compiler, Eval, Footprint, Lerp, NodeDef, Scale, TextureError, TextureLibrary,
 };
 
 // ---- stripes ----------------------------------------------------------------------------------
@@ -267,6 +267,35 @@ impl Eval for Bands {
     #[inline]
     fn scalar(&self, lib: &TextureLibrary, p: DVec3) -> f64 {
         luminance(self.color(lib, p))
+    }
+    /// The bands box-filtered along their coordinate `t`: the box is the footprint's extent
+    /// along `∇t` (the shape's, plus the filtered warp's), combined with the blend `width`.
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        if fp.is_zero() {
+            return self.color(lib, p);
+        }
+        let (t, g) = match self.shape {
+            BandShape::Slab(d) => (d.dot(p), d),
+            BandShape::Cylinder(d) => {
+                let q = p - p.dot(d) * d;
+                (q.length(), q.normalize_or_zero())
+            }
+            BandShape::Sphere => (p.length(), p.normalize_or_zero()),
+        };
+        let (wt, wg) = self.warp.filtered(p, fp);
+        let extent = fp.extent_along(g + wg);
+        if extent.0 > 0.0 && extent.0.is_finite() {
+            filter::pixel_average(t + wt, extent, self.width, |t, w| {
+                filter::bands_box(t, self.period, &self.colors, w)
+            })
+        } else {
+            bands(t + wt, self.period, &self.colors, self.width)
+        }
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        luminance(self.color_filtered(lib, p, fp))
     }
 }
 

@@ -6,8 +6,8 @@ use serde::de;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    color, colors, grey, hex, is_default_scale, join, luminance, noise, non_negative, one, same, scale, unit,
-    Bag, Color, Compiler, Eval, Lerp, NodeDef, Scale, TextureError, TextureLibrary,
+    color, colors, filter, grey, hex, is_default_scale, join, luminance, noise, non_negative, one, same,
+    scale, unit, Bag, Color, Compiler, Eval, Footprint, Lerp, NodeDef, Scale, TextureError, TextureLibrary,
 };
 
 /// `cells`: Worley noise of `scale · p` (one jittered feature point per unit cell).
@@ -109,7 +109,7 @@ impl NodeDef for CellsDef {
     }
     fn compile(&self, _: &mut Compiler, path: &str) -> Result<Cells, TextureError> {
         let jitter = unit(self.jitter, &join(path, "jitter"))?;
-        Ok(Cells {
+        let mut cells = Cells {
             scale: scale(self.scale, &join(path, "scale"))?,
             jitter,
             output: self.output,
@@ -118,7 +118,9 @@ impl NodeDef for CellsDef {
             mortar_color: color(&self.mortar_color, &join(path, "mortar_color"))?,
             width: non_negative(self.width, &join(path, "width"))?,
             seed: self.seed,
-        })
+        };
+        cells.colors = cells.with_means();
+        Ok(cells)
     }
     fn lerp(&self, y: &Self, l: Lerp) -> Option<Self> {
         Some(CellsDef {
@@ -153,8 +155,9 @@ impl Eval for Cells {
         let w = noise::worley(self.scale * p, self.jitter, self.seed);
         match self.output {
             CellsOutput::Id => {
-                let k = ((u64::from(w.id) * self.colors.len() as u64) >> 32) as usize;
-                let stone = self.colors[k];
+                let stones = self.stones();
+                let k = ((u64::from(w.id) * stones.len() as u64) >> 32) as usize;
+                let stone = stones[k];
                 let e = w.f2 - w.f1;
                 let m = if self.width > 0.0 {
                     1.0 - ((e - self.mortar) / self.width).clamp(0.0, 1.0)
@@ -175,6 +178,87 @@ impl Eval for Cells {
         } else {
             cells_scalar(self.output, noise::worley(self.scale * p, self.jitter, self.seed))
         }
+    }
+    /// The mortar's edge as a ramp across `F2 − F1`'s spread over the footprint (its gradient
+    /// is about 2 across a border), the whole faded to the node's mean colour (scalar) as cells
+    /// shrink past the Nyquist limit ([`filter::detail_weight`] of the footprint in cells).
+    /// Borders between stones without mortar stay sharp: the renderers supersample them.
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        if fp.is_zero() {
+            return self.color(lib, p);
+        }
+        let size = fp.size(self.scale);
+        let fade = filter::detail_weight(size);
+        let (mean, _) = self.means();
+        if fade == 0.0 {
+            return mean;
+        }
+        let c = match self.output {
+            CellsOutput::Id => {
+                let w = noise::worley(self.scale * p, self.jitter, self.seed);
+                let stones = self.stones();
+                let k = ((u64::from(w.id) * stones.len() as u64) >> 32) as usize;
+                let width = filter::combined(self.width, 2.0 * size);
+                let m = 1.0 - filter::box_step(w.f2 - w.f1 - self.mortar - 0.5 * self.width, width);
+                let m = if self.mortar > 0.0 || self.width > 0.0 { m } else { 0.0 };
+                stones[k].lerp(self.mortar_color, m)
+            }
+            _ => grey(cells_scalar(self.output, noise::worley(self.scale * p, self.jitter, self.seed))),
+        };
+        mean.lerp(c, fade)
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        if fp.is_zero() {
+            return self.scalar(lib, p);
+        }
+        if self.output == CellsOutput::Id {
+            return luminance(self.color_filtered(lib, p, fp));
+        }
+        let fade = filter::detail_weight(fp.size(self.scale));
+        let (_, mean) = self.means();
+        if fade == 0.0 {
+            return mean;
+        }
+        let v = cells_scalar(self.output, noise::worley(self.scale * p, self.jitter, self.seed));
+        mean + fade * (v - mean)
+    }
+}
+
+impl Cells {
+    /// The stone colours (the compiled `colors` without the two entries [`Cells::with_means`]
+    /// appends).
+    #[inline]
+    fn stones(&self) -> &[DVec3] {
+        &self.colors[..self.colors.len() - 2]
+    }
+
+    /// The mean colour and the mean scalar, stored after the stones.
+    #[inline]
+    fn means(&self) -> (DVec3, f64) {
+        let n = self.colors.len();
+        (self.colors[n - 2], self.colors[n - 1].x)
+    }
+
+    /// `colors` (the stones only) with the node's mean colour and mean scalar appended:
+    /// averages over a fixed 16³ lattice of points spread across 8³ cells (kept with the
+    /// colours to keep the node small).
+    fn with_means(&self) -> Box<[DVec3]> {
+        let probe =
+            Cells { colors: self.colors.iter().copied().chain([DVec3::ZERO; 2]).collect(), ..self.clone() };
+        let lib = TextureLibrary::default();
+        let (mut c, mut s) = (DVec3::ZERO, 0.0);
+        const N: usize = 16;
+        for i in 0..N * N * N {
+            let q = DVec3::new((i % N) as f64, ((i / N) % N) as f64, (i / (N * N)) as f64) * (8.0 / N as f64)
+                + DVec3::new(0.237, 0.419, 0.113);
+            let p = q / self.scale;
+            c += probe.color(&lib, p);
+            s += probe.scalar(&lib, p);
+        }
+        let n = (N * N * N) as f64;
+        self.colors.iter().copied().chain([c / n, DVec3::new(s / n, 0.0, 0.0)]).collect()
     }
 }
 

@@ -6,8 +6,8 @@ use serde::de;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    invalid, is_default_scale, join, scale, triple, Bag, Compiler, Eval, Lerp, NodeDef, Scale, TextureError,
-    TextureId, TextureLibrary, TextureRef,
+    invalid, is_default_scale, join, scale, triple, Bag, Compiler, Eval, Footprint, Lerp, NodeDef, Scale,
+    TextureError, TextureId, TextureLibrary, TextureRef,
 };
 
 // ---- mix --------------------------------------------------------------------------------------
@@ -86,6 +86,30 @@ impl Eval for Mix {
         let gw = if sw > 0.0 && sw < 1.0 { gw } else { DVec3::ZERO };
         let (sa, ga) = lib.scalar_gradient(self.a, p);
         let (sb, gb) = lib.scalar_gradient(self.b, p);
+        (sa + w * (sb - sa), ga + w * (gb - ga) + (sb - sa) * gw)
+    }
+    // The children filtered and mixed by the filtered weight: exact where the weight is
+    // constant over the footprint, not where it varies with `a` or `b` (the renderers
+    // supersample there).
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        let w = lib.scalar_filtered(self.by, p, fp).clamp(0.0, 1.0);
+        let ca = lib.color_filtered(self.a, p, fp);
+        ca + w * (lib.color_filtered(self.b, p, fp) - ca)
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        let w = lib.scalar_filtered(self.by, p, fp).clamp(0.0, 1.0);
+        let sa = lib.scalar_filtered(self.a, p, fp);
+        sa + w * (lib.scalar_filtered(self.b, p, fp) - sa)
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        let (sw, gw) = lib.scalar_gradient_filtered(self.by, p, fp);
+        let w = sw.clamp(0.0, 1.0);
+        let gw = if sw > 0.0 && sw < 1.0 { gw } else { DVec3::ZERO };
+        let (sa, ga) = lib.scalar_gradient_filtered(self.a, p, fp);
+        let (sb, gb) = lib.scalar_gradient_filtered(self.b, p, fp);
         (sa + w * (sb - sa), ga + w * (gb - ga) + (sb - sa) * gw)
     }
 }
@@ -198,6 +222,38 @@ impl Eval for Layers {
         }
         (s, g)
     }
+    // As `mix`: each layer and its opacity filtered.
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        let mut c = DVec3::ZERO;
+        for (tex, opacity) in self.0.iter() {
+            let o = lib.scalar_filtered(*opacity, p, fp).clamp(0.0, 1.0);
+            c += o * (lib.color_filtered(*tex, p, fp) - c);
+        }
+        c
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        let mut s = 0.0;
+        for (tex, opacity) in self.0.iter() {
+            let o = lib.scalar_filtered(*opacity, p, fp).clamp(0.0, 1.0);
+            s += o * (lib.scalar_filtered(*tex, p, fp) - s);
+        }
+        s
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        let (mut s, mut g) = (0.0, DVec3::ZERO);
+        for (tex, opacity) in self.0.iter() {
+            let (so, go) = lib.scalar_gradient_filtered(*opacity, p, fp);
+            let o = so.clamp(0.0, 1.0);
+            let go = if so > 0.0 && so < 1.0 { go } else { DVec3::ZERO };
+            let (st, gt) = lib.scalar_gradient_filtered(*tex, p, fp);
+            g += o * (gt - g) + (st - s) * go;
+            s += o * (st - s);
+        }
+        (s, g)
+    }
 }
 
 // ---- transform --------------------------------------------------------------------------------
@@ -279,6 +335,21 @@ impl Eval for Transform {
     #[inline]
     fn gradient(&self, lib: &TextureLibrary, p: DVec3) -> (f64, DVec3) {
         let (v, g) = lib.scalar_gradient(self.child, self.m * p + self.offset);
+        (v, self.m.transpose() * g)
+    }
+    // The child sees the footprint transformed as its coordinates are.
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        lib.color_filtered(self.child, self.m * p + self.offset, &fp.transformed(self.m))
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        lib.scalar_filtered(self.child, self.m * p + self.offset, &fp.transformed(self.m))
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        let (v, g) =
+            lib.scalar_gradient_filtered(self.child, self.m * p + self.offset, &fp.transformed(self.m));
         (v, self.m.transpose() * g)
     }
 }

@@ -7,9 +7,9 @@ use serde::de;
 use serde::Serialize;
 
 use super::{
-    colors, direction, finite, four, grey, hex, invalid, is_default_scale, join, luminance, noise,
-    non_negative, octaves, one, positive, same, scale, Axis, Bag, Color, Compiler, Eval, Lerp, NodeDef,
-    Octaves, Scale, TextureError, TextureLibrary,
+    colors, direction, filter, finite, four, grey, hex, invalid, is_default_scale, join, luminance, noise,
+    non_negative, octaves, one, positive, same, scale, Axis, Bag, Color, Compiler, Eval, Footprint, Lerp,
+    NodeDef, Octaves, Scale, TextureError, TextureLibrary,
 };
 
 // ---- noise ------------------------------------------------------------------------------------
@@ -56,6 +56,31 @@ impl Eval for Noise {
     fn gradient(&self, _: &TextureLibrary, p: DVec3) -> (f64, DVec3) {
         let (v, g) = noise::noise_gradient(self.scale * p);
         (v, self.scale * g)
+    }
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        grey(self.scalar_filtered(lib, p, fp))
+    }
+    /// Faded to its mean 0 past the Nyquist limit ([`filter::detail_weight`]).
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        let w = filter::detail_weight(fp.size(self.scale));
+        if w == 1.0 {
+            self.scalar(lib, p)
+        } else if w == 0.0 {
+            0.0
+        } else {
+            w * self.scalar(lib, p)
+        }
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        let w = filter::detail_weight(fp.size(self.scale));
+        if w == 1.0 {
+            return self.gradient(lib, p);
+        }
+        let (v, g) = self.gradient(lib, p);
+        (w * v, w * g)
     }
 }
 
@@ -149,6 +174,26 @@ impl Eval for Fbm {
         let (v, g) = noise::fractal_gradient(self.scale * p, self.octaves, false);
         (v, self.scale * g)
     }
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        grey(self.scalar_filtered(lib, p, fp))
+    }
+    /// Octaves past the Nyquist limit faded to their mean ([`filter::fractal`]).
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        if fp.is_zero() {
+            return self.scalar(lib, p);
+        }
+        filter::fractal(self.scale * p, self.octaves, false, fp.size(self.scale)).0
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        if fp.is_zero() {
+            return self.gradient(lib, p);
+        }
+        let (v, g, _) = filter::fractal(self.scale * p, self.octaves, false, fp.size(self.scale));
+        (v, self.scale * g)
+    }
 }
 
 /// Compiled `turbulence`: the parameters of `fbm`, summing `|noise|`.
@@ -173,6 +218,26 @@ impl Eval for Turbulence {
     #[inline]
     fn gradient(&self, _: &TextureLibrary, p: DVec3) -> (f64, DVec3) {
         let (v, g) = noise::fractal_gradient(self.0.scale * p, self.0.octaves, true);
+        (v, self.0.scale * g)
+    }
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        grey(self.scalar_filtered(lib, p, fp))
+    }
+    /// Octaves past the Nyquist limit faded to the mean of `|noise|` ([`filter::fractal`]).
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        if fp.is_zero() {
+            return self.scalar(lib, p);
+        }
+        filter::fractal(self.0.scale * p, self.0.octaves, true, fp.size(self.0.scale)).0
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        if fp.is_zero() {
+            return self.gradient(lib, p);
+        }
+        let (v, g, _) = filter::fractal(self.0.scale * p, self.0.octaves, true, fp.size(self.0.scale));
         (v, self.0.scale * g)
     }
 }
@@ -209,6 +274,17 @@ impl Warp {
         } else {
             self.amount * noise::turbulence(self.scale * p, self.octaves)
         }
+    }
+
+    /// The displacement seen through the footprint `fp` (octaves faded past the Nyquist
+    /// limit) and its gradient.
+    #[inline]
+    pub(super) fn filtered(&self, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        if self.amount == 0.0 {
+            return (0.0, DVec3::ZERO);
+        }
+        let (v, g, _) = filter::fractal(self.scale * p, self.octaves, true, fp.size(self.scale));
+        (self.amount * v, self.amount * self.scale * g)
     }
 }
 
@@ -289,7 +365,7 @@ impl NodeDef for MarbleDef {
         Ok(Marble {
             dir: direction(self.axis, self.direction, Axis::F, path)?,
             period: positive(self.period, &join(path, "period"))?,
-            colors: colors(&self.colors, &join(path, "colors"), 1)?,
+            colors: with_profile_mean(colors(&self.colors, &join(path, "colors"), 1)?),
             warp: Warp::new(self.amount, self.scale, self.octaves, path)?,
         })
     }
@@ -320,12 +396,63 @@ impl Eval for Marble {
     fn color(&self, _: &TextureLibrary, p: DVec3) -> DVec3 {
         let t = self.dir.dot(p) + self.warp.at(p);
         let v = 0.5 - 0.5 * (std::f64::consts::TAU * t / self.period).cos();
-        palette(&self.colors, v)
+        palette(self.palette(), v)
     }
     #[inline]
     fn scalar(&self, lib: &TextureLibrary, p: DVec3) -> f64 {
         luminance(self.color(lib, p))
     }
+    /// The cosine profile box-filtered along `t` (a factor `sinc(w / period)` on its wave), and
+    /// the palette of the filtered profile blended towards the palette's mean over the wave by
+    /// as much as the wave is attenuated.
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        if fp.is_zero() {
+            return self.color(lib, p);
+        }
+        let (wt, wg) = self.warp.filtered(p, fp);
+        let t = self.dir.dot(p) + wt;
+        // The pixel's trapezoid attenuates the wave by the product of its two boxes' sincs;
+        // past the first zero the wave is treated as gone.
+        let (ea, eb) = fp.extent_along(self.dir + wg);
+        let sinc = |w: f64| {
+            let x = std::f64::consts::PI * w / self.period;
+            if x < 1e-9 {
+                1.0
+            } else if x >= std::f64::consts::PI {
+                0.0
+            } else {
+                x.sin() / x
+            }
+        };
+        let a = sinc(ea) * sinc(eb);
+        let v = 0.5 - 0.5 * a * (std::f64::consts::TAU * t / self.period).cos();
+        let mean = self.colors[self.colors.len() - 1];
+        mean.lerp(palette(self.palette(), v), a)
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        luminance(self.color_filtered(lib, p, fp))
+    }
+}
+
+impl Marble {
+    /// The palette (its `colors` without the mean stored after them).
+    #[inline]
+    fn palette(&self) -> &[DVec3] {
+        &self.colors[..self.colors.len() - 1]
+    }
+}
+
+/// `colors` with, appended, the mean of their palette over one wave of the cosine profile (what
+/// a filtered `marble` fades to; kept with the colours to keep the node small).
+fn with_profile_mean(colors: Box<[DVec3]>) -> Box<[DVec3]> {
+    const N: usize = 1024;
+    let mean = (0..N)
+        .map(|i| palette(&colors, 0.5 - 0.5 * (std::f64::consts::TAU * (i as f64 + 0.5) / N as f64).cos()))
+        .sum::<DVec3>()
+        / N as f64;
+    colors.iter().copied().chain([mean]).collect()
 }
 
 /// `colors` spread evenly over `v` in 0..1, interpolated linearly.
@@ -481,5 +608,26 @@ impl Eval for Granite {
     #[inline]
     fn scalar(&self, lib: &TextureLibrary, p: DVec3) -> f64 {
         luminance(self.color(lib, p))
+    }
+    /// The filtered fbm's thresholds as ramps across its spread over the footprint: its
+    /// gradient's extent and the faded octaves' deviation (a box of that variance), combined
+    /// with the blend `width`.
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        if fp.is_zero() {
+            return self.color(lib, p);
+        }
+        let (v, g, lost) = filter::fractal(self.scale * p, self.octaves, false, fp.size(self.scale));
+        let spread = fp.width_along(self.scale * g).hypot(lost * 12f64.sqrt());
+        let w = filter::combined(self.width, spread);
+        let mut c = self.colors[0];
+        for (th, next) in self.thresholds.iter().zip(&self.colors[1..]) {
+            c = c.lerp(*next, filter::box_step(v - th, w));
+        }
+        c
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        luminance(self.color_filtered(lib, p, fp))
     }
 }

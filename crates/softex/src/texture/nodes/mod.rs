@@ -40,6 +40,7 @@ use super::check::{
 use super::color::{grey, luminance, Color};
 use super::compile::Compiler;
 use super::def::{TextureDef, TextureRef};
+use super::filter::{self, Footprint};
 use super::lerp::{same, Lerp};
 use super::library::{TextureId, TextureLibrary};
 use super::noise::{self, Octaves};
@@ -90,6 +91,21 @@ pub(super) trait Eval {
         let h = GRADIENT_STEP;
         let d = |e: DVec3| (self.scalar(lib, p + e) - self.scalar(lib, p - e)) / (2.0 * h);
         (self.scalar(lib, p), DVec3::new(d(DVec3::X * h), d(DVec3::Y * h), d(DVec3::Z * h)))
+    }
+    /// Linear RGB colour averaged over the footprint `fp` about `p` (see `filter.rs`); exactly
+    /// [`color`](Self::color) for [`Footprint::ZERO`].
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3;
+    /// Scalar averaged over the footprint `fp` about `p`; exactly [`scalar`](Self::scalar) for
+    /// [`Footprint::ZERO`].
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64;
+    /// [`scalar_filtered`](Self::scalar_filtered) and its gradient (bumps from filtered
+    /// textures); by default central differences with step [`GRADIENT_STEP`].
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        let h = GRADIENT_STEP;
+        let s = |q: DVec3| self.scalar_filtered(lib, q, fp);
+        let d = |e: DVec3| (s(p + e) - s(p - e)) / (2.0 * h);
+        (s(p), DVec3::new(d(DVec3::X * h), d(DVec3::Y * h), d(DVec3::Z * h)))
     }
 }
 

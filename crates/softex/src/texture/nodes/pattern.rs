@@ -9,9 +9,9 @@ use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 
 use super::{
-    black_white, color, colors, direction, finite, grey, invalid, is_default_scale, join, luminance, one,
-    positive, same, scale, width, Axis, Bag, Color, Compiler, Eval, Lerp, NodeDef, Scale, TextureDef,
-    TextureError, TextureId, TextureLibrary, TextureRef,
+    black_white, color, colors, direction, filter, finite, grey, invalid, is_default_scale, join, luminance,
+    one, positive, same, scale, width, Axis, Bag, Color, Compiler, Eval, Footprint, Lerp, NodeDef, Scale,
+    TextureDef, TextureError, TextureId, TextureLibrary, TextureRef,
 };
 use crate::de::Finite;
 
@@ -67,6 +67,19 @@ impl Eval for Solid {
     #[inline]
     fn gradient(&self, _: &TextureLibrary, _: DVec3) -> (f64, DVec3) {
         (luminance(self.0), DVec3::ZERO)
+    }
+    // Constant: exact at any footprint.
+    #[inline]
+    fn color_filtered(&self, _: &TextureLibrary, _: DVec3, _: &Footprint) -> DVec3 {
+        self.0
+    }
+    #[inline]
+    fn scalar_filtered(&self, _: &TextureLibrary, _: DVec3, _: &Footprint) -> f64 {
+        luminance(self.0)
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, _: &Footprint) -> (f64, DVec3) {
+        self.gradient(lib, p)
     }
 }
 
@@ -150,6 +163,29 @@ impl Eval for Checks {
     fn scalar(&self, lib: &TextureLibrary, p: DVec3) -> f64 {
         luminance(self.color(lib, p))
     }
+    /// Each axis's square wave box-filtered over the footprint's extent along that axis (and
+    /// the blend `width`), multiplied: exact for a box aligned with the axes.
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        if fp.is_zero() {
+            return self.color(lib, p);
+        }
+        let (size, width) = (self.size, self.width);
+        let axis = |x: f64, e: DVec3| {
+            let extent = fp.extent_along(e);
+            if extent.0 > 0.0 && extent.0.is_finite() {
+                filter::pixel_average(x, extent, width, |x, w| filter::square_box(x, size, w))
+            } else {
+                square(x, size, width)
+            }
+        };
+        let s = axis(p.x, DVec3::X) * axis(p.y, DVec3::Y) * axis(p.z, DVec3::Z);
+        self.colors[0].lerp(self.colors[1], 0.5 - 0.5 * s)
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        luminance(self.color_filtered(lib, p, fp))
+    }
 }
 
 /// The square wave `(−1)^floor(x / size)`, ramping linearly through 0 across `width` centred
@@ -207,6 +243,18 @@ impl Eval for Constant {
     }
     #[inline]
     fn gradient(&self, _: &TextureLibrary, _: DVec3) -> (f64, DVec3) {
+        (self.0, DVec3::ZERO)
+    }
+    #[inline]
+    fn color_filtered(&self, _: &TextureLibrary, _: DVec3, _: &Footprint) -> DVec3 {
+        grey(self.0)
+    }
+    #[inline]
+    fn scalar_filtered(&self, _: &TextureLibrary, _: DVec3, _: &Footprint) -> f64 {
+        self.0
+    }
+    #[inline]
+    fn gradient_filtered(&self, _: &TextureLibrary, _: DVec3, _: &Footprint) -> (f64, DVec3) {
         (self.0, DVec3::ZERO)
     }
 }
@@ -269,6 +317,20 @@ impl Eval for Coordinate {
     #[inline]
     fn gradient(&self, _: &TextureLibrary, p: DVec3) -> (f64, DVec3) {
         (self.0.dot(p), self.0)
+    }
+    // Linear: its average over a symmetric footprint is its value. The grey colour clamps it;
+    // the clamp's corner is left unfiltered.
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, _: &Footprint) -> DVec3 {
+        self.color(lib, p)
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, _: &Footprint) -> f64 {
+        self.scalar(lib, p)
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, _: &Footprint) -> (f64, DVec3) {
+        self.gradient(lib, p)
     }
 }
 
@@ -421,6 +483,33 @@ impl Eval for Ramp {
     fn gradient(&self, lib: &TextureLibrary, p: DVec3) -> (f64, DVec3) {
         let (s, g) = lib.scalar_gradient(self.input, p);
         (luminance(ramp(&self.stops, s)), ramp_luminance_slope(&self.stops, s) * g)
+    }
+    /// The ramp averaged over the box of the filtered input's spread across the footprint
+    /// (its gradient's extent, plus what its faded detail would have added).
+    #[inline]
+    fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
+        if fp.is_zero() {
+            return self.color(lib, p);
+        }
+        let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
+        let w = fp.width_along(g);
+        if w > 0.0 && w.is_finite() {
+            filter::ramp_box(&self.stops, s, w)
+        } else {
+            ramp(&self.stops, s)
+        }
+    }
+    #[inline]
+    fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
+        luminance(self.color_filtered(lib, p, fp))
+    }
+    #[inline]
+    fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
+        if fp.is_zero() {
+            return self.gradient(lib, p);
+        }
+        let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
+        (self.scalar_filtered(lib, p, fp), ramp_luminance_slope(&self.stops, s) * g)
     }
 }
 

@@ -1,0 +1,320 @@
+//! Filtered (antialiased) texture evaluation: the [`Footprint`] of a pixel in `<f,h,c>`, and
+//! the closed forms the nodes' filtered evaluations share.
+//!
+//! A renderer that knows the screen-space extent of `<f,h,c>` at a point (the images `du`, `dv`
+//! of one pixel step along the screen's x and y axes) asks for the texture's value averaged over
+//! that extent instead of its value at the centre. Each node band-limits itself:
+//!
+//! - a band or check edge (a periodic step) is averaged over a box of the footprint's width
+//!   along the coordinate it steps in, exactly: the difference of the step's integral (a
+//!   piecewise-linear function) at the two ends of the box, over the box's width;
+//! - a noise octave whose lattice is finer than the footprint's Nyquist limit fades to its mean
+//!   (weight 1 up to 1/4 lattice cell per pixel, 0 from 1/2 cell, smooth between);
+//! - a threshold of a smooth scalar (ramps, granite, the mortar of cells) becomes a linear ramp
+//!   across the scalar's spread over the footprint;
+//! - composites pass the footprint down, transformed.
+//!
+//! A footprint of zero gives back the unfiltered value bit for bit.
+
+use glam::{DMat3, DVec3};
+
+use super::noise::{self, Octaves};
+
+/// The extent of one pixel in `<f,h,c>`: `du` and `dv` are the texture-space displacements of a
+/// one-pixel step along the screen's x and y axes at the shaded point (the pixel's
+/// parallelogram). [`Footprint::ZERO`] is a point: no filtering.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Footprint {
+    /// `∂<f,h,c>/∂x` times one pixel.
+    pub du: DVec3,
+    /// `∂<f,h,c>/∂y` times one pixel.
+    pub dv: DVec3,
+}
+
+impl Footprint {
+    /// No extent: filtered evaluations give the unfiltered values.
+    pub const ZERO: Footprint = Footprint { du: DVec3::ZERO, dv: DVec3::ZERO };
+
+    /// The footprint of a pixel whose world-space extent is `(dx, dy)` (one pixel step along
+    /// the screen's axes, on the surface) where `∂<f,h,c>/∂P` is `jacobian`.
+    #[must_use]
+    pub fn from_world(jacobian: DMat3, dx: DVec3, dy: DVec3) -> Footprint {
+        Footprint { du: jacobian * dx, dv: jacobian * dy }
+    }
+
+    /// True for a point footprint.
+    #[must_use]
+    pub fn is_zero(&self) -> bool {
+        self.du == DVec3::ZERO && self.dv == DVec3::ZERO
+    }
+
+    /// The width of the box filter along a coordinate `t` with gradient `g` (`∂t/∂<f,h,c>`):
+    /// `√((g·du)² + (g·dv)²)`, the box whose variance matches that of `t` over the pixel.
+    #[must_use]
+    pub fn width_along(&self, g: DVec3) -> f64 {
+        g.dot(self.du).hypot(g.dot(self.dv))
+    }
+
+    /// The pixel's extent along a coordinate `t` with gradient `g`: `(|g·du|, |g·dv|)`, larger
+    /// first. A pixel-box average of a function of `t` is its average over the convolution of
+    /// two boxes of these widths (a trapezoid): see [`pixel_average`].
+    #[must_use]
+    pub fn extent_along(&self, g: DVec3) -> (f64, f64) {
+        let (a, b) = (g.dot(self.du).abs(), g.dot(self.dv).abs());
+        if a >= b {
+            (a, b)
+        } else {
+            (b, a)
+        }
+    }
+
+    /// The larger side of the footprint in the lattice of a node that looks up `scale ⊙ p`: what
+    /// the noise octaves' Nyquist test reads.
+    #[must_use]
+    pub fn size(&self, scale: DVec3) -> f64 {
+        (scale * self.du).length().max((scale * self.dv).length())
+    }
+
+    /// The footprint seen by a child looked up at `m · p + offset`.
+    #[must_use]
+    pub fn transformed(&self, m: DMat3) -> Footprint {
+        Footprint { du: m * self.du, dv: m * self.dv }
+    }
+
+    /// The footprint scaled by `k` (a sub-pixel sample's share of the pixel).
+    #[must_use]
+    pub fn scaled(&self, k: f64) -> Footprint {
+        Footprint { du: self.du * k, dv: self.dv * k }
+    }
+}
+
+/// The weight of a detail of unit size seen through a footprint of `size` lattice units: 1 up to
+/// 1/4 (two pixels or more per half period), 0 from 1/2 (the Nyquist limit), smooth between.
+#[inline]
+#[must_use]
+pub fn detail_weight(size: f64) -> f64 {
+    let x = ((size - 0.25) * 4.0).clamp(0.0, 1.0);
+    1.0 - x * x * (3.0 - 2.0 * x)
+}
+
+/// The mean of `|noise|` (improved noise) over space, what a faded turbulence octave becomes.
+/// Measured over 10⁶ points (see the test); noise's own mean is 0.
+pub const NOISE_ABS_MEAN: f64 = 0.1935;
+
+/// The standard deviation of improved noise over space (for the spread of faded octaves).
+pub const NOISE_SD: f64 = 0.2405;
+
+/// [`noise::fbm`] (`abs = false`) or [`noise::turbulence`] (`abs = true`) seen through a footprint
+/// of `size` lattice units (at the first octave): each octave weighted by
+/// [`detail_weight`] of its own footprint and faded to its mean, with the gradient (analytic,
+/// of the filtered sum) and the standard deviation the faded octaves would have added. The same
+/// normalisation as the unfiltered sum, so that it is the unfiltered value (bit for bit) at
+/// `size = 0`.
+#[must_use]
+pub fn fractal(p: DVec3, o: Octaves, abs: bool, size: f64) -> (f64, DVec3, f64) {
+    if size == 0.0 {
+        let (v, g) = noise::fractal_gradient(p, o, abs);
+        return (v, g, 0.0);
+    }
+    let mean = if abs { NOISE_ABS_MEAN } else { 0.0 };
+    let (mut sum, mut norm, mut amp, mut freq) = (0.0, 0.0, 1.0, 1.0);
+    let (mut g, mut lost) = (DVec3::ZERO, 0.0);
+    for _ in 0..o.octaves {
+        let w = detail_weight(size * freq);
+        if w > 0.0 {
+            let (mut n, mut dn) = noise::noise_gradient(p * freq);
+            if abs && n < 0.0 {
+                n = -n;
+                dn = -dn;
+            }
+            sum += amp * (mean + w * (n - mean));
+            g += (w * amp * freq) * dn;
+        } else {
+            sum += amp * mean;
+        }
+        lost += ((1.0 - w) * amp).powi(2);
+        norm += amp;
+        amp *= o.gain;
+        freq *= o.lacunarity;
+    }
+    (sum / norm, g / norm, lost.sqrt() / norm * NOISE_SD)
+}
+
+/// The unit step at 0 (`0` below, `1` from 0 on), box-filtered over `width` (a linear ramp from
+/// `−width/2` to `width/2`); the unfiltered step for `width = 0`.
+#[inline]
+#[must_use]
+pub fn box_step(x: f64, width: f64) -> f64 {
+    if width > 0.0 {
+        (x / width + 0.5).clamp(0.0, 1.0)
+    } else if x >= 0.0 {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// The combined width of a blend `width` the node asks for and the filter's `footprint` width:
+/// the box of their summed variances (the blend itself is a box-filtered step).
+#[inline]
+#[must_use]
+pub fn combined(width: f64, footprint: f64) -> f64 {
+    if footprint == 0.0 {
+        width
+    } else {
+        width.hypot(footprint)
+    }
+}
+
+/// The average of `f` over the pixel's trapezoid along `t` (boxes of widths `a ≥ b`
+/// convolved, the wider one combined with a `blend` box): `boxed(t', w)` is `f` averaged over
+/// `t' ± w/2`, and the narrower box is integrated by the midpoint rule on four points (exact
+/// when `b = 0`).
+#[inline]
+pub fn pixel_average<T>(t: f64, (a, b): (f64, f64), blend: f64, boxed: impl Fn(f64, f64) -> T) -> T
+where
+    T: std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T>,
+{
+    let w = combined(blend, a);
+    if b <= 1e-3 * w {
+        return boxed(t, w);
+    }
+    let o = 0.25 * b;
+    (boxed(t - 1.5 * o, w) + boxed(t - 0.5 * o, w) + boxed(t + 0.5 * o, w) + boxed(t + 1.5 * o, w)) * 0.25
+}
+
+/// Colour of the bands `colors` of thickness `period` (band `k` is `colors[k mod n]`) averaged
+/// over the box `t ± w/2`: the difference of the bands' integral over `w`. The mean colour once
+/// the box spans many cycles.
+#[must_use]
+pub fn bands_box(t: f64, period: f64, colors: &[DVec3], w: f64) -> DVec3 {
+    let n = colors.len();
+    let cycle = period * n as f64;
+    let mean = colors.iter().sum::<DVec3>() / n as f64;
+    if w >= 64.0 * cycle || !t.is_finite() {
+        return mean;
+    }
+    let a = t - 0.5 * w;
+    // Both ends relative to the cycle containing `a`, so the integral stays small.
+    let s = (a / cycle).floor() * cycle;
+    let integral = |x: f64| -> DVec3 {
+        let m = (x / cycle).floor();
+        let r = x - m * cycle;
+        let k = ((r / period).floor() as usize).min(n - 1);
+        let full: DVec3 = colors[..k].iter().sum();
+        m * period * n as f64 * mean + period * full + (r - k as f64 * period) * colors[k]
+    };
+    (integral(a + w - s) - integral(a - s)) / w
+}
+
+/// The square wave `(−1)^floor(x / size)` averaged over the box `x ± w/2` (its integral is a
+/// triangle wave).
+#[must_use]
+pub fn square_box(x: f64, size: f64, w: f64) -> f64 {
+    if w >= 64.0 * size || !x.is_finite() {
+        return 0.0;
+    }
+    let tri = |x: f64| -> f64 {
+        let r = x.rem_euclid(2.0 * size);
+        if r < size {
+            r
+        } else {
+            2.0 * size - r
+        }
+    };
+    (tri(x + 0.5 * w) - tri(x - 0.5 * w)) / w
+}
+
+/// The piecewise-linear ramp `stops` (clamped outside) averaged over `s ± w/2`.
+#[must_use]
+pub fn ramp_box(stops: &[(f64, DVec3)], s: f64, w: f64) -> DVec3 {
+    // ∫ from stops[0].t to x of the ramp.
+    let integral = |x: f64| -> DVec3 {
+        let (t0, c0) = stops[0];
+        if x <= t0 {
+            return (x - t0) * c0;
+        }
+        let mut acc = DVec3::ZERO;
+        for win in stops.windows(2) {
+            let ((ta, ca), (tb, cb)) = (win[0], win[1]);
+            if x < tb {
+                let u = if tb > ta { (x - ta) / (tb - ta) } else { 0.0 };
+                return acc + (x - ta) * (ca + 0.5 * u * (cb - ca));
+            }
+            acc += (tb - ta) * 0.5 * (ca + cb);
+        }
+        let (tl, cl) = stops[stops.len() - 1];
+        acc + (x - tl) * cl
+    };
+    (integral(s + 0.5 * w) - integral(s - 0.5 * w)) / w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn noise_moments_match_the_constants() {
+        // A fixed lattice of 10⁶ points off the integer grid.
+        let (mut abs, mut sq, mut n) = (0.0, 0.0, 0.0);
+        for i in 0..100 {
+            for j in 0..100 {
+                for k in 0..100 {
+                    let p =
+                        DVec3::new(i as f64 * 0.377 + 0.1, j as f64 * 0.413 + 0.2, k as f64 * 0.291 + 0.3);
+                    let v = noise::noise(p);
+                    abs += v.abs();
+                    sq += v * v;
+                    n += 1.0;
+                }
+            }
+        }
+        let (abs, sd) = (abs / n, (sq / n).sqrt());
+        assert!((abs - NOISE_ABS_MEAN).abs() < 0.005, "{abs}");
+        assert!((sd - NOISE_SD).abs() < 0.005, "{sd}");
+    }
+
+    #[test]
+    fn bands_box_averages_numerically() {
+        let colors = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0), DVec3::new(0.0, 0.0, 1.0)];
+        for &(t, w) in &[(0.37, 0.1), (-2.31, 0.77), (5.0, 0.3), (12.34, 3.1)] {
+            let m = 20_000;
+            let mut sum = DVec3::ZERO;
+            for i in 0..m {
+                let x = t - 0.5 * w + w * (i as f64 + 0.5) / m as f64;
+                let k = (x / 0.4).floor() as i64;
+                sum += colors[k.rem_euclid(3) as usize];
+            }
+            let num = sum / m as f64;
+            assert!((bands_box(t, 0.4, &colors, w) - num).length() < 1e-3, "{t} {w}");
+        }
+    }
+
+    #[test]
+    fn square_and_ramp_boxes_average_numerically() {
+        let stops = [(-0.5, DVec3::ZERO), (0.2, DVec3::new(1.0, 0.5, 0.0)), (0.6, DVec3::ONE)];
+        let ramp = |s: f64| -> DVec3 {
+            if s <= -0.5 {
+                return DVec3::ZERO;
+            }
+            if s < 0.2 {
+                return DVec3::new(1.0, 0.5, 0.0) * ((s + 0.5) / 0.7);
+            }
+            if s < 0.6 {
+                return DVec3::new(1.0, 0.5, 0.0).lerp(DVec3::ONE, (s - 0.2) / 0.4);
+            }
+            DVec3::ONE
+        };
+        for &(x, w) in &[(0.13, 0.05), (-0.9, 0.6), (0.55, 2.0)] {
+            let m = 20_000;
+            let (mut sq, mut rp) = (0.0, DVec3::ZERO);
+            for i in 0..m {
+                let y = x - 0.5 * w + w * (i as f64 + 0.5) / m as f64;
+                sq += if (y / 0.3).floor() as i64 % 2 == 0 { 1.0 } else { -1.0 };
+                rp += ramp(y);
+            }
+            assert!((square_box(x, 0.3, w) - sq / m as f64).abs() < 1e-3, "{x} {w}");
+            assert!((ramp_box(&stops, x, w) - rp / m as f64).length() < 1e-3, "{x} {w}");
+        }
+    }
+}
