@@ -99,10 +99,10 @@ pub fn detail_weight(size: f64) -> f64 {
 
 /// The mean of `|noise|` (improved noise) over space, what a faded turbulence octave becomes.
 /// Measured over 10⁶ points (see the test); noise's own mean is 0.
-pub const NOISE_ABS_MEAN: f64 = 0.1935;
+pub const NOISE_ABS_MEAN: f64 = 0.2205;
 
 /// The standard deviation of improved noise over space (for the spread of faded octaves).
-pub const NOISE_SD: f64 = 0.2405;
+pub const NOISE_SD: f64 = 0.2704;
 
 /// [`noise::fbm`] (`abs = false`) or [`noise::turbulence`] (`abs = true`) seen through a footprint
 /// of `size` lattice units (at the first octave): each octave weighted by
