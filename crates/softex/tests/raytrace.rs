@@ -4,7 +4,8 @@
 use glam::{DVec3, Vec3};
 use softex::{
     render_raster, render_trace, Image, Kernel, Key, KeyShape, Model, RayQuery, RayScratch, RenderError,
-    RenderRequest, RendererKind, Scene, SceneSyntax, TraceOutput, Tracer, DEFAULT_AA_THRESHOLD,
+    RenderRequest, RendererKind, Scene, SceneSyntax, TextureFilter, TraceOutput, Tracer,
+    DEFAULT_AA_THRESHOLD,
 };
 
 fn scene(src: &str) -> Scene {
@@ -28,7 +29,8 @@ fn trace(scene: &Scene, w: u32, h: u32, samples: u32, shadows: bool) -> TraceOut
 /// With an antialiasing threshold (0: every pixel gets all its samples).
 fn trace_with(scene: &Scene, w: u32, h: u32, samples: u32, shadows: bool, aa_threshold: f32) -> TraceOutput {
     let field = scene.model.try_field().unwrap();
-    let opts = trace_request(w, h, samples, shadows, aa_threshold);
+    let opts =
+        trace_request(w, h, samples, shadows, aa_threshold).with_texture_filter(scene.render.texture_filter);
     let r = render_trace(scene, &field, &opts, &|_| {}).unwrap();
     assert_eq!(r.stats.step_limit_hits, 0, "a sub-interval ran out of steps");
     r
@@ -419,7 +421,20 @@ fn gallery() -> Vec<(String, Scene)> {
 #[test]
 fn rasterizer_and_ray_tracer_agree_on_the_gallery_and_better_with_finer_meshes() {
     let (w, h) = (240, 180);
-    for (name, s) in gallery() {
+    for (name, filtered) in gallery() {
+        // Both renderers with the same filtered textures (the default) agree…
+        let (traced, view) = (trace(&filtered, w, h, 16, false).image, filtered.camera_for(w, h).view(w, h));
+        let b = filtered.model.surface_bounds();
+        let distance = if view.ortho { 1.0 } else { (b.center() - view.eye).dot(view.forward) };
+        let pixel = 2.0 * view.half_h * distance / view.height;
+        let score = ssim(&raster(&filtered, w, h, 16, Some(pixel * 0.75)), &traced);
+        eprintln!("{name}: SSIM raster vs raytrace, filtered textures, cell 3/4 px {score:.4}");
+        assert!(score >= 0.97, "{name}: SSIM {score} between the filtering rasterizer and ray tracer");
+        // … and without filtering, agree better with finer meshes (filtering adds its own
+        // differences: each renderer's footprint is the part of the pixel a fragment or sample
+        // stands for).
+        let mut s = filtered;
+        s.render.texture_filter = TextureFilter::None;
         let traced = trace(&s, w, h, 16, false).image;
         let view = s.camera_for(w, h).view(w, h);
         // The size of a pixel at the object's distance, and cells of 9, 3 and 3/4 pixels.
@@ -441,7 +456,10 @@ fn rasterizer_and_ray_tracer_agree_on_the_gallery_and_better_with_finer_meshes()
 fn adaptive_antialiasing_agrees_with_full_supersampling() {
     // 16 (n = 4) and 25 (n = 5: the centre sample serves as the middle stratum's) samples.
     let (w, h) = (200, 150);
-    for ((name, s), samples) in gallery().into_iter().flat_map(|g| [(g.clone(), 16), (g, 25)]) {
+    for ((name, mut s), samples) in gallery().into_iter().flat_map(|g| [(g.clone(), 16), (g, 25)]) {
+        // Sampling alone: with filtered textures a pixel's centre sample (footprint: the pixel)
+        // and its n × n samples (footprints 1/n of it) differ where the filters approximate.
+        s.render.texture_filter = TextureFilter::None;
         let full = trace_with(&s, w, h, samples, false, 0.0);
         let adaptive = trace(&s, w, h, samples, false);
         let score = ssim(&full.image, &adaptive.image);
