@@ -493,7 +493,8 @@ impl Eval for Ramp {
         }
         let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
         let w = fp.width_along(g);
-        if w > 0.0 && w.is_finite() {
+        // Below that width the difference of the ramp's integral loses to rounding.
+        if w > 1e-7 * (1.0 + s.abs()) && w.is_finite() {
             filter::ramp_box(&self.stops, s, w)
         } else {
             ramp(&self.stops, s)
