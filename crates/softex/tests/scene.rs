@@ -321,3 +321,16 @@ fn json_error_inside_a_multibyte_char_does_not_panic() {
         let _ = e.to_string();
     }
 }
+
+#[test]
+fn texture_filter_is_read_from_render_and_checked() {
+    let key = "[[key]]\nposition = [0, 0, 0]\nradius = 1\n";
+    let s = Scene::from_toml_str(key, "s.toml").unwrap();
+    assert_eq!(s.render.texture_filter, softex::TextureFilter::Box, "filtering is the default");
+    let s = Scene::from_toml_str(&format!("[render]\ntexture_filter = \"none\"\n{key}"), "s.toml").unwrap();
+    assert_eq!(s.render.texture_filter, softex::TextureFilter::None);
+    assert_eq!(softex::RenderRequest::for_scene(&s).texture_filter, softex::TextureFilter::None);
+    let e = toml_err(&format!("[render]\ntexture_filter = \"gauss\"\n{key}"));
+    check(&e, 2, 18, "render.texture_filter", "unknown value `gauss` (allowed: `box`, `none`)");
+    assert!(json_schema().to_string().contains("\"texture_filter\""));
+}
