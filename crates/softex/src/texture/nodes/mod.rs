@@ -9,7 +9,8 @@
 //! To add a node, write its block in one of these files (or a new one, with its `mod` and
 //! `pub use` lines here) — the `*Def` struct with its serde and schema attributes, `Default`,
 //! `impl NodeDef` (`PARAMS`, `from_bag`, `compile`, `lerp`, and `each_child` if it has
-//! children), the compiled struct and `impl Eval` (or reuse one, as `stripes`, `rings` and
+//! children), the compiled struct and `impl Eval` with its filtered evaluation next to the
+//! plain one (or reuse one, as `stripes`, `rings` and
 //! `onion` share [`Bands`]) — and add its line to the table in `def.rs`. A parameter name no
 //! node has used yet also needs its line in the `params!` table (`params.rs`). Then document
 //! it in `docs/textures.md`, and add it to the round-trip list in `tests/texture.rs` and a

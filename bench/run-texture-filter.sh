@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Texture filtering (issue 22): what `[render] texture_filter = "box"` (the default) costs
+# against `"none"`, on every scene of examples/ at 640×480 with the rasterizer (wall time of
+# `softex render`, median of RUNS runs, alternating), and the texture-edge error of both
+# renderers, which tests/texture_filter.rs computes and bounds.
+# Usage: bench/run-texture-filter.sh [RUNS] (default 5). Prints a Markdown table.
+set -euo pipefail
+. "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+runs="${1:-5}"
+build softex-cli
+bin="$root/target/release/softex"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+# A copy of a scene with `[render] texture_filter` set (the examples have no [render] of
+# their own with that key; a scene with a [render] table gets the key added to it).
+with_filter() { # SCENE FILTER OUT
+    if grep -q '^\[render\]' "$1"; then
+        sed "s/^\[render\]/[render]\ntexture_filter = \"$2\"/" "$1" >"$3"
+    else
+        { printf '[render]\ntexture_filter = "%s"\n\n' "$2"; cat "$1"; } >"$3"
+    fi
+}
+median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+echo "| scene | none (s) | box (s) | box / none |"
+echo "| --- | ---: | ---: | ---: |"
+for scene in "$root"/examples/*.toml; do
+    name="$(basename "$scene")"
+    for f in none box; do with_filter "$scene" "$f" "$tmp/$f.toml"; : >"$tmp/$f.times"; done
+    for _ in $(seq "$runs"); do
+        for f in none box; do
+            s=$(date +%s.%N)
+            "$bin" render "$tmp/$f.toml" --size 640x480 -o "$tmp/$f.png" 2>/dev/null
+            e=$(date +%s.%N)
+            echo "$e - $s" | bc >>"$tmp/$f.times"
+        done
+    done
+    n=$(median <"$tmp/none.times"); b=$(median <"$tmp/box.times")
+    printf '| %s | %.3f | %.3f | %.2f× |\n' "$name" "$n" "$b" "$(echo "$b / $n" | bc -l)"
+done
+cd "$root" && cargo test -p softex --release --locked --test texture_filter -- --nocapture 2>&1 | grep -E 'ΔsRGB|pixels:'
