@@ -2,7 +2,8 @@
 # Texture filtering (issue 22): what `[render] texture_filter = "box"` (the default) costs
 # against `"none"`, on every scene of examples/ at 640×480 with the rasterizer (wall time of
 # `softex render`, median of RUNS runs, alternating), and the texture-edge error of both
-# renderers, which tests/texture_filter.rs computes and bounds.
+# renderers is computed and bounded by tests/texture_filter.rs (`cargo test -p softex --test
+# texture_filter -- --nocapture` prints it).
 # Usage: bench/run-texture-filter.sh [RUNS] (default 5). Prints a Markdown table.
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/common.sh"
@@ -12,12 +13,12 @@ bin="$root/target/release/softex"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 # A copy of a scene with `[render] texture_filter` set (the examples have no [render] of
-# their own with that key; a scene with a [render] table gets the key added to it).
+# their own with that key; the table is appended, or the key added to the scene's own table).
 with_filter() { # SCENE FILTER OUT
     if grep -q '^\[render\]' "$1"; then
         sed "s/^\[render\]/[render]\ntexture_filter = \"$2\"/" "$1" >"$3"
     else
-        { printf '[render]\ntexture_filter = "%s"\n\n' "$2"; cat "$1"; } >"$3"
+        { cat "$1"; printf '\n[render]\ntexture_filter = "%s"\n' "$2"; } >"$3"
     fi
 }
 median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
@@ -37,4 +38,3 @@ for scene in "$root"/examples/*.toml; do
     n=$(median <"$tmp/none.times"); b=$(median <"$tmp/box.times")
     printf '| %s | %.3f | %.3f | %.2f× |\n' "$name" "$n" "$b" "$(echo "$b / $n" | bc -l)"
 done
-cd "$root" && cargo test -p softex --release --locked --test texture_filter -- --nocapture 2>&1 | grep -E 'ΔsRGB|pixels:'

@@ -93,6 +93,14 @@ fn raster_texture_edges_are_as_clean_as_the_reference() {
     for renderer in RendererKind::ALL {
         for filter in TextureFilter::ALL {
             let out = render(&scene, &request(renderer, filter), &|_| {}).unwrap();
+            if renderer == RendererKind::Raytrace {
+                // Smoother texture edges flag fewer pixels for supersampling.
+                eprintln!(
+                    "raytrace texture_filter = {:<4}: {} primary rays",
+                    filter.name(),
+                    out.stats.trace.as_ref().map_or(0, |t| t.primary_rays)
+                );
+            }
             figures.push((renderer, filter, error(&out.image)));
         }
     }
