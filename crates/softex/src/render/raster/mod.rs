@@ -10,9 +10,11 @@ mod rasterize;
 pub use gbuffer::{shade_gbuffer, triangle_jacobian, Fragment, GBuffer, ShadePoint, Shader};
 pub use rasterize::{rasterize, RasterOptions};
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use glam::{DMat3, DVec3, Vec3};
+// std's `Instant::now` panics in the browser (wasm32-unknown-unknown); this is std's elsewhere.
+use web_time::Instant;
 
 use super::image::{linear_to_srgb8, Image};
 use super::request::{RenderError, RenderRequest, Stage};
