@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every test softex has: formatting, lints, the Rust test suite, then the independent readers
-# (Python plyfile/trimesh and the Khronos glTF validator) on the exported meshes.
+# (Python plyfile/trimesh and the Khronos glTF validator) on the exported meshes, then softex
+# studio (the core in WebAssembly) in Chromium against the native build.
 # This is the README's test command, and exactly what CI runs (.ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,3 +12,8 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 bash scripts/setup-test-tools.sh
 cargo test --workspace --locked
 .venv-test/bin/pytest -q tests/python
+# softex studio: chromium and .venv-web/ (setup-web-tools.sh), web/dist/ (build-web.sh), then
+# the browser tests, which compare with the target/debug/softex that cargo test built.
+bash scripts/setup-web-tools.sh
+bash scripts/build-web.sh
+.venv-web/bin/pytest -q tests/web
