@@ -295,10 +295,11 @@ def test_screenshot_for_the_docs(studio, tmp_path):
     """docs/images/studio.png: Figure 3's merging droplets in the studio, with softex's render beside the
     live view. Written to the docs when SOFTEX_DOC_SCREENSHOTS=1 (scripts/doc-images.sh)."""
     studio.open("fig3-merging-slices")
-    studio.js("t => window.softexStudio.setTime(t)", 1.0)
+    studio.js("t => window.softexStudio.setTime(t)", 1.7)
     studio.wait_ready()
     studio.js("window.softexStudio.renderFinal()")
-    studio.page.locator(".cm-line").nth(5).click()  # a caret in the editor, as when editing
+    # A caret in the editor, as when editing.
+    studio.page.locator(".cm-line").nth(5).click(position={"x": 100, "y": 5})
     shot = tmp_path / "studio.png"
     studio.page.screenshot(path=str(shot))
     pixels = np.asarray(Image.open(shot).convert("RGB"))

@@ -69,6 +69,7 @@ export function createEditor(parent, onChange) {
     extensions: [
       basicSetup,
       oneDark,
+      EditorView.lineWrapping,
       language.of(StreamLanguage.define(toml)),
       errorField,
       theme,
