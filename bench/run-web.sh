@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Studio benchmark: edit → mesh in softex studio, in headless Chromium, for the default scene and
-# the renderer benchmark's 200-key scene. Builds web/dist (scripts/build-web.sh), the browser
-# test tools (scripts/setup-web-tools.sh: chromium, .venv-web) and the release CLI (the native
-# comparison), then runs bench/web.py, which writes the "## Studio" section of BENCHMARKS.md.
+# the renderer benchmark's 200-key scene, with `softex mesh` on the same cell beside it.
+# Installs the browser test tools (scripts/setup-web-tools.sh: Debian's chromium, .venv-web/
+# with Playwright), builds web/dist/ (scripts/build-web.sh) and the release CLI, then runs
+# bench/web.py, which writes the "## Studio (edit → mesh in Chromium)" section of
+# BENCHMARKS.md (raw results: bench/out/web/).
+# BENCH_SMOKE=1: a quick check of the script (see bench/web.py).
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-cd "$root"
-bash scripts/setup-web-tools.sh
-bash scripts/build-web.sh
-cargo build --release --locked --quiet -p softex-cli
-exec .venv-web/bin/python bench/web.py "$@"
+. "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+bash "$root/scripts/setup-web-tools.sh"
+bash "$root/scripts/build-web.sh"
+build softex-cli
+exec "$root/.venv-web/bin/python" "$here/web.py" "$@"

@@ -25,8 +25,10 @@ if [ ! -x "$CHROMIUM" ]; then
     }
     sudo=()
     if [ "$(id -u)" -ne 0 ]; then sudo=(sudo); fi
-    "${sudo[@]}" apt-get update -qq
-    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null
+    # Wait for another apt (a parallel set-up, unattended upgrades) instead of failing.
+    lock=(-o DPkg::Lock::Timeout=600)
+    "${sudo[@]}" apt-get "${lock[@]}" update -qq
+    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get "${lock[@]}" install -y -qq --no-install-recommends chromium >/dev/null
 fi
 
 if ! "$VENV/bin/python" -c 'import sys' 2>/dev/null; then

@@ -20,7 +20,7 @@ def validator(softex):
 def scenes():
     for path in sorted(EXAMPLES.rglob("*.toml")) + sorted(EXAMPLES.rglob("*.json")):
         yield path
-    yield REPO / "crates" / "softex" / "src" / "scene" / "default.toml"
+    yield REPO / "crates" / "softex" / "src" / "spec" / "default.toml"
 
 
 def load(path):

@@ -245,6 +245,19 @@ def test_the_render_button_gives_softex_renders_image(studio, softex, tmp_path):
     compare_images(studio, wasm_png, tmp_path / "native.png", "default view")
 
 
+def test_the_render_button_with_the_ray_tracer_gives_softex_renders_image(studio, softex, tmp_path):
+    studio.open("fig5-textures")
+    studio.page.select_option("#renderer", "raytrace")
+    studio.page.click("#render")
+    studio.page.wait_for_function("document.getElementById('final-status').textContent.startsWith('raytrace')")
+    w, h = studio.js("[document.getElementById('final').width, document.getElementById('final').height]")
+    wasm_png = studio.download("dl-png", tmp_path / "wasm.png")
+    scene = tmp_path / "scene.toml"
+    scene.write_text(studio.text())
+    softex("render", scene, "-o", tmp_path / "native.png", "--size", f"{w}x{h}", "--renderer", "raytrace")
+    compare_images(studio, wasm_png, tmp_path / "native.png", "ray tracer")
+
+
 def test_the_render_button_renders_the_current_view(studio, softex, tmp_path):
     studio.open("fig7-bumps-and-colour")
     box = studio.page.locator("#view canvas").bounding_box()
