@@ -127,10 +127,13 @@ function apply(reply, request) {
   const { info, stats, mesh, timings } = reply;
   state.info = info;
   state.stats = { ...stats, preview: request.preview };
-  viewport.setSceneCamera(info.camera);
-  viewport.setLighting(info);
-  viewport.setMesh(mesh);
-  viewport.setKeys(info.keys);
+  // One draw for the lot (a draw costs milliseconds on a software GL).
+  viewport.batch(() => {
+    viewport.setSceneCamera(info.camera);
+    viewport.setLighting(info);
+    viewport.setMesh(mesh);
+    viewport.setKeys(info.keys);
+  });
   timings.uploadMs = performance.now() - t0;
   timings.editToMeshMs = performance.now() - request.editAt;
   state.timings = timings;

@@ -278,8 +278,25 @@ export class Viewport {
     });
   }
 
+  /// Draw now, or, inside `batch`, once at its end.
   draw() {
+    if (this.batching) {
+      this.dirty = true;
+      return;
+    }
     this.renderer.render(this.scene, this.camera);
+  }
+
+  /// Run `f` (several changes: camera, lights, mesh, handles) and draw once after it.
+  batch(f) {
+    this.batching = true;
+    this.dirty = false;
+    try {
+      f();
+    } finally {
+      this.batching = false;
+      if (this.dirty) this.draw();
+    }
   }
 
   canvas() {
