@@ -88,8 +88,9 @@ impl Session {
     }
 
     /// Read `src` (TOML, or JSON when `json`) and build it at `time`; on success it becomes
-    /// the current scene and the result is [`info::scene_json`] for an image of
-    /// `width × height` (which the default camera frames).
+    /// the current scene and the result is the scene's facts as JSON (camera, lights, finish,
+    /// keys, timing: `info.rs`) for an image of `width × height` (which the default camera
+    /// frames).
     pub fn load(
         &mut self,
         src: &str,
