@@ -181,10 +181,7 @@ def section(table, run, results) -> str:
         if run.disturbed
         else ""
     )
-    ratios = "; ".join(
-        f"{r['scene']}: polygonize in wasm / native 1 thread {med(r['edit'], 'meshMs') / r['native'][1]['mesh_ms']:.2f}×"
-        for r in results
-    )
+    ratios = "; ".join(f"{r['scene']} {med(r['edit'], 'meshMs') / r['native'][1]['mesh_ms']:.2f}×" for r in results)
     return f"""## {TITLE}
 
 `bench/run-web.sh` (driver `bench/web.py`): softex studio (docs/studio.md), the core compiled to
@@ -204,7 +201,9 @@ WebGL on SwiftShader), driven by Playwright with the browser tests' fixtures (te
   {REPS} edits after {WARMUP} warm-ups.
 - Native: `softex mesh --colors --cell C` (release build) on the same file and cell as the
   page's edit, its `mesh_s` (`--summary json`: the polygonizer alone), 1 / 2 threads, median of
-  {REPS}. {ratios}.
+  {REPS}; each run is a fresh process (its first polygonize starts rayon's pool), where the
+  page's session is warm, so the small scene favours the page.
+- Polygonize in wasm / native with 1 thread: {ratios}.
 - Machine: {f['cpu']}, `nproc` = {f['nproc']}; {f['rustc']}. Run on {f['date']}, {run.total_s:.0f} s in
   all; 1-minute load average {f['loadavg']} at the start, and other processes used
   {f['other_cpu_s']:.1f} CPU-s of the {f['available_cpu_s']:.0f} available during the run.
