@@ -10,7 +10,10 @@
 //! pixel and combining them; here: the passes over the image ([`trace_image`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+// std's `Instant::now` panics in the browser (wasm32-unknown-unknown); this is std's elsewhere.
+use web_time::Instant;
 
 use rayon::prelude::*;
 
