@@ -283,9 +283,16 @@ impl Scene {
         let (coords, n) = (points.coords(), points.len());
         let inner = &*self.inner;
         let cancel = AtomicBool::new(false);
-        let work = || -> Result<Sampled, softex::SceneError> {
+        // The outputs are allocated here, on the calling thread, not on the worker: the
+        // allocator then reuses the memory of earlier results (freed on this thread when
+        // Python drops them) instead of faulting in fresh pages every call.
+        let out = Sampled::zeroed(n);
+        let stop = &cancel;
+        let work = move || -> Result<Sampled, softex::SceneError> {
             let frame = inner.frame(time)?;
-            Ok(sample(frame.field(), coords, &cancel))
+            let mut out = out;
+            sample(frame.field(), coords, stop, &mut out);
+            Ok(out)
         };
         let sampled = if n < SMALL { detached(py, work)? } else { interruptible(py, &cancel, quiet, work)? };
         let s = sampled.map_err(|e| error::from_scene(py, &e))?;
@@ -444,13 +451,17 @@ struct Sampled {
     non_finite: Option<usize>,
 }
 
-/// `field.sample` at every point of `coords` (`x y z` each), in parallel chunks; stops early
-/// once `cancel` is set (the result is then discarded).
-fn sample(field: &Field, coords: &[f64], cancel: &AtomicBool) -> Sampled {
-    let n = coords.len() / 3;
-    let mut value = vec![0.0; n];
-    let mut gradient = vec![0.0; 3 * n];
-    let mut fhc = vec![0.0; 3 * n];
+/// `field.sample` at every point of `coords` (`x y z` each) into `out`, in parallel chunks;
+/// stops early once `cancel` is set (the result is then discarded).
+impl Sampled {
+    /// Room for `n` points' answers.
+    fn zeroed(n: usize) -> Sampled {
+        Sampled { value: vec![0.0; n], gradient: vec![0.0; 3 * n], fhc: vec![0.0; 3 * n], non_finite: None }
+    }
+}
+
+fn sample(field: &Field, coords: &[f64], cancel: &AtomicBool, out: &mut Sampled) {
+    let Sampled { value, gradient, fhc, non_finite } = out;
     let bad = AtomicUsize::new(usize::MAX);
     value
         .par_chunks_mut(CHUNK)
@@ -481,7 +492,7 @@ fn sample(field: &Field, coords: &[f64], cancel: &AtomicBool) -> Sampled {
             }
         });
     let bad = bad.into_inner();
-    Sampled { value, gradient, fhc, non_finite: (bad != usize::MAX).then_some(bad) }
+    *non_finite = (bad != usize::MAX).then_some(bad);
 }
 
 /// `[i]`, or `[i, j]` for points of shape `(..., 3)` with more axes.
