@@ -242,6 +242,11 @@ def section(table: str, run: Run, r: dict) -> str:
 
 {disturbed}{table}
 
+`scene.eval` allocates its three output arrays on the calling thread, where the allocator
+reuses the memory of the previous (dropped) result; the Rust side allocates them inside each
+run and faults in fresh pages, so eval's ratio below 1 is that allocator effect, not a faster
+evaluation (the work is the same `Field::sample` calls).
+
 Against numpy (the field benchmark's `numpy_points`, float64, single-threaded, the field
 value only) on the same {r['points']:,} points: numpy {np_s * 1e3:.0f} ms, `scene.eval`
 {py_eval * 1e3:.0f} ms with the gradient and <f,h,c> as well: **{np_s / py_eval:.1f}×** numpy's
