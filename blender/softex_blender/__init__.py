@@ -353,7 +353,7 @@ def _add_lights(context: Any, root: Any, d: dict, stem: str) -> None:
     # The world: softex's ambient light lights the surface, its background is what the camera sees.
     world = context.scene.world or bpy.data.worlds.new("softex")
     context.scene.world = world
-    if hasattr(world, "use_nodes"):
+    if bpy.app.version < (5, 0, 0):
         world.use_nodes = True
     nt = world.node_tree
     nt.nodes.clear()
@@ -440,8 +440,9 @@ class IMPORT_SCENE_OT_softex(bpy.types.Operator, ImportHelper):
 
     def execute(self, context: Any) -> set[str]:
         try:
+            # (The property is a float32: 0.04 arrives as 0.0399999991; its 7 digits are meant.)
             import_scene(
-                self.filepath, context, cell=self.cell, keys=self.keys, camera=self.camera, lights=self.lights
+                self.filepath, context, cell=float(f"{self.cell:.7g}"), keys=self.keys, camera=self.camera, lights=self.lights
             )
         except ImportError as e:
             self.report({"ERROR"}, f"softex: the softex Python package is missing ({e})")

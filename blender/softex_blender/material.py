@@ -25,6 +25,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import bpy
+
 LUMA = (0.2126, 0.7152, 0.0722)
 # softex's defaults (crates/softex/src/texture/nodes/).
 BLACK_WHITE = [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]
@@ -255,6 +257,10 @@ class Graph:
         """A texture slot: a name, an inline node or a number, looked up at ``p``."""
         if isinstance(r, (int, float)) and not isinstance(r, bool):
             return Value(self, scal=float(r))
+        if isinstance(r, str) and r.startswith("#") and r not in self.textures:
+            return Value(self, col=color(r))  # the surface's default, `color = "#d9c7ab"`
+        if isinstance(r, list) and len(r) == 3:
+            return Value(self, col=color(r))
         if isinstance(r, str):
             if r not in self.textures:
                 raise Unsupported(f"unknown texture {r!r}")
@@ -409,7 +415,7 @@ def build_material(mat: Any, scene_dict: dict, vertex_colors: str | None) -> dic
     Returns what was built: ``{"mode": "nodes" | "vertex colours", "types": [...],
     "approximate": [...], "reason": str}``.
     """
-    if hasattr(mat, "use_nodes"):
+    if bpy.app.version < (5, 0, 0):  # node trees are always on from 5.0 (use_nodes deprecated)
         mat.use_nodes = True
     tree = mat.node_tree
     tree.nodes.clear()
