@@ -4,7 +4,8 @@
 #   bash scripts/build-blender-addon.sh [WHEEL]      (or SOFTEX_WHEEL=WHEEL)
 #
 # 1. the softex Python package as a release abi3 wheel (WHEEL if given, else built from
-#    crates/softex-py with maturin into target/blender-wheel/, again only when its inputs change);
+#    crates/softex-py by maturin into target/blender-wheel/KEY/, again only when its inputs
+#    change: with .venv-test/'s pip and maturin when there, as setup-test-tools.sh builds it);
 # 2. the wheel copied into blender/softex_blender/wheels/ (git-ignored);
 # 3. the extension staged in blender/dist/stage/ with `wheels` and `platforms` written into its
 #    blender_manifest.toml, and packaged by Blender's own `extension build` (bl_pkg's
@@ -33,11 +34,18 @@ if [ -z "$wheel" ]; then
     out="target/blender-wheel/$key"
     wheel="$(ls "$out"/softex-*-abi3-*.whl 2>/dev/null | head -n 1 || true)"
     if [ -z "$wheel" ]; then
-        maturin="$VENV/bin/maturin"
-        [ -x "$maturin" ] || maturin="$(command -v maturin || true)"
-        [ -n "$maturin" ] || { echo "build-blender-addon: no maturin (run scripts/setup-blender-tools.sh)" >&2; exit 1; }
         rm -rf target/blender-wheel
-        "$maturin" build --release --locked --quiet -m crates/softex-py/Cargo.toml -o "$out" >&2
+        if .venv-test/bin/python -c 'import maturin' 2>/dev/null; then
+            # Exactly scripts/setup-test-tools.sh's build of the package (the same maturin, the
+            # same interpreter, the same flags), so cargo reuses its release build.
+            PATH="$PWD/.venv-test/bin:$PATH" MATURIN_PEP517_ARGS="--locked" .venv-test/bin/python -m pip wheel \
+                --disable-pip-version-check --quiet --no-build-isolation --no-deps ./crates/softex-py -w "$out" >&2
+        else
+            maturin="$VENV/bin/maturin"
+            [ -x "$maturin" ] || maturin="$(command -v maturin || true)"
+            [ -n "$maturin" ] || { echo "build-blender-addon: no maturin (run scripts/setup-blender-tools.sh)" >&2; exit 1; }
+            "$maturin" build --release --locked --quiet -m crates/softex-py/Cargo.toml -o "$out" >&2
+        fi
         wheel="$(ls "$out"/softex-*-abi3-*.whl | head -n 1)"
     fi
 fi

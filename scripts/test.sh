@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Every test softex has: formatting, lints, the Rust test suite, then the independent readers
-# (Python plyfile/trimesh and the Khronos glTF validator) on the exported meshes, then softex
-# studio (the core in WebAssembly) in Chromium against the native build.
+# (Python plyfile/trimesh and the Khronos glTF validator) on the exported meshes, softex for
+# Blender in headless bpy, then softex studio (the core in WebAssembly) in Chromium against the
+# native build.
 # This is the README's test command, and exactly what CI runs (.ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,6 +15,10 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 bash scripts/setup-test-tools.sh
 cargo test --workspace --locked
 .venv-test/bin/pytest -q tests/python
+# softex for Blender: .venv-blender/ (bpy 5.0.1) and the extension's zip with the softex wheel
+# (setup-blender-tools.sh; the wheel reuses the release build above), then headless bpy.
+bash scripts/setup-blender-tools.sh
+.venv-blender/bin/pytest -q tests/blender
 # softex studio: chromium and .venv-web/ (setup-web-tools.sh), web/dist/ (build-web.sh), then
 # the browser tests, which compare with the target/debug/softex that cargo test built.
 bash scripts/setup-web-tools.sh
