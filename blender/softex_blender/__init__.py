@@ -229,6 +229,7 @@ def import_scene(
     keys: bool = True,
     camera: bool = True,
     lights: bool = True,
+    exact_noise: bool = True,
 ) -> bpy.types.Object:
     """Import a softex scene file; returns the surface object. Raises ``softex.SceneError``."""
     context = context or bpy.context
@@ -259,7 +260,7 @@ def import_scene(
     obj["softex_baked"] = False
 
     mat = bpy.data.materials.new(f"softex {stem}")
-    info = _material.build_material(mat, d, COLOR)
+    info = _material.build_material(mat, d, COLOR, exact_noise)
     mat["softex_texture"] = json.dumps(info)
     me.materials.append(mat)
 
@@ -437,12 +438,24 @@ class IMPORT_SCENE_OT_softex(bpy.types.Operator, ImportHelper):
     keys: BoolProperty(name="Key empties", default=True)  # type: ignore[valid-type]
     camera: BoolProperty(name="Camera", default=True)  # type: ignore[valid-type]
     lights: BoolProperty(name="Lights and world", default=True)  # type: ignore[valid-type]
+    exact_noise: BoolProperty(  # type: ignore[valid-type]
+        name="Exact noise",
+        description="Perlin's improved noise as softex has it (about 160 nodes an octave); "
+        "off: Blender's Noise Texture, approximate but quicker for EEVEE to compile",
+        default=True,
+    )
 
     def execute(self, context: Any) -> set[str]:
         try:
             # (The property is a float32: 0.04 arrives as 0.0399999991; its 7 digits are meant.)
             import_scene(
-                self.filepath, context, cell=float(f"{self.cell:.7g}"), keys=self.keys, camera=self.camera, lights=self.lights
+                self.filepath,
+                context,
+                cell=float(f"{self.cell:.7g}"),
+                keys=self.keys,
+                camera=self.camera,
+                lights=self.lights,
+                exact_noise=self.exact_noise,
             )
         except ImportError as e:
             self.report({"ERROR"}, f"softex: the softex Python package is missing ({e})")

@@ -37,8 +37,7 @@ MORTAR_COLOR = "#958f86"
 SURFACE_COLOR = "#d9c7ab"
 
 # Which node types are translated exactly, which approximately (docs/blender.md has the table).
-EXACT = {"solid", "constant", "coordinate", "stripes", "onion", "checks", "ramp", "mix", "layers", "transform"}
-APPROXIMATE = {"noise", "fbm", "turbulence", "granite", "cells"}  # rings, marble: exact when amount = 0
+APPROXIMATE = {"cells"}  # every other node is the same formula
 
 
 def srgb_to_linear(c: float) -> float:
@@ -101,13 +100,14 @@ class Value:
 class Graph:
     """Builds nodes into a material's node tree; sockets or Python constants go in everywhere."""
 
-    def __init__(self, tree: Any, textures: dict):
-        self.tree, self.textures = tree, textures
+    def __init__(self, tree: Any, textures: dict, exact_noise: bool = True):
+        self.tree, self.textures, self.exact_noise = tree, textures, exact_noise
         self.nodes, self.links = tree.nodes, tree.links
         self.x = 0
         self.memo: dict = {}
         self.used: set[str] = set()
         self.approximate: set[str] = set()
+        self.token: Any = None  # the last noise built (see noise)
 
     def node(self, kind: str, **props: Any) -> Any:
         n = self.nodes.new(kind)
@@ -186,10 +186,36 @@ class Graph:
         fac = self.math("MULTIPLY", self.math("ADD", m, 0.5), 1.0 / n)
         return self.ramp(fac, [(i / n, c) for i, c in enumerate(colors)], "CONSTANT")
 
-    # -- the noise family (approximations: Blender's Perlin noise per octave) -------------------
+    # -- the noise family: Perlin's improved noise, exactly (a node group and its table) ---------
+
+    def math3(self, op: str, a: Any, b: Any, c: Any) -> Any:
+        n = self.node("ShaderNodeMath", operation=op)
+        for i, v in enumerate((a, b, c)):
+            self.feed(n.inputs[i], v)
+        return n.outputs[0]
 
     def noise(self, p: Any) -> Any:
-        """About −1..1, 0 at lattice points: ``2·Fac − 1`` of one octave of Blender's noise."""
+        """softex's ``noise``: Perlin's improved noise (a group node of ``softex noise``).
+
+        Each noise after the first takes the previous one's value as a (zero) input: Cycles'
+        SVM compiler evaluates independent branches side by side, and four octaves of ~160
+        nodes each would overflow its 255-slot stack; chained, they run one after another.
+        """
+        if not self.exact_noise:
+            self.approximate.add("noise (Blender's)")
+            return self.blender_noise(p)
+        if self.token is not None:
+            zero = self.math("SUBTRACT", self.token, self.token)  # 0 for the finite noise values
+            p = self.vmath("ADD", p, zero)
+        n = self.node("ShaderNodeGroup")
+        n.node_tree = noise_group()
+        self.feed(n.inputs["Vector"], p)
+        self.token = n.outputs["Value"]
+        return self.token
+
+    def blender_noise(self, p: Any) -> Any:
+        """An approximation: ``2·Fac − 1`` of one octave of Blender's Noise Texture (a gradient
+        noise too, about −1..1 and 0 on the lattice, but another hash and gradients)."""
         n = self.node("ShaderNodeTexNoise", noise_dimensions="3D", normalize=True)
         if hasattr(n, "noise_type"):
             n.noise_type = "FBM"
@@ -216,7 +242,6 @@ class Graph:
         amount = float(node.get("amount", 1.0 if kind == "marble" else 0.0))
         if amount == 0.0:
             return 0.0
-        self.approximate.add(kind)
         q = self.vmath("MULTIPLY", p, scale3(node.get("scale")))
         t = self.fractal(q, int(node.get("octaves", 4)), 2.0, 0.5, turbulence=True)
         return self.math("MULTIPLY", t, amount)
@@ -409,8 +434,13 @@ class Graph:
         return Value(self, col=self.mix(color(node.get("mortar_color", MORTAR_COLOR)), stone, w))
 
 
-def build_material(mat: Any, scene_dict: dict, vertex_colors: str | None) -> dict:
+def build_material(mat: Any, scene_dict: dict, vertex_colors: str | None, exact_noise: bool = True) -> dict:
     """Fill ``mat``'s node tree: the surface colour texture (and Blinn bumps) from ``fhc``.
+
+    With ``exact_noise`` the noise family is Perlin's improved noise (the ``softex noise``
+    group); without, Blender's Noise Texture (approximate, far fewer nodes to compile). A bump
+    height always uses Blender's noise: the Bump node evaluates its height three times side by
+    side, which Cycles' shader stack cannot hold for the exact noise's octaves.
 
     Returns what was built: ``{"mode": "nodes" | "vertex colours", "types": [...],
     "approximate": [...], "reason": str}``.
@@ -430,7 +460,7 @@ def build_material(mat: Any, scene_dict: dict, vertex_colors: str | None) -> dic
     bsdf.inputs["Roughness"].default_value = math.sqrt(math.sqrt(2.0 / (shininess + 2.0)))
     bsdf.inputs["Specular IOR Level"].default_value = min(1.0, float(surface.get("specular", 0.35)) / 0.7)
 
-    g = Graph(tree, scene_dict.get("textures", {}) or {})
+    g = Graph(tree, scene_dict.get("textures", {}) or {}, exact_noise)
     attr = tree.nodes.new("ShaderNodeAttribute")
     attr.attribute_type = "GEOMETRY"
     attr.attribute_name = "fhc"
@@ -450,7 +480,10 @@ def build_material(mat: Any, scene_dict: dict, vertex_colors: str | None) -> dic
         if isinstance(bump, dict) and "texture" in bump:
             b = tree.nodes.new("ShaderNodeBump")
             b.location = (-150.0, -300.0)
-            g.feed(b.inputs["Height"], g.ref(bump["texture"], p).scalar)
+            gb = Graph(tree, g.textures, exact_noise=False)
+            g.feed(b.inputs["Height"], gb.ref(bump["texture"], p).scalar)
+            g.used |= gb.used
+            g.approximate |= {f"bump: {k}" for k in gb.approximate}
             b.inputs["Strength"].default_value = 1.0
             b.inputs["Distance"].default_value = float(bump.get("strength", 1.0))
             tree.links.new(b.outputs["Normal"], bsdf.inputs["Normal"])
@@ -469,3 +502,125 @@ def build_material(mat: Any, scene_dict: dict, vertex_colors: str | None) -> dic
     info["types"] = sorted(g.used)
     info["approximate"] = sorted(g.approximate)
     return info
+
+
+# Ken Perlin's permutation (docs/textures.md, "Noise, exactly").
+PERMUTATION = [151,160,137,91,90,15,131,13,201,95,96,53,194,233,7,225,140,36,103,30,69,142,8,99,37,240,21,10,23,
+    190,6,148,247,120,234,75,0,26,197,62,94,252,219,203,117,35,11,32,57,177,33,88,237,149,56,87,174,20,125,136,171,
+    168,68,175,74,165,71,134,139,48,27,166,77,146,158,231,83,111,229,122,60,211,133,230,220,105,92,41,55,46,245,40,
+    244,102,143,54,65,25,63,161,1,216,80,73,209,76,132,187,208,89,18,169,200,196,135,130,116,188,159,86,164,100,109,
+    198,173,186,3,64,52,217,226,250,124,123,5,202,38,147,118,126,255,82,85,212,207,206,59,227,47,16,58,17,182,189,28,
+    42,223,183,170,213,119,248,152,2,44,154,163,70,221,153,101,155,167,43,172,9,129,22,39,253,19,98,108,110,79,113,
+    224,232,178,185,112,104,218,246,97,228,251,34,242,193,238,210,144,12,191,179,162,241,81,51,145,235,249,14,239,
+    107,49,192,214,31,181,199,106,157,184,84,204,176,115,121,50,45,127,4,150,254,138,236,205,93,222,114,67,29,24,72,
+    243,141,128,195,78,66,215,61,156,180]  # fmt: skip
+NOISE_GROUP = "softex noise"
+NOISE_TABLE = "softex noise table"
+
+
+def gradient(h: int) -> tuple[int, int, int]:
+    """Perlin's ``grad(hash, x, y, z)`` as the vector ``g`` with ``grad = g · (x, y, z)``."""
+    h &= 15
+    g = [0, 0, 0]
+    g[0 if h < 8 else 1] += -1 if h & 1 else 1
+    g[1 if h < 4 else (0 if h in (12, 14) else 2)] += -1 if h & 2 else 1
+    return (g[0], g[1], g[2])
+
+
+def noise_table() -> Any:
+    """A 256×2 image: row 0 holds ``perm[i]/255``, row 1 the gradient of hash ``perm[i]`` as
+    ``(g + 1)/2`` — values that 8 bits hold exactly (the nodes round them back), packed into
+    the .blend."""
+    img = bpy.data.images.get(NOISE_TABLE)
+    if img is not None:
+        return img
+    img = bpy.data.images.new(NOISE_TABLE, 256, 2, alpha=False, float_buffer=False)
+    img.colorspace_settings.name = "Non-Color"
+    px = []
+    for v in PERMUTATION:
+        px += [v / 255.0, v / 255.0, v / 255.0, 1.0]
+    for v in PERMUTATION:
+        px += [(g + 1) / 2.0 for g in gradient(v)] + [1.0]
+    img.pixels.foreach_set(px)
+    img.pack()
+    return img
+
+
+def noise_group() -> Any:
+    """The node group ``softex noise``: Vector in, Perlin's improved noise out, following his
+    reference implementation step by step (in Blender's float32). The permutation and the
+    gradients are looked up in :func:`noise_table` (closest texel, repeating: ``p[i & 255]``)."""
+    tree = bpy.data.node_groups.get(NOISE_GROUP)
+    if tree is not None:
+        images = [n.image for n in tree.nodes if n.bl_idname == "ShaderNodeTexImage"]
+        if images and all(im is not None and im.name == NOISE_TABLE for im in images):
+            return tree
+        tree.name = NOISE_GROUP + " (stale)"  # its table was removed: build a new one
+    tree = bpy.data.node_groups.new(NOISE_GROUP, "ShaderNodeTree")
+    tree.interface.new_socket(name="Vector", in_out="INPUT", socket_type="NodeSocketVector")
+    tree.interface.new_socket(name="Value", in_out="OUTPUT", socket_type="NodeSocketFloat")
+    g = Graph(tree, {})
+    gin, gout = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
+    table = noise_table()
+    sep = g.node("ShaderNodeSeparateXYZ")
+    g.feed(sep.inputs[0], gin.outputs["Vector"])
+    cell, frac, fade = [], [], []
+    for i in range(3):
+        fl = g.math("FLOOR", sep.outputs[i])
+        cell.append(g.math("FLOORED_MODULO", fl, 256.0))  # (int) floor(x) & 255
+        t = g.math("SUBTRACT", sep.outputs[i], fl)
+        frac.append(t)
+        # t³ (t (6t − 15) + 10)
+        inner = g.math3("MULTIPLY_ADD", g.math3("MULTIPLY_ADD", t, 6.0, -15.0), t, 10.0)
+        fade.append(g.math("MULTIPLY", g.math("MULTIPLY", g.math("MULTIPLY", t, t), t), inner))
+
+    def texel(i: Any, row: float) -> Any:
+        n = g.node("ShaderNodeTexImage", interpolation="Closest", extension="REPEAT")
+        n.image = table
+        uv = g.node("ShaderNodeCombineXYZ")
+        g.feed(uv.inputs[0], g.math3("MULTIPLY_ADD", i, 1.0 / 256.0, 0.5 / 256.0))
+        uv.inputs[1].default_value = row
+        g.feed(n.inputs["Vector"], uv.outputs[0])
+        return n.outputs["Color"]
+
+    def perm(i: Any) -> Any:  # p[i]
+        rgb = g.node("ShaderNodeSeparateColor")
+        g.feed(rgb.inputs[0], texel(i, 0.25))
+        return g.math("ROUND", g.math("MULTIPLY", rgb.outputs[0], 255.0))
+
+    def grad(i: Any, dx: float, dy: float, dz: float) -> Any:  # grad(p[i], x − dx, y − dy, z − dz)
+        gv = g.vmath("MULTIPLY_ADD", texel(i, 0.75), (2.0, 2.0, 2.0), out="Vector")
+        n = gv.node
+        g.feed(n.inputs[2], (-0.5, -0.5, -0.5))
+        snap = g.node("ShaderNodeVectorMath", operation="SNAP")  # floor(c·2 − 1 + ½): round
+        g.feed(snap.inputs[0], gv)
+        snap.inputs[1].default_value = (1.0, 1.0, 1.0)
+        q = g.node("ShaderNodeCombineXYZ")
+        for k, d in enumerate((dx, dy, dz)):
+            g.feed(q.inputs[k], g.math("SUBTRACT", frac[k], d) if d else frac[k])
+        return g.vmath("DOT_PRODUCT", snap.outputs["Vector"], q.outputs[0], out="Value")
+
+    def lerp(t: Any, a: Any, b: Any) -> Any:  # a + t (b − a)
+        return g.math3("MULTIPLY_ADD", t, g.math("SUBTRACT", b, a), a)
+
+    X, Y, Z = cell
+    a = g.math("ADD", perm(X), Y)
+    aa, ab = g.math("ADD", perm(a), Z), g.math("ADD", perm(g.math("ADD", a, 1.0)), Z)
+    b = g.math("ADD", perm(g.math("ADD", X, 1.0)), Y)
+    ba, bb = g.math("ADD", perm(b), Z), g.math("ADD", perm(g.math("ADD", b, 1.0)), Z)
+    u, v, w = fade
+
+    def plus1(i: Any) -> Any:
+        return g.math("ADD", i, 1.0)
+
+    value = lerp(
+        w,
+        lerp(v, lerp(u, grad(aa, 0, 0, 0), grad(ba, 1, 0, 0)), lerp(u, grad(ab, 0, 1, 0), grad(bb, 1, 1, 0))),
+        lerp(
+            v,
+            lerp(u, grad(plus1(aa), 0, 0, 1), grad(plus1(ba), 1, 0, 1)),
+            lerp(u, grad(plus1(ab), 0, 1, 1), grad(plus1(bb), 1, 1, 1)),
+        ),
+    )
+    g.feed(gout.inputs["Value"], value)
+    return tree

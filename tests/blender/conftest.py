@@ -61,7 +61,7 @@ def addon():
 def blank(addon):
     """An empty Blender scene (objects, meshes, materials, ... of earlier tests removed)."""
     for coll in (bpy.data.objects, bpy.data.meshes, bpy.data.materials, bpy.data.cameras, bpy.data.lights,
-                 bpy.data.collections, bpy.data.images):
+                 bpy.data.collections, bpy.data.images, bpy.data.node_groups):
         for item in list(coll):
             coll.remove(item)
     sc = bpy.context.scene

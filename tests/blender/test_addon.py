@@ -207,14 +207,19 @@ EXACT = {
         {"texture": {"type": "onion", "period": 0.3}, "opacity": {"type": "coordinate", "axis": "c", "scale": 2}}]},
     "transform": {"type": "transform", "scale": 2, "rotation": [0, 0, 30], "offset": [0.1, 0.2, 0.3],
                   "texture": {"type": "checks", "size": 0.5, "colors": ["#ffffff", "#303030"]}},
+    "noise": {"type": "ramp", "input": {"type": "noise", "scale": 3}, "stops": [[-1, "#000000"], [1, "#ffffff"]]},
+    "fbm": {"type": "ramp", "input": {"type": "fbm", "scale": 3}, "stops": [[-0.5, "#000000"], [0.5, "#ffffff"]]},
+    "turbulence": {"type": "turbulence", "scale": 2, "octaves": 5, "lacunarity": 2.5, "gain": 0.6},
+    "marble_warped": {"type": "marble", "axis": "f", "period": 0.5, "amount": 1, "scale": 2},
+    "rings_warped": {"type": "rings", "axis": "c", "period": 0.3, "amount": 0.5, "scale": 3, "octaves": 3},
+    "granite": {"type": "granite", "scale": 4},
+    "granite_width": {"type": "granite", "scale": 3, "width": 0.1, "colors": ["#000000", "#808080", "#ffffff"]},
     "constant": {"type": "mix", "a": 0.3, "b": {"type": "solid", "color": [0.1, 0.2, 0.9]}, "by": 0.6},
 }
 APPROXIMATE = {
-    "fbm": {"type": "ramp", "input": {"type": "fbm", "scale": 3}, "stops": [[-0.5, "#000000"], [0.5, "#ffffff"]]},
-    "turbulence": {"type": "turbulence", "scale": 2},
-    "marble_warped": {"type": "marble", "axis": "f", "period": 0.5, "amount": 1, "scale": 2},
-    "granite": {"type": "granite", "scale": 4},
     "cells": {"type": "cells", "scale": 3, "mortar": 0.1},
+    "cells_f1": {"type": "ramp", "input": {"type": "cells", "output": "f1", "scale": 3},
+                 "stops": [[0, "#000000"], [1, "#ffffff"]]},
 }
 
 
@@ -282,15 +287,18 @@ def test_exact_textures_match_softex_at_the_vertices(blank, tmp_path, name):
     # check boundary may fall on the other side; everywhere else the colours agree to a level.
     print(f"{name}: {np.count_nonzero(diff > 1)} of {len(want)} vertices differ by more than a level")
     assert len(want) > 2000
-    assert np.mean(diff <= 1) >= 0.999, (name, np.unique(diff, return_counts=True))
+    # granite's hard thresholds cut the fbm at iso-lines, where float32 noise (coordinates up to
+    # ~50 in its last octave) and Cycles' vertex bake leave a few vertices on the other side.
+    assert np.mean(diff <= 1) >= (0.99 if name == "granite" else 0.999), (name, np.unique(diff, return_counts=True))
 
 
-@pytest.mark.parametrize("name", sorted(APPROXIMATE))
+@pytest.mark.parametrize("name", sorted(APPROXIMATE) + ["fbm with Blender's noise"])
 def test_approximate_textures_build_and_vary(blank, tmp_path, name):
     import softex
 
-    path = texture_scene(tmp_path, APPROXIMATE[name])
-    obj = import_scene(path, cell=CELL, keys=False, camera=False, lights=False)
+    fast = name == "fbm with Blender's noise"
+    path = texture_scene(tmp_path, EXACT["fbm"] if fast else APPROXIMATE[name])
+    obj = import_scene(path, cell=CELL, keys=False, camera=False, lights=False, exact_noise=not fast)
     info = json.loads(obj.data.materials[0]["softex_texture"])
     assert info["mode"] == "nodes" and info["approximate"], info
     got = baked_colors(obj)
@@ -354,3 +362,27 @@ def test_cycles_render_of_figure_3_shows_softex_stripes(blank, tmp_path):
         print(f"column {x}: {tb} stripe transitions in Blender's render, {ts} in softex's")
         assert ts >= 8
         assert abs(tb - ts) <= 2, (x, tb, ts)
+
+
+@pytest.mark.parametrize("example", ["fig6-bumps.toml", "tutorial/06-finishing.toml"])
+def test_bumped_noise_compiles_in_cycles(blank, tmp_path, example):
+    """A bump of fbm (Blender's Bump node evaluates its height three times side by side) fits
+    Cycles' shader stack: the surface renders lit, not black."""
+    obj = import_scene(EXAMPLES / example)
+    info = json.loads(obj.data.materials[0]["softex_texture"])
+    assert any(a.startswith("bump: ") for a in info["approximate"]), info
+    sc = bpy.context.scene
+    sc.render.engine = "CYCLES"
+    sc.cycles.device, sc.cycles.samples = "CPU", 2
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 48, 36, 100
+    sc.render.film_transparent = True
+    sc.render.image_settings.file_format, sc.render.image_settings.color_mode = "PNG", "RGBA"
+    sc.render.filepath = str(tmp_path / "bump.png")
+    bpy.ops.render.render(write_still=True)
+    img = bpy.data.images.load(str(tmp_path / "bump.png"))
+    px = np.empty(48 * 36 * 4, np.float32)
+    img.pixels.foreach_get(px)
+    px = px.reshape(-1, 4)
+    covered = px[:, 3] > 0.9
+    assert covered.mean() > 0.05
+    assert px[covered, :3].mean() > 0.15, px[covered, :3].mean()
