@@ -1,18 +1,18 @@
 """softex textures as Blender shader nodes, reading ``<f,h,c>`` from the mesh's ``fhc`` attribute.
 
-Every softex texture node becomes a small node group-free subgraph of Blender's own nodes
-(Math, Vector Math, Color Ramp, Mix, Mapping, Noise, Voronoi), so the texture stays attached in
+Every softex texture node becomes a small subgraph of Blender's own nodes
+(Math, Vector Math, Color Ramp, Mix, Mapping, Voronoi, and the group `softex noise`), so the texture stays attached in
 Cycles and EEVEE and can be edited there. The formulas are those of docs/textures.md and
 crates/softex/src/texture/nodes/:
 
-* exact (the same formula, in Blender's 32-bit floats): ``solid``, ``constant``, ``coordinate``,
-  ``stripes``, ``onion``, ``checks`` (all with ``width``), ``rings`` and ``marble`` with
-  ``amount = 0``, ``ramp``, ``mix``, ``layers``, ``transform``;
-* approximations: ``noise``, ``fbm``, ``turbulence`` and the turbulent warp of ``rings`` and
-  ``marble``, and ``granite`` (the octave sums as softex does them, but each octave is
-  Blender's Perlin noise, not Perlin's improved noise with its permutation table), and
-  ``cells`` (Blender's Voronoi: other feature points, a random palette pick per cell, the
-  mortar from the distance to the cell's edge).
+* exact (the same formula, in Blender's 32-bit floats): ``solid``, ``constant``,
+  ``coordinate``, ``stripes``, ``onion``, ``rings``, ``checks``, ``marble``, ``ramp``, ``mix``,
+  ``layers``, ``transform``, and ``noise``, ``fbm``, ``turbulence``, ``granite`` and the warps:
+  Perlin's improved noise is the node group ``softex noise`` over a packed table of his
+  permutation and gradients;
+* approximations: ``cells`` (Blender's Voronoi: other feature points, a random palette pick
+  per cell, the mortar from the distance to the cell's edge), bump heights (Blender's Bump
+  node, its noise Blender's Noise Texture), and all noise with ``exact_noise=False``.
 
 Anything else (and ``blend = "colours"``, ``texture_at = "vertex"``) falls back to the mesh's
 vertex colours, which softex computed exactly at the vertices.

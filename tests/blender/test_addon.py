@@ -386,3 +386,20 @@ def test_bumped_noise_compiles_in_cycles(blank, tmp_path, example):
     covered = px[:, 3] > 0.9
     assert covered.mean() > 0.05
     assert px[covered, :3].mean() > 0.15, px[covered, :3].mean()
+
+
+def test_saved_blend_keeps_working(blank, tmp_path):
+    """After saving and opening the .blend, the exact noise's table is still there (packed) and
+    the surface still follows the frame (the handlers are persistent, the scene is stored on it)."""
+    import softex
+
+    import_scene(EXAMPLES / "ellipsoids.toml")  # rings warped by turbulence: the noise group
+    import_scene(EXAMPLES / "fig3-merging-slices.toml")
+    path = tmp_path / "saved.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    assert bpy.data.images["softex noise table"].packed_file is not None
+    obj = bpy.data.objects["fig3-merging-slices"]
+    bpy.context.scene.frame_set(25)
+    want = softex.load(EXAMPLES / "fig3-merging-slices.toml").mesh(time=1.0)
+    np.testing.assert_array_equal(vertices(obj), want.vertices)
