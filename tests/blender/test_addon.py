@@ -3,14 +3,13 @@ the texture material (Cycles vertex-colour bakes against softex's own colours) a
 render of Figure 3 against softex's render of the same view."""
 
 import json
-import sys
 from pathlib import Path
 
 import bpy
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, REPO, scene_files
+from conftest import EXAMPLES, scene_files
 
 
 def import_scene(path, **opts):
