@@ -402,3 +402,40 @@ def test_saved_blend_keeps_working(blank, tmp_path):
     bpy.context.scene.frame_set(25)
     want = softex.load(EXAMPLES / "fig3-merging-slices.toml").mesh(time=1.0)
     np.testing.assert_array_equal(vertices(obj), want.vertices)
+
+
+def test_blenders_own_importers_read_softex_files(blank, tmp_path):
+    """What docs/blender.md says Blender 5.0's importers keep of `softex mesh`'s files: the GLB's
+    `_FHC` as an exact POINT FLOAT_VECTOR attribute, PLY's `f h c` as three float attributes,
+    OBJ's only a two-dimensional UV map."""
+    import softex
+
+    mesh = softex.load(EXAMPLES / "droplets.toml").mesh()
+    for ext in ("glb", "ply", "obj"):
+        mesh.save(tmp_path / f"d.{ext}")
+
+    def imported(op, path):
+        before = set(bpy.data.objects)
+        assert op(filepath=str(path)) == {"FINISHED"}
+        (obj,) = [o for o in bpy.data.objects if o not in before and o.type == "MESH"]
+        return obj.data
+
+    me = imported(bpy.ops.import_scene.gltf, tmp_path / "d.glb")
+    attr = me.attributes["_FHC"]
+    assert (attr.data_type, attr.domain) == ("FLOAT_VECTOR", "POINT")
+    got = np.empty(len(me.vertices) * 3, np.float32)
+    attr.data.foreach_get("vector", got)
+    np.testing.assert_array_equal(np.unique(got.reshape(-1, 3), axis=0), np.unique(mesh.fhc, axis=0))
+
+    me = imported(bpy.ops.wm.ply_import, tmp_path / "d.ply")
+    for i, name in enumerate("fhc"):
+        assert (me.attributes[name].data_type, me.attributes[name].domain) == ("FLOAT", "POINT")
+        got = np.empty(len(me.vertices), np.float32)
+        me.attributes[name].data.foreach_get("value", got)
+        np.testing.assert_array_equal(got, mesh.fhc[:, i])
+
+    me = imported(bpy.ops.wm.obj_import, tmp_path / "d.obj")
+    assert not any(a.name.lower() in ("fhc", "_fhc", "c") for a in me.attributes)
+    assert [(a.name, a.data_type) for a in me.attributes if a.domain == "CORNER" and a.data_type == "FLOAT2"] == [
+        ("UVMap", "FLOAT2")
+    ]
