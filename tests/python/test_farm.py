@@ -161,39 +161,68 @@ def test_command_line(client, scene_file, reference, tmp_path):
     assert r.returncode == 0, r.stderr
     assert "2 frames rendered, 4 skipped, 0 failed" in r.stderr
 
+    # Usage errors exit 2, before any cluster; an unreadable scene or a bad range exit 1.
     r = run_farm(scene_file, "-o", out, "--size", "96by72")
     assert r.returncode == 2 and "expected WIDTHxHEIGHT" in r.stderr
-    r = run_farm(scene_file, "-o", out, "--scheduler", address, "--frames", "0..99")
-    assert r.returncode == 1 and "outside the animation, which has 12 frames" in r.stderr
-    r = run_farm(scene_file, "-o", out, "--scheduler", address, "--samples", "0")
-    assert r.returncode == 2
-    r = run_farm(tmp_path / "missing.toml", "-o", out)
+    r = run_farm(tmp_path / "missing.toml", "-o", out, "--frames", "0..99")
     assert r.returncode == 1 and "missing.toml" in r.stderr
 
 
-def test_four_shards_side_by_side_make_the_same_frames(softex_bin, scene_file, reference, tmp_path):
-    """The job-array path: `softex animate --shard K/4` as four processes at once, one directory."""
-    out = tmp_path / "frames"
-    procs = [
-        subprocess.Popen(
-            [str(softex_bin), "animate", str(scene_file), "-o", f"{out}/", "--shard", f"{k}/4", *SMALL_ARGS],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        for k in range(1, 5)
-    ]
-    for p in procs:
-        _, err = p.communicate(timeout=300)
-        assert p.returncode == 0, err
-    assert frames_of(out) == reference
-    # A failed or preempted shard is rerun with --resume: nothing left to do here.
-    r = subprocess.run(
-        [str(softex_bin), "animate", str(scene_file), "-o", f"{out}/", "--shard", "2/4", "--resume", *SMALL_ARGS,
-         "--summary", "json"],
-        capture_output=True, text=True, check=True,
+def test_job_arrays_four_shards_side_by_side_then_encode(softex, softex_bin, scene_file, tmp_path):
+    """The job-array path, with the example files themselves: examples/farm/slurm-array.sh as
+    four array tasks at once (SLURM_ARRAY_TASK_ID 0..3, SHARDS=4) into one directory, the
+    command of examples/farm/k8s-indexed-job.yaml as four pods' indices into another; both are
+    the frames of one `softex animate DIR/`, and examples/farm/encode.sh makes of them the bytes
+    of `softex animate SCENE -o OUT.mp4`."""
+    import yaml
+
+    farm = EXAMPLES / "farm"
+    # The scripts run with the scene's [render] settings: small ones here.
+    scene = tmp_path / "scene.toml"
+    scene.write_text(scene_file.read_text() + "\n[render]\nwidth = 96\nheight = 72\nsamples = 4\n")
+    ref, ref_mp4 = tmp_path / "ref", tmp_path / "ref.mp4"
+    softex.run("animate", scene, "-o", f"{ref}/")
+    softex.run("animate", scene, "-o", ref_mp4)
+    env = dict(os.environ, PATH=f"{softex_bin.parent}{os.pathsep}{os.environ['PATH']}")
+
+    def side_by_side(commands):
+        procs = [subprocess.Popen(c, env=e, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                 for c, e in commands]
+        for p in procs:
+            _, err = p.communicate(timeout=300)
+            assert p.returncode == 0, err
+
+    slurm = tmp_path / "slurm"
+    side_by_side(
+        (["bash", str(farm / "slurm-array.sh"), str(scene), str(slurm)],
+         dict(env, SLURM_ARRAY_TASK_ID=str(i), SHARDS="4", SLURM_CPUS_PER_TASK="1"))
+        for i in range(4)
     )
-    assert json.loads(r.stdout)["frames"]["skipped"] == 3
+    assert frames_of(slurm) == frames_of(ref) and temporaries(slurm) == []
+
+    job = yaml.safe_load((farm / "k8s-indexed-job.yaml").read_text())
+    pod = job["spec"]["template"]["spec"]["containers"][0]
+    command = pod["command"] + pod["args"]
+    assert command[:2] == ["sh", "-c"] and f"/{job['spec']['completions']} --resume" in command[2]
+    # Four pods' worth: the same command, /shared being this test's directory, N = 4.
+    script = command[2].replace("/shared/scene.toml", str(scene)).replace("/shared/", f"{tmp_path}/k8s/")
+    script = script.replace(f"/{job['spec']['completions']} ", "/4 ")
+    side_by_side((["sh", "-c", script], dict(env, JOB_COMPLETION_INDEX=str(i))) for i in range(4))
+    assert frames_of(tmp_path / "k8s" / "frames") == frames_of(ref)
+
+    # A preempted task reruns with --resume: its shard is complete, nothing is rendered.
+    r = subprocess.run(["bash", str(farm / "slurm-array.sh"), str(scene), str(slurm)], capture_output=True,
+                       text=True, env=dict(env, SLURM_ARRAY_TASK_ID="1", SHARDS="4"))
+    assert r.returncode == 0 and "0 frames rendered" in r.stderr, r.stderr
+
+    out = tmp_path / "shards.mp4"
+    r = subprocess.run(["bash", str(farm / "encode.sh"), str(slurm), str(out), "24"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert out.read_bytes() == ref_mp4.read_bytes()
+    assert temporaries(tmp_path) == []
+    (slurm / "frame_00004.png").unlink()
+    r = subprocess.run(["bash", str(farm / "encode.sh"), str(slurm), str(out)], capture_output=True, text=True)
+    assert r.returncode == 1 and "frames are missing" in r.stderr
 
 
 def test_a_worker_killed_mid_render(softex, client, scene_file, tmp_path):

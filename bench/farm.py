@@ -1,0 +1,226 @@
+#!/usr/bin/env python3
+"""Render farm benchmark: `softex.farm.render_animation` on a Dask LocalCluster of 2 worker
+processes × 1 thread against one `softex animate` with 2 threads, the same 48 frames into a
+directory, on this machine, in one run: the ratio of their throughputs is the cost of farming
+(Dask's scheduling, a task per frame, the frames' round trips), expected near 1.
+
+Run through `bench/run-farm.sh`, which makes the venv (numpy, dask, distributed), installs the
+package into it as the README does (`pip install ./crates/softex-py`) and builds the release
+binary first.
+
+Scene: the renderer benchmark's 200-key scene (bench/render.py: `keys_for(200)`, R = 0.1,
+POV-Ray kernel, the camera and light of bench/softexbench/view.py, 640x480, 16 samples, the
+rasterizer) made an animation of 2 s at 24 fps = 48 frames: the camera orbits the look-at
+point (a quarter turn in the 2 s) and key 0 drifts along x, so every frame is meshed and
+rendered anew.
+
+Timings: `softex animate SCENE -o DIR/` (RAYON_NUM_THREADS=2) as a child process, wall time
+around it (process start, parse, 48 frames, PNG files); the farm in this process against a
+LocalCluster started once (its start is reported apart), wall time around `render_animation`
+(submitting the 48 tasks, the workers rendering with RAYON_NUM_THREADS=1 each, the results
+back). Each run writes into a fresh directory. After a warm-up of each, RUNS pairs alternate,
+the order flipped every pair; reported: each side's median and the median of the per-pair
+throughput ratios farm / animate.
+
+Checks (the script fails if one is broken): every frame of the farm's last run is the bytes of
+`softex animate`'s last run; the farm rendered all 48 frames, on both workers.
+
+BENCH_SMOKE=1: 8 frames at 160x120, one pair (figures to bench/out/smoke/).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from softexbench import env, report, scenes
+from softexbench import view as V
+from softexbench.machine import Run
+from softexbench.timing import run_child
+
+OUT = env.OUT / "farm"
+SCRIPT = "bench/farm.py"
+KEYS, RADIUS = 200, 0.1
+FRAMES = 8 if env.SMOKE else 48
+SIZE = (160, 120) if env.SMOKE else (V.WIDTH, V.HEIGHT)
+THREADS = 2  # one softex animate with 2 threads; 2 Dask workers × 1 thread
+RUNS = env.reps("FARM_BENCH_RUNS", 3)
+
+
+def scene_text() -> str:
+    note = scenes.random_note(KEYS, RADIUS) + " Animated by bench/farm.py: the camera orbits, key 0 drifts."
+    text = V.softex_toml(scenes.keys_for(KEYS), RADIUS, note, SCRIPT)
+    # Top-level keys go before the first table.
+    text = text.replace("\n[camera]\n", "\nduration = 2.0\nfps = 24.0\n\n[camera]\n", 1)
+    look = ", ".join(f"{float(x)!r}" for x in V.LOOK_AT)
+    return text + f"""
+[[track]]
+target = "camera.position"
+orbit = {{ center = [{look}], axis = [0.0, 1.0, 0.0], period = 8.0 }}
+
+[[track]]
+target = "key[0].position"
+velocity = [0.1, 0.0, 0.0]
+"""
+
+
+def run_animate(scene: Path, out: Path) -> dict:
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [str(env.SOFTEX), "animate", str(scene), "-o", f"{out}/", "--frames", f"0..{FRAMES - 1}"]
+    cmd += ["--size", f"{SIZE[0]}x{SIZE[1]}", "--summary", "json"]
+    res, wall, cpu = run_child(cmd, env=dict(os.environ, RAYON_NUM_THREADS=str(THREADS)))
+    if res.returncode != 0:
+        sys.exit(f"softex animate failed:\n{res.stderr}")
+    summary = json.loads(res.stdout)
+    assert summary["frames"]["rendered"] == FRAMES, summary
+    return {"wall_s": wall, "cpu_s": cpu}
+
+
+def run_farm(client, scene, out: Path) -> dict:
+    from softex.farm import render_animation
+
+    shutil.rmtree(out, ignore_errors=True)
+    t = time.perf_counter()
+    s = render_animation(scene, out, client=client, frames=(0, FRAMES - 1), size=SIZE, progress=False)
+    wall = time.perf_counter() - t
+    assert (s["rendered"], s["failed"]) == (FRAMES, 0), s
+    return {"wall_s": wall, "tasks": s["tasks"], "chunk": s["chunk"], "workers": s["workers"]}
+
+
+def main() -> int:
+    if not env.SOFTEX.exists():
+        sys.exit(f"missing {env.SOFTEX}: build it with `cargo build --release -p softex-cli`")
+    import dask
+    import distributed
+    from distributed import Client, LocalCluster
+
+    import softex
+
+    OUT.mkdir(parents=True, exist_ok=True)
+    run = Run(softex=softex.__version__, dask=dask.__version__, distributed=distributed.__version__)
+    scene_path = OUT / f"farm-{KEYS}.toml"
+    scene_path.write_text(scene_text())
+    scene = softex.load(scene_path)
+    assert scene.frame_count == 48, scene.frame_count
+
+    t = time.perf_counter()
+    cluster = LocalCluster(n_workers=THREADS, threads_per_worker=1, processes=True, dashboard_address=None)
+    client = Client(cluster)
+    client.wait_for_workers(THREADS)
+    start_s = time.perf_counter() - t
+    failures: list[str] = []
+    try:
+        a_dir, f_dir = OUT / "animate", OUT / "farm"
+        run_animate(scene_path, a_dir)  # warm-ups (the page cache, the workers' first render)
+        run_farm(client, scene, f_dir)
+        pairs = []
+        for i in range(RUNS):
+            if i % 2 == 0:
+                a = run_animate(scene_path, a_dir)
+                f = run_farm(client, scene, f_dir)
+            else:
+                f = run_farm(client, scene, f_dir)
+                a = run_animate(scene_path, a_dir)
+            pairs.append({"animate": a, "farm": f})
+            print(f"pair {i + 1}/{RUNS}: animate {a['wall_s']:.2f} s, farm {f['wall_s']:.2f} s", file=sys.stderr)
+        a_frames = sorted(a_dir.iterdir())
+        f_frames = sorted(f_dir.iterdir())
+        if [p.name for p in a_frames] != [p.name for p in f_frames] or len(a_frames) != FRAMES:
+            failures.append(f"frame files differ: {len(a_frames)} (animate) vs {len(f_frames)} (farm)")
+        else:
+            differ = [p.name for p, q in zip(a_frames, f_frames) if p.read_bytes() != q.read_bytes()]
+            if differ:
+                failures.append(f"{len(differ)} frames differ from softex animate's, e.g. {differ[0]}")
+        used = set().union(*(p["farm"]["workers"] for p in pairs))
+        if len(used) != THREADS:
+            failures.append(f"the farm used {len(used)} workers, not {THREADS}")
+    finally:
+        client.close()
+        cluster.close()
+    run.finish()
+
+    a_s = float(np.median([p["animate"]["wall_s"] for p in pairs]))
+    f_s = float(np.median([p["farm"]["wall_s"] for p in pairs]))
+    ratios = [p["animate"]["wall_s"] / p["farm"]["wall_s"] for p in pairs]
+    ratio = float(np.median(ratios))
+    r = {
+        "frames": FRAMES,
+        "size": SIZE,
+        "runs": RUNS,
+        "cluster_start_s": start_s,
+        "median_s": {"animate": a_s, "farm": f_s},
+        "ratio": ratio,
+        "ratios": ratios,
+        "tasks": pairs[-1]["farm"]["tasks"],
+        "chunk": pairs[-1]["farm"]["chunk"],
+        "pairs": pairs,
+    }
+    report.save_results(OUT / "results.json", run, **r)
+    table = make_table(r)
+    path = report.write_section(
+        "Render farm (Dask)", section(table, run, r), "bench/run-farm.sh",
+        report.takes_minutes(run.total_s, "the release build and the venv"), after="Python package",
+    )
+    report.conclude(run, table, failures)
+    report.wrote(path, run)
+    return 1 if failures else 0
+
+
+def make_table(r: dict) -> str:
+    a_s, f_s = r["median_s"]["animate"], r["median_s"]["farm"]
+    n = r["frames"]
+    return "\n".join([
+        "| side | wall time, median | frames / s | farm / animate throughput, median of pairs |",
+        "| --- | ---: | ---: | ---: |",
+        f"| `softex animate DIR/`, {THREADS} threads | {a_s:.2f} s | {n / a_s:.2f} | |",
+        f"| `softex.farm.render_animation`, LocalCluster {THREADS} workers × 1 thread | {f_s:.2f} s | "
+        f"{n / f_s:.2f} | **{r['ratio']:.3f}** |",
+    ])
+
+
+def section(table: str, run: Run, r: dict) -> str:
+    facts = run.facts
+    disturbed = (
+        f"**Disturbed run:** other processes used {100 * facts['busy_frac']:.0f}% of the machine's CPU time "
+        "while it ran, so both sides are slower than on a quiet machine (the ratio less so: the sides "
+        "alternate); rerun `bench/run-farm.sh` on a quiet machine.\n\n"
+        if run.disturbed
+        else ""
+    )
+    return f"""## Render farm (Dask)
+
+`bench/run-farm.sh` (driver `bench/farm.py`).
+
+- {r['frames']} frames ({r['size'][0]}×{r['size'][1]}, 16 samples, the rasterizer) of the renderer
+  benchmark's 200-key scene made a 2 s animation (the camera orbits, key 0 drifts), into a
+  directory: one `softex animate DIR/` with `RAYON_NUM_THREADS={THREADS}` (a child process, wall
+  time around it) against `softex.farm.render_animation` on a Dask `LocalCluster` of {THREADS}
+  worker processes × 1 thread (rayon 1 thread each), started once ({r['cluster_start_s']:.1f} s,
+  not in the figures), wall time around the call: {r['tasks']} tasks of {r['chunk']} frame(s).
+  Checked: every frame of the farm is the bytes of `softex animate`'s.
+- Figures: {r['runs']} pairs after a warm-up of each, alternating, the order flipped every pair;
+  each side's median, and the median of the per-pair throughput ratios (farm / animate: 1 is no
+  cost for farming).
+- Machine: {facts['cpu']}, `nproc` = {facts['nproc']}; Python {facts['python']}, softex
+  {facts['softex']}, dask {facts['dask']}, distributed {facts['distributed']}. Run on {facts['date']},
+  {run.total_s:.0f} s in all; 1-minute load average {facts['loadavg']} at the start, and other
+  processes used {facts['other_cpu_s']:.1f} CPU-s of the {facts['available_cpu_s']:.0f} available
+  during the run.
+
+{disturbed}{table}
+
+The farm pays for a task per frame (the scheduler's round trip, a few milliseconds) and
+renders one frame per worker at a time where `softex animate` renders two frames side by side
+in one process; on a cluster of many machines the same tasks go to every worker, so throughput
+grows with the workers while the output stays these files.
+"""
+
+
+if __name__ == "__main__":
+    sys.exit(main())
