@@ -16,8 +16,9 @@ command line::
     img.save("droplets.png")
 
 The work runs in Rust without the GIL (threads render in parallel), and Ctrl-C stops a long
-mesh, render or animation within a second, leaving no partial file. docs/python.md in the
-repository is a tour.
+mesh, render or animation within a second, leaving no partial file. ``softex.farm`` (with
+dask and distributed installed) renders an animation's frames on a Dask cluster. docs/python.md
+in the repository is a tour.
 """
 
 from ._errors import SceneError
