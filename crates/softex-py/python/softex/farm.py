@@ -57,7 +57,7 @@ except ImportError as _e:  # pragma: no cover - depends on the environment
 
 import softex
 
-__all__ = ["render_animation", "main", "RayonThreads", "frame_name"]
+__all__ = ["render_animation", "encode_frames", "main", "RayonThreads", "frame_name"]
 
 _Path = Union[str, "os.PathLike[str]"]
 _Progress = Union[bool, None, Callable[[int, int], object]]
@@ -436,7 +436,8 @@ def render_animation(
     gets ``(done, total)``, ``False`` is quiet.
 
     Returns a summary dict: ``rendered``, ``skipped``, ``failed`` (frame counts),
-    ``failed_frames`` and ``errors`` (one message per failed task), ``time`` (seconds),
+    ``failed_frames`` and ``errors`` (one message per failed task), ``time`` (seconds for the
+    whole call, a LocalCluster's start included),
     ``workers`` (frames rendered per worker address), ``tasks``, ``chunk``, ``first``, ``last``,
     ``total`` (frames in the animation), ``width``, ``height``, ``samples``, ``renderer`` (of the
     frames rendered, ``None`` when none was), ``output`` (``out_dir``) and ``encoded`` (the video's
@@ -666,7 +667,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         per = ", ".join(f"{w} {n}" for w, n in s["workers"].items())
         line = (
             f"{s['output']}: {s['rendered']} frames rendered, {s['skipped']} skipped, {s['failed']} failed "
-            f"in {s['time']:.1f} s ({s['tasks']} tasks of up to {s['chunk']} frames"
+            f"in {s['time']:.1f} s ({s['tasks']} tasks of up to {s['chunk']} frame{'s' if s['chunk'] != 1 else ''}"
             + (f"; per worker: {per}" if per else "")
             + ")"
         )
