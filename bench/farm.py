@@ -82,15 +82,34 @@ def run_animate(scene: Path, out: Path) -> dict:
     return {"wall_s": wall, "cpu_s": cpu}
 
 
+def descendants_cpu_s() -> float:
+    """CPU seconds so far of this process's running descendants (the nannies and their workers)."""
+    import psutil  # a dependency of distributed
+
+    total = 0.0
+    for child in psutil.Process().children(recursive=True):
+        try:
+            total += sum(child.cpu_times()[:2])
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+def cluster_cpu_s() -> float:
+    """CPU seconds so far of this process (the client and, in a LocalCluster, the scheduler) and
+    of its running descendants, all threads."""
+    return time.process_time() + descendants_cpu_s()
+
+
 def run_farm(client, scene, out: Path) -> dict:
     from softex.farm import render_animation
 
     shutil.rmtree(out, ignore_errors=True)
-    t = time.perf_counter()
+    c, t = cluster_cpu_s(), time.perf_counter()
     s = render_animation(scene, out, client=client, frames=(0, FRAMES - 1), size=SIZE, progress=False)
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, cluster_cpu_s() - c
     assert (s["rendered"], s["failed"]) == (FRAMES, 0), s
-    return {"wall_s": wall, "tasks": s["tasks"], "chunk": s["chunk"], "workers": s["workers"]}
+    return {"wall_s": wall, "cpu_s": cpu, "tasks": s["tasks"], "chunk": s["chunk"], "workers": s["workers"]}
 
 
 def main() -> int:
@@ -140,21 +159,30 @@ def main() -> int:
         used = set().union(*(p["farm"]["workers"] for p in pairs))
         if len(used) != THREADS:
             failures.append(f"the farm used {len(used)} workers, not {THREADS}")
+        run.finish()
+        # The workers are this run's own, not "other processes" (which the machine's CPU time
+        # less this process and its finished children would count them as).
+        run.facts["other_cpu_s"] -= descendants_cpu_s()
+        run.facts["busy_frac"] = run.facts["other_cpu_s"] / run.facts["available_cpu_s"]
     finally:
         client.close()
         cluster.close()
-    run.finish()
 
     a_s = float(np.median([p["animate"]["wall_s"] for p in pairs]))
     f_s = float(np.median([p["farm"]["wall_s"] for p in pairs]))
     ratios = [p["animate"]["wall_s"] / p["farm"]["wall_s"] for p in pairs]
     ratio = float(np.median(ratios))
+    a_cpu = float(np.median([p["animate"]["cpu_s"] for p in pairs]))
+    f_cpu = float(np.median([p["farm"]["cpu_s"] for p in pairs]))
+    cpu_ratio = float(np.median([p["farm"]["cpu_s"] / p["animate"]["cpu_s"] for p in pairs]))
     r = {
         "frames": FRAMES,
         "size": SIZE,
         "runs": RUNS,
         "cluster_start_s": start_s,
         "median_s": {"animate": a_s, "farm": f_s},
+        "median_cpu_s": {"animate": a_cpu, "farm": f_cpu},
+        "cpu_ratio": cpu_ratio,
         "ratio": ratio,
         "ratios": ratios,
         "tasks": pairs[-1]["farm"]["tasks"],
@@ -175,12 +203,14 @@ def main() -> int:
 def make_table(r: dict) -> str:
     a_s, f_s = r["median_s"]["animate"], r["median_s"]["farm"]
     n = r["frames"]
+    a_c, f_c = r["median_cpu_s"]["animate"], r["median_cpu_s"]["farm"]
     return "\n".join([
-        "| side | wall time, median | frames / s | farm / animate throughput, median of pairs |",
-        "| --- | ---: | ---: | ---: |",
-        f"| `softex animate DIR/`, {THREADS} threads | {a_s:.2f} s | {n / a_s:.2f} | |",
+        "| side | wall time, median | frames / s | farm / animate throughput, median of pairs "
+        "| CPU time, median | farm / animate CPU time, median of pairs |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        f"| `softex animate DIR/`, {THREADS} threads | {a_s:.2f} s | {n / a_s:.2f} | | {a_c:.2f} s | |",
         f"| `softex.farm.render_animation`, LocalCluster {THREADS} workers × 1 thread | {f_s:.2f} s | "
-        f"{n / f_s:.2f} | **{r['ratio']:.3f}** |",
+        f"{n / f_s:.2f} | **{r['ratio']:.3f}** | {f_c:.2f} s | {r['cpu_ratio']:.3f} |",
     ])
 
 
@@ -202,11 +232,13 @@ def section(table: str, run: Run, r: dict) -> str:
   directory: one `softex animate DIR/` with `RAYON_NUM_THREADS={THREADS}` (a child process, wall
   time around it) against `softex.farm.render_animation` on a Dask `LocalCluster` of {THREADS}
   worker processes × 1 thread (rayon 1 thread each), started once ({r['cluster_start_s']:.1f} s,
-  not in the figures), wall time around the call: {r['tasks']} tasks of {r['chunk']} frame(s).
+  not in the figures), wall time around the call: {r['tasks']} tasks of {r['chunk']} frame{'s' if r['chunk'] != 1 else ''}.
   Checked: every frame of the farm is the bytes of `softex animate`'s.
-- Figures: {r['runs']} pairs after a warm-up of each, alternating, the order flipped every pair;
+- Figures: {r['runs']} pair{'s' if r['runs'] != 1 else ''} after a warm-up of each, alternating, the order flipped every pair;
   each side's median, and the median of the per-pair throughput ratios (farm / animate: 1 is no
-  cost for farming).
+  cost for farming). CPU time, which other processes on the machine disturb far less than wall
+  time: `softex animate`'s (the child's), and the farm's (this process — the client and the
+  scheduler — and the nannies and workers, read with psutil around the call).
 - Machine: {facts['cpu']}, `nproc` = {facts['nproc']}; Python {facts['python']}, softex
   {facts['softex']}, dask {facts['dask']}, distributed {facts['distributed']}. Run on {facts['date']},
   {run.total_s:.0f} s in all; 1-minute load average {facts['loadavg']} at the start, and other
@@ -215,9 +247,10 @@ def section(table: str, run: Run, r: dict) -> str:
 
 {disturbed}{table}
 
-The farm pays for a task per frame (the scheduler's round trip, a few milliseconds) and
-renders one frame per worker at a time where `softex animate` renders two frames side by side
-in one process; on a cluster of many machines the same tasks go to every worker, so throughput
+Both sides render two frames at a time, one per thread: `softex animate` in one process, the
+farm in two worker processes. What the farm adds is a task per frame (the scheduler's round
+trip, a few milliseconds against a frame's hundreds) and the frames' summaries back to the
+client; on a cluster of many machines the same tasks spread over every worker, so throughput
 grows with the workers while the output stays these files.
 """
 
