@@ -16,11 +16,13 @@ rendered anew.
 
 Timings: `softex animate SCENE -o DIR/` (RAYON_NUM_THREADS=2) as a child process, wall time
 around it (process start, parse, 48 frames, PNG files); the farm in this process against a
-LocalCluster started once (its start is reported apart), wall time around `render_animation`
-(submitting the 48 tasks, the workers rendering with RAYON_NUM_THREADS=1 each, the results
-back). Each run writes into a fresh directory. After a warm-up of each, RUNS pairs alternate,
-the order flipped every pair; reported: each side's median and the median of the per-pair
-throughput ratios farm / animate.
+LocalCluster of its own per run, closed before the next `softex animate` (its start is
+reported apart), wall time around `render_animation` (submitting the 48 tasks, the workers
+rendering with RAYON_NUM_THREADS=1 each, the results back). Each run writes into a fresh
+directory. After a warm-up of each, RUNS pairs alternate, the order flipped every pair;
+reported: each side's median and the median of the per-pair throughput ratios farm / animate,
+and the same for CPU time (the child's; this process's and the workers', by psutil), with the
+idle cluster's CPU time per second (measured for IDLE_S after the warm-up).
 
 Checks (the script fails if one is broken): every frame of the farm's last run is the bytes of
 `softex animate`'s last run; the farm rendered all 48 frames, on both workers.
@@ -51,6 +53,7 @@ FRAMES = 8 if env.SMOKE else 48
 SIZE = (160, 120) if env.SMOKE else (V.WIDTH, V.HEIGHT)
 THREADS = 2  # one softex animate with 2 threads; 2 Dask workers × 1 thread
 RUNS = env.reps("FARM_BENCH_RUNS", 3)
+IDLE_S = 2.0 if env.SMOKE else 10.0
 
 
 def scene_text() -> str:
@@ -128,45 +131,59 @@ def main() -> int:
     scene = softex.load(scene_path)
     assert scene.frame_count == 48, scene.frame_count
 
-    t = time.perf_counter()
-    cluster = LocalCluster(n_workers=THREADS, threads_per_worker=1, processes=True, dashboard_address=None)
-    client = Client(cluster)
-    client.wait_for_workers(THREADS)
-    start_s = time.perf_counter() - t
+    def cluster():
+        t = time.perf_counter()
+        c = LocalCluster(n_workers=THREADS, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(c)
+        client.wait_for_workers(THREADS)
+        return c, client, time.perf_counter() - t
+
+    def farm_run(out: Path) -> dict:
+        # A cluster of its own for each run, closed after it: nothing of the farm runs while
+        # softex animate does.
+        c, client, start_s = cluster()
+        try:
+            return {**run_farm(client, scene, out), "cluster_start_s": start_s}
+        finally:
+            client.close()
+            c.close()
+
     failures: list[str] = []
+    a_dir, f_dir = OUT / "animate", OUT / "farm"
+    # What the cluster's processes take while idle (heartbeats, event loops): the farm's cost
+    # that grows with wall time rather than with frames.
+    c, client, _ = cluster()
     try:
-        a_dir, f_dir = OUT / "animate", OUT / "farm"
-        run_animate(scene_path, a_dir)  # warm-ups (the page cache, the workers' first render)
-        run_farm(client, scene, f_dir)
-        pairs = []
-        for i in range(RUNS):
-            if i % 2 == 0:
-                a = run_animate(scene_path, a_dir)
-                f = run_farm(client, scene, f_dir)
-            else:
-                f = run_farm(client, scene, f_dir)
-                a = run_animate(scene_path, a_dir)
-            pairs.append({"animate": a, "farm": f})
-            print(f"pair {i + 1}/{RUNS}: animate {a['wall_s']:.2f} s, farm {f['wall_s']:.2f} s", file=sys.stderr)
-        a_frames = sorted(a_dir.iterdir())
-        f_frames = sorted(f_dir.iterdir())
-        if [p.name for p in a_frames] != [p.name for p in f_frames] or len(a_frames) != FRAMES:
-            failures.append(f"frame files differ: {len(a_frames)} (animate) vs {len(f_frames)} (farm)")
-        else:
-            differ = [p.name for p, q in zip(a_frames, f_frames) if p.read_bytes() != q.read_bytes()]
-            if differ:
-                failures.append(f"{len(differ)} frames differ from softex animate's, e.g. {differ[0]}")
-        used = set().union(*(p["farm"]["workers"] for p in pairs))
-        if len(used) != THREADS:
-            failures.append(f"the farm used {len(used)} workers, not {THREADS}")
-        run.finish()
-        # The workers are this run's own, not "other processes" (which the machine's CPU time
-        # less this process and its finished children would count them as).
-        run.facts["other_cpu_s"] -= descendants_cpu_s()
-        run.facts["busy_frac"] = run.facts["other_cpu_s"] / run.facts["available_cpu_s"]
+        run_farm(client, scene, f_dir)  # warm-up (the page cache)
+        time.sleep(1.0)
+        c0, t = cluster_cpu_s(), time.perf_counter()
+        time.sleep(IDLE_S)
+        idle_cpu_per_s = (cluster_cpu_s() - c0) / (time.perf_counter() - t)
     finally:
         client.close()
-        cluster.close()
+        c.close()
+    run_animate(scene_path, a_dir)  # warm-up
+    pairs = []
+    for i in range(RUNS):
+        if i % 2 == 0:
+            a = run_animate(scene_path, a_dir)
+            f = farm_run(f_dir)
+        else:
+            f = farm_run(f_dir)
+            a = run_animate(scene_path, a_dir)
+        pairs.append({"animate": a, "farm": f})
+        print(f"pair {i + 1}/{RUNS}: animate {a['wall_s']:.2f} s, farm {f['wall_s']:.2f} s", file=sys.stderr)
+        if len(f["workers"]) != THREADS:
+            failures.append(f"farm run {i + 1} used {len(f['workers'])} workers, not {THREADS}")
+    a_frames = sorted(a_dir.iterdir())
+    f_frames = sorted(f_dir.iterdir())
+    if [p.name for p in a_frames] != [p.name for p in f_frames] or len(a_frames) != FRAMES:
+        failures.append(f"frame files differ: {len(a_frames)} (animate) vs {len(f_frames)} (farm)")
+    else:
+        differ = [p.name for p, q in zip(a_frames, f_frames) if p.read_bytes() != q.read_bytes()]
+        if differ:
+            failures.append(f"{len(differ)} frames differ from softex animate's, e.g. {differ[0]}")
+    run.finish()
 
     a_s = float(np.median([p["animate"]["wall_s"] for p in pairs]))
     f_s = float(np.median([p["farm"]["wall_s"] for p in pairs]))
@@ -179,10 +196,11 @@ def main() -> int:
         "frames": FRAMES,
         "size": SIZE,
         "runs": RUNS,
-        "cluster_start_s": start_s,
+        "cluster_start_s": float(np.median([p["farm"]["cluster_start_s"] for p in pairs])),
         "median_s": {"animate": a_s, "farm": f_s},
         "median_cpu_s": {"animate": a_cpu, "farm": f_cpu},
         "cpu_ratio": cpu_ratio,
+        "idle_cpu_per_s": idle_cpu_per_s,
         "ratio": ratio,
         "ratios": ratios,
         "tasks": pairs[-1]["farm"]["tasks"],
@@ -216,6 +234,8 @@ def make_table(r: dict) -> str:
 
 def section(table: str, run: Run, r: dict) -> str:
     facts = run.facts
+    a_cpu, f_cpu = r["median_cpu_s"]["animate"], r["median_cpu_s"]["farm"]
+    f_s = r["median_s"]["farm"]
     disturbed = (
         f"**Disturbed run:** other processes used {100 * facts['busy_frac']:.0f}% of the machine's CPU time "
         "while it ran, so both sides are slower than on a quiet machine (the ratio less so: the sides "
@@ -231,14 +251,15 @@ def section(table: str, run: Run, r: dict) -> str:
   benchmark's 200-key scene made a 2 s animation (the camera orbits, key 0 drifts), into a
   directory: one `softex animate DIR/` with `RAYON_NUM_THREADS={THREADS}` (a child process, wall
   time around it) against `softex.farm.render_animation` on a Dask `LocalCluster` of {THREADS}
-  worker processes × 1 thread (rayon 1 thread each), started once ({r['cluster_start_s']:.1f} s,
-  not in the figures), wall time around the call: {r['tasks']} tasks of {r['chunk']} frame{'s' if r['chunk'] != 1 else ''}.
+  worker processes × 1 thread (rayon 1 thread each), a new cluster for each run (its start,
+  {r['cluster_start_s']:.1f} s, not in the figures, and closed before `softex animate` runs),
+  wall time around the call: {r['tasks']} tasks of {r['chunk']} frame{'s' if r['chunk'] != 1 else ''}.
   Checked: every frame of the farm is the bytes of `softex animate`'s.
 - Figures: {r['runs']} pair{'s' if r['runs'] != 1 else ''} after a warm-up of each, alternating, the order flipped every pair;
   each side's median, and the median of the per-pair throughput ratios (farm / animate: 1 is no
   cost for farming). CPU time, which other processes on the machine disturb far less than wall
-  time: `softex animate`'s (the child's), and the farm's (this process — the client and the
-  scheduler — and the nannies and workers, read with psutil around the call).
+  time: `softex animate`'s (the child's), and the farm's (this process — client, scheduler and
+  the 2 nannies — and the 2 worker processes, read with psutil around the call).
 - Machine: {facts['cpu']}, `nproc` = {facts['nproc']}; Python {facts['python']}, softex
   {facts['softex']}, dask {facts['dask']}, distributed {facts['distributed']}. Run on {facts['date']},
   {run.total_s:.0f} s in all; 1-minute load average {facts['loadavg']} at the start, and other
@@ -249,9 +270,15 @@ def section(table: str, run: Run, r: dict) -> str:
 
 Both sides render two frames at a time, one per thread: `softex animate` in one process, the
 farm in two worker processes. What the farm adds is a task per frame (the scheduler's round
-trip, a few milliseconds against a frame's hundreds) and the frames' summaries back to the
-client; on a cluster of many machines the same tasks spread over every worker, so throughput
-grows with the workers while the output stays these files.
+trip, milliseconds against a frame's hundreds) and Dask's own processes: idle, this cluster
+(client, scheduler and 2 nannies in one process, 2 workers) takes {r['idle_cpu_per_s']:.3f} CPU-s per second
+(measured for {IDLE_S:.0f} s in this run), {r['idle_cpu_per_s'] * f_s:.1f} CPU-s over the farm's
+median wall time — against {f_cpu - a_cpu:.1f} CPU-s more than `softex animate` — which is
+{100 * r['idle_cpu_per_s'] / THREADS:.0f}% of these {THREADS} cores and a negligible share of a
+machine of many. On a busy machine the wall-time ratio also reflects how the kernel shares
+the cores between the two sides' threads (the farm has more of them), so the CPU times are the
+better measure of the cost there. On a cluster of many machines the same tasks spread over
+every worker: throughput grows with the workers while the output stays these files.
 """
 
 
