@@ -2,7 +2,8 @@
 `vt` component that trimesh drops, a few lines of OBJ parsing here).
 
 Each reader returns a dict of numpy arrays: positions, normals, fhc (N×3 float32), triangles
-(M×3 int64) and colors (N×3 uint8, sRGB) or None.
+(M×3 int64) and colors (N×3 uint8: sRGB for PLY and OBJ; for GLB the linear bytes of COLOR_0,
+which `srgb_to_linear_bytes` predicts from the sRGB ones) or None.
 """
 
 from pathlib import Path
@@ -96,15 +97,17 @@ def read_obj(path):
     }
 
 
-def linear_to_srgb_bytes(lin):
-    lin = np.asarray(lin, dtype=np.float64)
-    s = np.where(lin <= 0.0031308, lin * 12.92, 1.055 * np.power(np.maximum(lin, 0), 1 / 2.4) - 0.055)
-    return np.round(s * 255).astype(np.uint8)
+def srgb_to_linear_bytes(srgb):
+    """sRGB bytes as the nearest linear bytes: what the GLB's COLOR_0 (normalized bytes) holds."""
+    s = np.asarray(srgb, dtype=np.float64) / 255
+    lin = np.where(s <= 0.04045, s / 12.92, np.power((s + 0.055) / 1.055, 2.4))
+    return np.round(lin * 255).astype(np.uint8)
 
 
 def read_glb(path):
-    """trimesh's glTF reader: `_FHC` from its vertex_attributes, COLOR_0 (linear floats) from its
-    visual's vertex attributes, re-encoded to sRGB bytes; TEXCOORD_0 must be (f, h)."""
+    """trimesh's glTF reader: `_FHC` from its vertex_attributes, COLOR_0 (linear RGBA bytes)
+    from its visual's vertex attributes; TEXCOORD_0 holds (f, 1 - h), which trimesh flips to
+    show (f, h)."""
     scene = trimesh.load(str(path), file_type="glb", process=False)
     geoms = list(scene.geometry.values())
     if not geoms:
@@ -115,13 +118,17 @@ def read_glb(path):
     assert "_FHC" in attrs, list(attrs)
     fhc = np.asarray(attrs["_FHC"], dtype=np.float32)
     visual_attrs = getattr(m.visual, "vertex_attributes", {})
-    # trimesh flips V to put the origin at the lower left: uv = (f, 1 - h).
+    # trimesh flips V to put the origin at the lower left: uv = 1 - (1 - h) = h, to the
+    # float32 rounding of the two subtractions.
     uv = np.asarray(m.visual.uv, dtype=np.float64)
     assert np.array_equal(uv[:, 0].astype(np.float32), fhc[:, 0])
-    assert np.allclose(1.0 - uv[:, 1], fhc[:, 1], rtol=0, atol=1e-6 * (1 + np.abs(fhc[:, 1])))
+    assert np.allclose(uv[:, 1], fhc[:, 1], rtol=0, atol=2.5e-7 * np.maximum(1, np.abs(fhc[:, 1])))
     colors = None
     if "color" in visual_attrs:
-        colors = linear_to_srgb_bytes(visual_attrs["color"])
+        rgba = np.asarray(visual_attrs["color"])
+        assert rgba.dtype == np.uint8 and rgba.shape == (len(fhc), 4), (rgba.dtype, rgba.shape)
+        assert (rgba[:, 3] == 255).all()
+        colors = rgba[:, :3]
     return {
         "positions": np.asarray(m.vertices, dtype=np.float32),
         "normals": np.asarray(m.vertex_normals, dtype=np.float32),

@@ -41,6 +41,8 @@ def test_reads_back_exactly(export_fixtures, name, ext):
         return
     if want["colors"] is None:
         assert got["colors"] is None
+    elif ext == "glb":
+        assert np.array_equal(got["colors"], readers.srgb_to_linear_bytes(want["colors"]))
     else:
         assert np.array_equal(got["colors"], want["colors"])
 
@@ -89,8 +91,10 @@ def test_glb_layout(export_fixtures):
         "NORMAL": (5126, "VEC3"),
         "_FHC": (5126, "VEC3"),
         "TEXCOORD_0": (5126, "VEC2"),
-        "COLOR_0": (5126, "VEC3"),
+        "COLOR_0": (5121, "VEC4"),
     }
+    assert acc[attrs["COLOR_0"]]["normalized"] is True
+    assert "normalized" not in acc[attrs["TEXCOORD_0"]]
     assert "min" in acc[attrs["POSITION"]] and "max" in acc[attrs["POSITION"]]
     assert (acc[prim["indices"]]["componentType"], acc[prim["indices"]]["type"]) == (5125, "SCALAR")
     assert "pbrMetallicRoughness" in doc["materials"][prim["material"]]

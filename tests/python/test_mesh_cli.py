@@ -191,9 +191,50 @@ def test_vertex_colours_are_the_texture_at_each_vertex(softex, gltf_validator, t
         assert got["colors"] is not None, f"{ext} has no colours"
         o = np.lexsort(got["positions"].T[::-1])
         assert np.array_equal(got["positions"][o], ref["positions"][order]), ext
-        assert np.array_equal(got["colors"][o], ref["colors"][order]), f"{ext}: colours differ from the PLY's"
+        want = readers.srgb_to_linear_bytes(ref["colors"]) if ext == "glb" else ref["colors"]
+        assert np.array_equal(got["colors"][o], want[order]), f"{ext}: colours differ from the PLY's"
     report = gltf_validator(tmp_path / "c.glb")
     assert report["numErrors"] == 0 and report["numWarnings"] == 0, report["messages"]
+
+
+def test_trimesh_re_exports_a_coloured_glb(softex, tmp_path):
+    """trimesh reads a `--colors` GLB and writes it again (its glTF writer assumes RGBA bytes for
+    the colours it read, which COLOR_0 now is): colours, `_FHC` and the (f, h) it shows as UVs
+    come back unchanged, and the file it writes reads back the same."""
+    import trimesh
+
+    glb = tmp_path / "c.glb"
+    softex.mesh(EXAMPLES / "fig3-merging-slices.toml", glb, "--cell", CELL, "--colors")
+    (m,) = trimesh.load(glb, process=False).geometry.values()
+    trimesh.Scene(m).export(tmp_path / "again.glb")
+    m.export(tmp_path / "again.ply")
+    (back,) = trimesh.load(tmp_path / "again.glb", process=False).geometry.values()
+    assert np.array_equal(back.visual.vertex_attributes["color"], m.visual.vertex_attributes["color"])
+    assert np.array_equal(back.vertex_attributes["_FHC"], m.vertex_attributes["_FHC"])
+    assert np.array_equal(back.visual.uv, m.visual.uv)
+    assert np.array_equal(back.vertices, m.vertices) and np.array_equal(back.faces, m.faces)
+
+
+def test_the_docs_snippets_read_fhc(softex, tmp_path):
+    """docs/exports.md's trimesh lines: `f h c` of a PLY (trimesh keeps unknown properties in
+    metadata["_ply_raw"]) and `_FHC` of a GLB are the same <f,h,c>, and the GLB's UVs show (f, h)."""
+    import trimesh
+
+    ply, glb = tmp_path / "d.ply", tmp_path / "d.glb"
+    softex.mesh(EXAMPLES / "droplets.toml", ply, "--cell", CELL)
+    softex.mesh(EXAMPLES / "droplets.toml", glb, "--cell", CELL)
+    # -- the snippet
+    m = trimesh.load(ply, process=False)
+    v = m.metadata["_ply_raw"]["vertex"]["data"]
+    fhc_ply = np.column_stack([v["f"], v["h"], v["c"]])  # (V, 3) float32, in vertex order
+    g = trimesh.load(glb, process=False, force="mesh")
+    fhc_glb = g.vertex_attributes["_FHC"]  # (V, 3) float32, exact
+    uv = g.visual.uv  # (f, h): trimesh flips glTF's V back
+    # --
+    assert fhc_ply.dtype == np.float32 and fhc_ply.shape == (len(m.vertices), 3)
+    order_ply, order_glb = np.lexsort(m.vertices.T[::-1]), np.lexsort(g.vertices.T[::-1])
+    np.testing.assert_array_equal(fhc_ply[order_ply], fhc_glb[order_glb])
+    np.testing.assert_allclose(uv, fhc_glb[:, :2], rtol=0, atol=2.5e-7 * max(1, np.abs(fhc_glb).max()))
 
 
 def test_empty_mesh(softex, gltf_validator, tmp_path):

@@ -13,7 +13,8 @@ use std::path::Path;
 use std::process::Command;
 
 use common::{
-    assert_fails, entries, ffprobe, have_ffmpeg, path_str, png_size, softex, stderr, summary_json, SOFTEX,
+    assert_fails, entries, ffprobe, ffprobe_colour, have_ffmpeg, path_str, png_size, softex, stderr,
+    summary_json, SOFTEX,
 };
 
 /// 48 frames: 2 s at 24 fps (the interrupt tests).
@@ -81,6 +82,29 @@ fn gif_has_every_frame_and_loops() {
     assert_eq!(frames, 5);
     assert_eq!(d.repeat(), gif::Repeat::Infinite);
     assert_eq!(entries(dir.path()), ["five.gif", "five.toml"], "no temporary file left");
+    assert!(!err.contains("warning"), "20 fps is 5 hundredths exactly: {err}");
+}
+
+#[test]
+fn gif_rounds_a_rate_that_hundredths_cannot_give_and_warns() {
+    let (dir, scene) = setup();
+    // (asked fps, delay in hundredths, the rate it plays at as the warning prints it)
+    for (fps, delay, shown) in [("24", 4, "25.0000"), ("30", 3, "33.3333"), ("60", 2, "50.0000")] {
+        let out = dir.path().join(format!("r{fps}.gif"));
+        let err = animate_ok(&scene, &["-o", path_str(&out), "--fps", fps, "--frames", "0..1"]);
+        let want = format!(
+            "warning: GIF frame delays are whole hundredths of a second: {fps} fps plays at {shown} fps"
+        );
+        assert!(err.contains(&want), "{fps} fps: {err}");
+        let mut d = gif::DecodeOptions::new().read_info(std::fs::File::open(&out).unwrap()).unwrap();
+        while let Some(f) = d.read_next_frame().unwrap() {
+            assert_eq!(f.delay, delay, "{fps} fps: round(100 / fps) hundredths");
+        }
+    }
+    // Within 1% of a whole number of hundredths: no warning (25.2 fps, 4 hundredths = 25 fps).
+    let out = dir.path().join("close.gif");
+    let err = animate_ok(&scene, &["-o", path_str(&out), "--fps", "25.2", "--frames", "0..1"]);
+    assert!(!err.contains("warning"), "{err}");
 }
 
 #[test]
@@ -208,6 +232,7 @@ fn mp4_has_every_frame_at_the_size() {
     let err = animate_ok(&scene, &["-o", path_str(&out)]);
     assert!(err.contains("H.264 MP4, 5 frames rendered, 64×48, 20 fps"), "{err}");
     assert_eq!(ffprobe(&out), (5, 64, 48, "yuv420p".to_string()));
+    assert_eq!(ffprobe_colour(&out), ["bt709", "bt709", "bt709", "tv"], "primaries, transfer, matrix, range");
     assert_eq!(entries(dir.path()), ["five.mp4", "five.toml"], "no temporary file left");
     // Odd sides are padded to even ones (yuv420p), and the summary says so.
     let odd = dir.path().join("odd.mp4");
@@ -228,6 +253,7 @@ fn webm_has_every_frame_at_the_size() {
     let err = animate_ok(&scene, &["-o", path_str(&out), "--frames", "1..4"]);
     assert!(err.contains("VP9 WebM, 4 frames rendered"), "{err}");
     assert_eq!(ffprobe(&out), (4, 64, 48, "yuv420p".to_string()));
+    assert_eq!(ffprobe_colour(&out), ["bt709", "bt709", "bt709", "tv"], "primaries, transfer, matrix, range");
 }
 
 #[test]

@@ -104,7 +104,7 @@ pub use camera::{Camera, Projection, View, DEFAULT_FOV_Y, DEFAULT_VIEW_FROM};
 pub use render::{
     linear_to_srgb, linear_to_srgb8, render, render_cancellable, srgb_to_linear, write_exr, write_png,
     AovPlanes, Image, PngDepth, RenderError, RenderOverrides, RenderRequest, RenderSetting, RenderStats,
-    Rendered, Stage, DEFAULT_AA_THRESHOLD,
+    Rendered, Stage, DEFAULT_AA_THRESHOLD, EXR_BACKGROUND_DEPTH,
 };
 pub use shading::{
     blinn_phong, per_key_fhc, BlendMode, Bump, Finish, Light, Lighting, Surface, SurfacePoint, TextureAt,

@@ -146,7 +146,7 @@ fn aov_planes_are_the_gbuffer_and_the_exr_holds_them() {
     let field = scene.model.field();
     let opts = RenderRequest::for_scene(&scene).with_size(64, 48);
     let r = render_raster(&scene, &field, &opts, &|_| {}).unwrap();
-    let planes = AovPlanes::from_gbuffer(&r.gbuffer);
+    let planes = AovPlanes::from_gbuffer(&r.gbuffer, scene.background);
     let (w, h) = (64u32, 48u32);
     let mut covered = 0;
     for y in 0..h {
@@ -187,11 +187,21 @@ fn aov_planes_are_the_gbuffer_and_the_exr_holds_them() {
             .unwrap_or_else(|| panic!("no {name}"));
         c.sample_data.values_as_f32().collect()
     };
+    assert_eq!(exr.layer_data.len(), 1);
+    assert_eq!(layer.attributes.layer_name, None);
     assert_eq!(channel("A"), planes.coverage);
-    assert_eq!(channel("Z"), planes.depth);
-    assert_eq!(channel("fhc.h"), planes.fhc.iter().map(|p| p[1]).collect::<Vec<_>>());
+    let z = planes.depth.iter().map(|&d| if d.is_finite() { d } else { softex::EXR_BACKGROUND_DEPTH });
+    assert_eq!(channel("Z"), z.collect::<Vec<_>>());
+    assert_eq!(channel("fhc.Y"), planes.fhc.iter().map(|p| p[1]).collect::<Vec<_>>());
     assert_eq!(channel("N.Z"), planes.normal.iter().map(|p| p[2]).collect::<Vec<_>>());
-    assert_eq!(channel("R"), r.image.pixels.iter().map(|p| p.x).collect::<Vec<_>>());
+    // Premultiplied: the PNG's straight colour is R + (1 − A)·background again.
+    for (i, (&red, &a)) in channel("R").iter().zip(&planes.coverage).enumerate() {
+        let straight = red + (1.0 - a) * scene.background.x;
+        assert!((straight - r.image.pixels[i].x).abs() < 1e-6, "pixel {i}");
+        if a == 0.0 {
+            assert_eq!(red, 0.0);
+        }
+    }
 }
 
 #[test]

@@ -171,9 +171,14 @@ impl Ffmpeg {
             .args(["-f", "rawvideo", "-pixel_format", "rgb24"])
             .args(["-video_size", &format!("{}x{}", size.0, size.1)])
             .args(["-framerate", &fps.to_string(), "-i", "pipe:0", "-an"])
-            // The frames are sRGB: convert with, and tag, BT.709 so players show the same colours.
+            // The frames are sRGB (BT.709 primaries): converted with the BT.709 matrix to limited
+            // range, and tagged BT.709 throughout — primaries, transfer, matrix, range — the tags
+            // players and editors expect of HD video and show without conversion, so the video
+            // looks like the PNG frames. (The sRGB transfer tag, iec61966-2-1, is one that
+            // players treat unevenly.)
             .args(["-vf", "scale=out_color_matrix=bt709:out_range=tv", "-pix_fmt", "yuv420p"])
-            .args(["-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "iec61966-2-1"])
+            .args(["-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709"])
+            .args(["-color_range", "tv"])
             .args(["-c:v", codec.encoder])
             .args(codec.options);
         // The temporary file's name ends in .tmp: name the container.

@@ -151,3 +151,23 @@ pub fn ffprobe(path: &Path) -> (u64, u32, u32, String) {
     let dim = |k: &str| s[k].as_u64().unwrap() as u32;
     (frames, dim("width"), dim("height"), s["pix_fmt"].as_str().unwrap().to_string())
 }
+
+/// The video stream's colour tags as ffprobe reads them: (primaries, transfer, matrix, range).
+pub fn ffprobe_colour(path: &Path) -> [String; 4] {
+    let o = Command::new("ffprobe")
+        .args(["-v", "error", "-select_streams", "v:0"])
+        .args([
+            "-show_entries",
+            "stream=color_primaries,color_transfer,color_space,color_range",
+            "-of",
+            "json",
+        ])
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "ffprobe: {}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let s = &v["streams"][0];
+    ["color_primaries", "color_transfer", "color_space", "color_range"]
+        .map(|k| s[k].as_str().unwrap_or("(none)").to_string())
+}

@@ -7,16 +7,27 @@
 //! | --- | --- | --- |
 //! | `POSITION` | float VEC3, with `min`/`max` | positions |
 //! | `NORMAL` | float VEC3 | unit outward normals |
-//! | `_FHC` | float VEC3 | `<f,h,c>` (an application-specific attribute: leading underscore) |
-//! | `TEXCOORD_0` | float VEC2 | `(f, h)`, for tools that only read UVs |
-//! | `COLOR_0` | float VEC3, only when the mesh has colours | **linear** RGB |
+//! | `_FHC` | float VEC3 | `<f,h,c>`, exact (an application-specific attribute: leading underscore) |
+//! | `TEXCOORD_0` | float VEC2 | `(f, 1 − h)`, for tools that only read UVs |
+//! | `COLOR_0` | unsigned byte normalized VEC4, only when the mesh has colours | **linear** RGB, A = 1 |
 //! | indices | unsigned int SCALAR | triangles, counter-clockwise from outside |
 //!
-//! The mesh stores colours as sRGB-encoded bytes while glTF defines `COLOR_0` as linear, so each
-//! byte is decoded with the sRGB transfer function into a float (floats rather than normalized
-//! bytes, which would band in the darks); a viewer that re-encodes to sRGB shows the original
-//! colour. The primitive uses one default material (grey, non-metallic, fairly rough), which
-//! `COLOR_0` multiplies. The mesh's `extras` say what `_FHC` and `TEXCOORD_0` hold.
+//! `TEXCOORD_0`: glTF's V axis points down the image (its origin is the top-left corner), and
+//! the importers that put UVs in the usual bottom-left convention — Blender's, trimesh's —
+//! flip it (`v ↦ 1 − v`). Writing `(f, 1 − h)` therefore makes them show `(f, h)` (to `f32`
+//! rounding of `1 − h`); three.js keeps glTF's convention (its `uv` attribute is the stored
+//! `(f, 1 − h)`, its glTF textures unflipped). `_FHC` is the exact `<f,h,c>` in every tool
+//! (three.js names it `_fhc`).
+//!
+//! `COLOR_0`: the mesh stores colours as sRGB-encoded bytes while glTF defines `COLOR_0` as
+//! linear, so each byte is decoded with the sRGB transfer function and rounded to a linear
+//! byte ([`srgb_to_linear_byte`]); a viewer that re-encodes to sRGB shows the original colour
+//! within the rounding: exactly from sRGB 124 up, within 1 level from 49 up, and at most 6
+//! levels off in the darkest codes, which 8 linear bits cannot tell apart. Normalized RGBA bytes rather than floats because that is
+//! what trimesh's glTF writer assumes of a colour it read: with float RGB it failed to
+//! re-export the file. The primitive uses one default material (grey, non-metallic, fairly
+//! rough), which `COLOR_0` multiplies. The mesh's `extras` say what `_FHC` and `TEXCOORD_0`
+//! hold.
 //!
 //! An empty mesh is written as a scene with a single node and no mesh (glTF accessors may not
 //! be empty).
@@ -42,10 +53,19 @@ const CHUNK_BIN: u32 = 0x004E_4942;
 
 /// The linear value of an sRGB-encoded byte (the sRGB transfer function, IEC 61966-2-1).
 #[must_use]
-pub fn srgb_to_linear(byte: u8) -> f32 {
+pub fn srgb_to_linear(byte: u8) -> f64 {
     let s = f64::from(byte) / 255.0;
-    let l = if s <= 0.04045 { s / 12.92 } else { ((s + 0.055) / 1.055).powf(2.4) };
-    l as f32
+    if s <= 0.04045 {
+        s / 12.92
+    } else {
+        ((s + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// An sRGB-encoded byte as the nearest linear byte (`COLOR_0`'s normalized encoding).
+#[must_use]
+pub fn srgb_to_linear_byte(byte: u8) -> u8 {
+    (srgb_to_linear(byte) * 255.0).round() as u8
 }
 
 /// One vertex attribute's buffer view: what it holds and how it is laid out.
@@ -54,6 +74,8 @@ struct View {
     offset: u64,
     len: u64,
     components: u32,
+    /// Bytes per component: 4 (float, unsigned int) or 1 (normalized unsigned byte).
+    component_bytes: u32,
     target: json::buffer::Target,
 }
 
@@ -62,20 +84,22 @@ fn layout(mesh: &Mesh) -> Vec<View> {
     let n = mesh.vertex_count() as u64;
     let mut views = Vec::new();
     let mut offset = 0u64;
-    let mut push = |name, components: u32, count: u64, target| {
-        let len = count * u64::from(components) * 4;
-        views.push(View { name, offset, len, components, target });
+    let mut push = |name, components: u32, component_bytes: u32, count: u64, target| {
+        // Every view is a multiple of 4 bytes long (RGBA bytes are 4 a vertex), so every view
+        // starts 4-byte aligned.
+        let len = count * u64::from(components * component_bytes);
+        views.push(View { name, offset, len, components, component_bytes, target });
         offset += len;
     };
     use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
-    push("POSITION", 3, n, ArrayBuffer);
-    push("NORMAL", 3, n, ArrayBuffer);
-    push(FHC_ATTRIBUTE, 3, n, ArrayBuffer);
-    push("TEXCOORD_0", 2, n, ArrayBuffer);
+    push("POSITION", 3, 4, n, ArrayBuffer);
+    push("NORMAL", 3, 4, n, ArrayBuffer);
+    push(FHC_ATTRIBUTE, 3, 4, n, ArrayBuffer);
+    push("TEXCOORD_0", 2, 4, n, ArrayBuffer);
     if mesh.colors.is_some() {
-        push("COLOR_0", 3, n, ArrayBuffer);
+        push("COLOR_0", 4, 1, n, ArrayBuffer);
     }
-    push("indices", 1, mesh.triangle_count() as u64 * 3, ElementArrayBuffer);
+    push("indices", 1, 4, mesh.triangle_count() as u64 * 3, ElementArrayBuffer);
     views
 }
 
@@ -129,6 +153,7 @@ fn document(mesh: &Mesh, views: &[View]) -> json::Root {
             let (component, type_) = match (is_index, v.components) {
                 (true, _) => (json::accessor::ComponentType::U32, json::accessor::Type::Scalar),
                 (false, 2) => (json::accessor::ComponentType::F32, json::accessor::Type::Vec2),
+                (false, 4) => (json::accessor::ComponentType::U8, json::accessor::Type::Vec4),
                 (false, _) => (json::accessor::ComponentType::F32, json::accessor::Type::Vec3),
             };
             let (min, max) = if v.name == "POSITION" {
@@ -140,7 +165,7 @@ fn document(mesh: &Mesh, views: &[View]) -> json::Root {
             let accessor = root.push(json::Accessor {
                 buffer_view: Some(view),
                 byte_offset: None,
-                count: USize64(v.len / (4 * u64::from(v.components))),
+                count: USize64(v.len / u64::from(v.components * v.component_bytes)),
                 component_type: Valid(json::accessor::GenericComponentType(component)),
                 extensions: None,
                 extras: None,
@@ -148,7 +173,7 @@ fn document(mesh: &Mesh, views: &[View]) -> json::Root {
                 min,
                 max,
                 name: Some(v.name.to_string()),
-                normalized: false,
+                normalized: v.component_bytes == 1,
                 sparse: None,
             });
             if is_index {
@@ -188,7 +213,7 @@ fn document(mesh: &Mesh, views: &[View]) -> json::Root {
             extras: extras(serde_json::json!({
                 "softex": {
                     FHC_ATTRIBUTE: "abstract texture coordinates <f,h,c> per vertex",
-                    "TEXCOORD_0": "(f, h) of <f,h,c>",
+                    "TEXCOORD_0": "(f, 1 - h) of <f,h,c>: importers that flip glTF's V (Blender, trimesh) show (f, h)",
                 }
             })),
             name: Some("softex".into()),
@@ -237,9 +262,12 @@ pub fn write_glb<W: Write>(mesh: &Mesh, w: W) -> Result<(), ExportError> {
         floats(&mut w, mesh.positions.iter().flatten().copied())?;
         floats(&mut w, normals.iter().flatten().copied())?;
         floats(&mut w, mesh.fhc.iter().flatten().copied())?;
-        floats(&mut w, mesh.fhc.iter().flat_map(|t| [t[0], t[1]]))?;
+        floats(&mut w, mesh.fhc.iter().flat_map(|t| [t[0], 1.0 - t[1]]))?;
         if let Some(c) = &mesh.colors {
-            floats(&mut w, c.iter().flatten().map(|&b| srgb_to_linear(b)))?;
+            for rgb in c {
+                let [r, g, b] = rgb.map(srgb_to_linear_byte);
+                w.write_all(&[r, g, b, 255])?;
+            }
         }
         for t in &mesh.triangles {
             u32s(&mut w, t)?;
@@ -276,7 +304,8 @@ pub(crate) mod tests {
         (json, rest[8..].to_vec())
     }
 
-    /// The float (or u32) data of accessor `i`, as f64s, with its component count.
+    /// The float, u32 or u8 data of accessor `i`, as f64s (u8 as stored, not normalized), with
+    /// its component count.
     fn accessor_data(json: &Value, bin: &[u8], i: usize) -> (Vec<f64>, usize) {
         let a = &json["accessors"][i];
         let v = &json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
@@ -284,16 +313,23 @@ pub(crate) mod tests {
             "SCALAR" => 1,
             "VEC2" => 2,
             "VEC3" => 3,
+            "VEC4" => 4,
             t => panic!("{t}"),
         };
+        let kind = a["componentType"].as_u64().unwrap();
+        let size = if kind == 5121 { 1 } else { 4 };
+        assert_eq!(a["normalized"].as_bool().unwrap_or(false), kind == 5121);
         let count = a["count"].as_u64().unwrap() as usize;
         let off = v["byteOffset"].as_u64().unwrap_or(0) as usize;
-        assert_eq!(v["byteLength"].as_u64().unwrap() as usize, count * comps * 4);
+        assert_eq!(v["byteLength"].as_u64().unwrap() as usize, count * comps * size);
         assert_eq!(off % 4, 0);
         let data = (0..count * comps)
             .map(|k| {
+                if kind == 5121 {
+                    return f64::from(bin[off + k]);
+                }
                 let b: [u8; 4] = bin[off + 4 * k..off + 4 * k + 4].try_into().unwrap();
-                match a["componentType"].as_u64().unwrap() {
+                match kind {
                     5126 => f64::from(f32::from_le_bytes(b)),
                     5125 => f64::from(u32::from_le_bytes(b)),
                     t => panic!("{t}"),
@@ -313,7 +349,8 @@ pub(crate) mod tests {
         d.chunks(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect()
     }
 
-    /// Read back what [`write_glb`] wrote, with the colours re-encoded to sRGB bytes.
+    /// Read back what [`write_glb`] wrote; the colours are `COLOR_0`'s linear bytes (RGB, after
+    /// checking that A is opaque).
     pub(crate) fn read_glb(bytes: &[u8]) -> Mesh {
         let (json, bin) = split_glb(bytes);
         let mut m = Mesh::default();
@@ -325,17 +362,15 @@ pub(crate) mod tests {
         let (uv, comps) = accessor_data(&json, &bin, attr("TEXCOORD_0").unwrap());
         assert_eq!(comps, 2);
         for (t, f) in uv.chunks(2).zip(&m.fhc) {
-            assert_eq!([t[0] as f32, t[1] as f32], [f[0], f[1]], "TEXCOORD_0 = (f, h)");
+            assert_eq!([t[0] as f32, t[1] as f32], [f[0], 1.0 - f[1]], "TEXCOORD_0 = (f, 1 - h)");
         }
         m.colors = attr("COLOR_0").map(|i| {
-            let lin = triples(&accessor_data(&json, &bin, i).0);
-            lin.iter()
+            let (rgba, comps) = accessor_data(&json, &bin, i);
+            assert_eq!(comps, 4);
+            rgba.chunks(4)
                 .map(|c| {
-                    c.map(|l| {
-                        let l = f64::from(l);
-                        let s = if l <= 0.0031308 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
-                        (s * 255.0).round() as u8
-                    })
+                    assert_eq!(c[3], 255.0, "opaque");
+                    [c[0] as u8, c[1] as u8, c[2] as u8]
                 })
                 .collect()
         });
@@ -351,6 +386,10 @@ pub(crate) mod tests {
         let (json, bin) = split_glb(&out);
         // 6 vertices × (3+3+3+2 floats) + 24 indices.
         assert_eq!(bin.len(), 6 * 11 * 4 + 24 * 4);
+        assert_eq!(
+            json["meshes"][0]["extras"]["softex"]["TEXCOORD_0"].as_str().unwrap().get(..10),
+            Some("(f, 1 - h)")
+        );
         assert_eq!(json["asset"]["version"], "2.0");
         assert!(json["asset"]["generator"].as_str().unwrap().starts_with("softex "));
         assert_eq!(json["buffers"][0]["byteLength"], bin.len() as u64);
@@ -382,12 +421,17 @@ pub(crate) mod tests {
     fn round_trips() {
         for colored in [false, true] {
             let m = icosphere(3, 2.5, [1.0, 2.0, -3.0], colored);
-            assert_eq!(read_glb(&write(&m)), m, "colored={colored}");
+            let want = Mesh {
+                colors: m.colors.as_ref().map(|c| c.iter().map(|rgb| rgb.map(srgb_to_linear_byte)).collect()),
+                ..m.clone()
+            };
+            assert_eq!(read_glb(&write(&m)), want, "colored={colored}");
         }
         let (json, _) = split_glb(&write(&octahedron(true)));
         let c = &json["accessors"]
             [json["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"].as_u64().unwrap() as usize];
-        assert_eq!((c["componentType"].as_u64(), c["type"].as_str()), (Some(5126), Some("VEC3")));
+        assert_eq!((c["componentType"].as_u64(), c["type"].as_str()), (Some(5121), Some("VEC4")));
+        assert_eq!(c["normalized"], true);
     }
 
     #[test]
@@ -411,7 +455,24 @@ pub(crate) mod tests {
         assert_eq!(srgb_to_linear(0), 0.0);
         assert_eq!(srgb_to_linear(255), 1.0);
         assert!((srgb_to_linear(188) - 0.5029).abs() < 1e-3);
-        assert!((srgb_to_linear(10) - 10.0 / 255.0 / 12.92).abs() < 1e-7);
+        assert!((srgb_to_linear(10) - 10.0 / 255.0 / 12.92).abs() < 1e-12);
+        // The linear bytes, re-encoded to sRGB as a viewer does: the byte itself from 124 up,
+        // within 1 level from 49 up, at most 6 levels off below (the module's documentation).
+        let encode = |l: f64| if l <= 0.0031308 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+        for b in 0..=255u8 {
+            let back = (encode(f64::from(srgb_to_linear_byte(b)) / 255.0) * 255.0).round() as i32;
+            let off = (back - i32::from(b)).abs();
+            let allowed = match b {
+                124.. => 0,
+                49.. => 1,
+                _ => 6,
+            };
+            assert!(off <= allowed, "sRGB {b} comes back as {back}");
+        }
+        assert_eq!(
+            (srgb_to_linear_byte(0), srgb_to_linear_byte(255), srgb_to_linear_byte(188)),
+            (0, 255, 128)
+        );
     }
 
     #[test]

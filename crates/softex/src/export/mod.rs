@@ -8,7 +8,7 @@
 //! | --- | --- | --- |
 //! | PLY | float properties `f h c` | `red green blue` (uchar, the mesh's sRGB bytes) |
 //! | OBJ | `vt f h c` (OBJ's optional third texture component) | `v x y z r g b` (0..1, sRGB) |
-//! | GLB | attribute `_FHC` (float VEC3), and `(f, h)` as `TEXCOORD_0` | `COLOR_0`, linear float VEC3 |
+//! | GLB | attribute `_FHC` (float VEC3), and `(f, 1 − h)` as `TEXCOORD_0` (Blender and trimesh show `(f, h)`) | `COLOR_0`, linear RGBA bytes (normalized) |
 //!
 //! Writers buffer internally, so any [`Write`] will do; they call [`validate_mesh`] first and
 //! write nothing when it fails. Use [`write_mesh`] with a [`MeshFormat`] (usually from

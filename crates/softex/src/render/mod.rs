@@ -14,7 +14,7 @@ mod raster;
 mod request;
 mod trace;
 
-pub use aov::{write_exr, AovPlanes};
+pub use aov::{write_exr, AovPlanes, EXR_BACKGROUND_DEPTH};
 pub use image::{linear_to_srgb, linear_to_srgb8, srgb_to_linear, write_png, Image, PngDepth};
 pub use raster::{
     auto_cell, rasterize, render_raster, shade_gbuffer, triangle_jacobian, Fragment, GBuffer, RasterOptions,
@@ -118,7 +118,7 @@ pub fn render_cancellable(
             stats.mesh = Some(r.mesh_stats);
             (stats.mesh_time, stats.raster_time, stats.shade_time) =
                 (r.mesh_time, r.raster_time, r.shade_time);
-            let aov = request.aov.then(|| AovPlanes::from_gbuffer(&r.gbuffer));
+            let aov = request.aov.then(|| AovPlanes::from_gbuffer(&r.gbuffer, scene.background));
             Ok(Rendered { image: r.image, aov, stats })
         }
         RendererKind::Raytrace => {

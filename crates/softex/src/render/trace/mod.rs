@@ -15,6 +15,7 @@ use std::time::Duration;
 // std's `Instant::now` panics in the browser (wasm32-unknown-unknown); this is std's elsewhere.
 use web_time::Instant;
 
+use glam::Vec3;
 use rayon::prelude::*;
 
 use super::aov::AovPlanes;
@@ -114,7 +115,7 @@ pub fn trace_image(
     if cancelled() {
         return None;
     }
-    let (image, aov) = planes(&pixels, size);
+    let (image, aov) = planes(&pixels, size, scene.background);
     Some(TraceOutput { image, aov, stats, trace_time: started.elapsed() })
 }
 
@@ -252,7 +253,7 @@ fn refine_pass(
 }
 
 /// The image and the AOV planes of the finished pixels.
-fn planes(pixels: &[Pixel], (width, height): (u32, u32)) -> (Image, AovPlanes) {
+fn planes(pixels: &[Pixel], (width, height): (u32, u32), background: Vec3) -> (Image, AovPlanes) {
     let image = Image {
         width,
         height,
@@ -264,6 +265,7 @@ fn planes(pixels: &[Pixel], (width, height): (u32, u32)) -> (Image, AovPlanes) {
         normal: pixels.par_iter().map(|p| p.aov.map_or([0.0; 3], |a| a.normal)).collect(),
         depth: pixels.par_iter().map(|p| p.aov.map_or(f32::INFINITY, |a| a.depth)).collect(),
         coverage: image.alpha.clone(),
+        background: background.to_array(),
     };
     (image, aov)
 }
