@@ -1,11 +1,13 @@
 """`softex render --aov`'s OpenEXR in Blender 5.0's compositor (headless bpy): the file's layout
-is what the Image node reads whole, and its beauty is premultiplied (docs/compositing.md).
+is what the Image node reads whole, and its beauty is premultiplied (docs/compositing.md). And
+the GLB's UV convention as Blender's glTF importer sees it (docs/exports.md).
 
 Each check builds a compositor node tree on an Image node holding the EXR, renders the scene
 (an empty scene: Blender only runs the compositor) and reads Blender's output EXR back with the
 `OpenEXR` package, the same independent reader that reads softex's file (tests/python/test_exr.py).
 """
 
+import json
 import os
 import subprocess
 from pathlib import Path
@@ -163,3 +165,78 @@ def test_alpha_over_a_grey_plate_leaves_no_fringe(softex_bin, exr, tmp_path):
         fringe = straight + (1 - dark["A"]) * GREY
         assert np.abs(fringe - want)[edge].mean() > 2e-3, name
     np.testing.assert_array_equal(got[3], np.ones_like(a))
+
+
+def test_the_retexturing_recipe(exr, tmp_path):
+    """docs/compositing.md's recipe: a Checker Texture on the fhc pass, masked by Alpha and laid
+    over a plate, is the checker of the EXR's own <f,h,c>, antialiased by the coverage."""
+    scale, plate = 4.0, 0.2
+
+    def recipe(tree, image):
+        nodes, link = tree.nodes, tree.links.new
+        checker = nodes.new("ShaderNodeTexChecker")
+        checker.inputs["Scale"].default_value = scale
+        link(image.outputs["fhc"], checker.inputs["Vector"])
+        mask = nodes.new("CompositorNodeSetAlpha")
+        assert mask.inputs["Type"].default_value == "Apply Mask"
+        link(checker.outputs["Color"], mask.inputs["Image"])
+        link(image.outputs["Alpha"], mask.inputs["Alpha"])
+        over = nodes.new("CompositorNodeAlphaOver")
+        over.inputs["Background"].default_value = (plate, plate, plate, 1.0)
+        link(mask.outputs["Image"], over.inputs["Foreground"])
+        return over.outputs[0]
+
+    r, _, _, a = composite(tmp_path, exr, recipe)
+    c = channels(exr)
+    # Blender's checker: p = (fhc·scale + 1e-6)·0.999999, odd/even squares by floor(p).
+    p = [(c[f"fhc.{k}"].astype(np.float64) * scale + 1e-6) * 0.999999 for k in "XYZ"]
+    xi, yi, zi = (np.abs(np.floor(q)).astype(int) for q in p)
+    white = ((xi % 2) == (yi % 2)) == (zi % 2).astype(bool)
+    colour = np.where(white, 0.8, 0.2)  # the node's default colours (linear)
+    want = colour * c["A"] + plate * (1 - c["A"])
+    # Pixels whose coordinates lie within float rounding of a square's edge may go either way.
+    # (The background's fhc is 0, on an edge, but its coverage 0 hides the checker.)
+    covered = c["A"] == 1
+    clear = np.all([np.abs(q - np.round(q)) > 1e-4 for q in p], axis=0)
+    assert clear[covered].mean() > 0.9
+    clear |= c["A"] == 0
+    assert np.abs(r - want)[clear].max() < 1e-5
+    assert len(np.unique(np.round(r[covered & clear], 4))) == 2, "both squares show on the surface"
+    np.testing.assert_array_equal(a, np.ones_like(a))
+
+
+def test_blender_imports_the_glb_with_uvs_f_h_and_the_exact_fhc(softex_bin, tmp_path):
+    """TEXCOORD_0 = (f, 1 − h): Blender's glTF importer flips V, so its UV map is (f, h); `_FHC`
+    arrives as a point vector attribute, bit for bit the file's."""
+    glb = tmp_path / "d.glb"
+    subprocess.run(
+        [str(softex_bin), "mesh", str(REPO / "examples" / "droplets.toml"), "-o", str(glb), "--colors"],
+        check=True,
+        capture_output=True,
+    )
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    assert bpy.ops.import_scene.gltf(filepath=str(glb)) == {"FINISHED"}
+    (ob,) = [o for o in bpy.context.scene.objects if o.type == "MESH"]
+    me = ob.data
+    attr = me.attributes["_FHC"]
+    assert (attr.domain, attr.data_type) == ("POINT", "FLOAT_VECTOR")
+    fhc = np.zeros((len(me.vertices), 3), np.float32)
+    attr.data.foreach_get("vector", fhc.ravel())
+    uv = np.zeros((len(me.loops), 2), np.float32)
+    me.uv_layers[0].data.foreach_get("uv", uv.ravel())
+    corner = np.zeros(len(me.loops), np.int64)
+    me.loops.foreach_get("vertex_index", corner)
+    # Blender computes 1 − (1 − h) in float32: h to within two roundings.
+    tol = 2.5e-7 * max(1.0, float(np.abs(fhc).max()))
+    np.testing.assert_allclose(uv, fhc[corner, :2], rtol=0, atol=tol)
+    assert np.ptp(fhc[:, 1]) > 1, "a real h range"
+    assert len(me.color_attributes) == 1
+    # The file's own `_FHC` (every view is tightly packed, 4-byte aligned): the same set of rows.
+    data = glb.read_bytes()
+    (json_len,) = np.frombuffer(data, "<u4", 1, 12)
+    doc = json.loads(data[20 : 20 + json_len])
+    acc = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["_FHC"]]
+    view = doc["bufferViews"][acc["bufferView"]]
+    start = 20 + json_len + 8 + view.get("byteOffset", 0)
+    want = np.frombuffer(data, "<f4", 3 * acc["count"], start).reshape(-1, 3)
+    np.testing.assert_array_equal(np.unique(fhc, axis=0), np.unique(want, axis=0))

@@ -201,7 +201,7 @@ fn render_writes_a_16_bit_png_and_the_aov_exr() {
     assert_eq!(png[24], 16, "bit depth");
     let exr = std::fs::read(dir.path().join("shot.exr")).unwrap();
     assert_eq!(&exr[..4], &[0x76, 0x2f, 0x31, 0x01], "not an OpenEXR file");
-    for name in ["fhc.f", "fhc.h", "fhc.c", "N.X", "N.Y", "N.Z", "Z", "A"] {
+    for name in ["fhc.X", "fhc.Y", "fhc.Z", "N.X", "N.Y", "N.Z", "Z", "A"] {
         let needle = format!("{name}\0");
         assert!(exr.windows(needle.len()).any(|w| w == needle.as_bytes()), "no channel {name}");
     }

@@ -31,8 +31,9 @@ pub struct RenderArgs {
     /// Include the coverage as an alpha channel in the PNG.
     #[arg(long)]
     pub alpha: bool,
-    /// Also write OUT.exr: beauty (R G B), coverage (A), <f,h,c> (fhc.f fhc.h fhc.c), normal
-    /// (N.X N.Y N.Z) and depth (Z), for retexturing in a compositor.
+    /// Also write OUT.exr, for retexturing in a compositor: the beauty premultiplied by the
+    /// coverage (R G B A), <f,h,c> (fhc.X fhc.Y fhc.Z), normal (N.X N.Y N.Z) and depth (Z,
+    /// 1e10 where nothing is visible), one part without a part name (docs/compositing.md).
     #[arg(long)]
     pub aov: bool,
     /// The summary: `human`, one line on standard error; or `json`, one line on standard

@@ -1,28 +1,6 @@
 //! Arbitrary output variables: the G-buffer written as OpenEXR, so that compositors can
-//! retexture after rendering, as the paper did by post-processing its pixel buffer.
-//!
-//! The file is what compositors read whole (Blender's compositor, Nuke, OpenImageIO): one part
-//! without a part name, 32-bit float, scanline order, ZIP compression, the channels
-//!
-//! | channels | content | where nothing is visible |
-//! | --- | --- | --- |
-//! | `R G B A` | the beauty render, linear, **premultiplied** by `A` (coverage) | 0 |
-//! | `fhc.X fhc.Y fhc.Z` | `<f,h,c>` (X = f, Y = h, Z = c) | 0 |
-//! | `N.X N.Y N.Z` | world-space unit normal | 0 |
-//! | `Z` | view depth | [`EXR_BACKGROUND_DEPTH`] (10¹⁰) |
-//!
-//! Why each choice: EXR colour is premultiplied by convention (compositors' "over" adds the plate
-//! times `1 − A` to RGB as it stands), so `RGB = pixel − (1 − A)·background` — the PNG, which
-//! keeps straight colour over the scene's background, is unchanged. The vector passes are named
-//! `.X .Y .Z` because compositors group a layer's channels into one vector only under those
-//! names (Blender read just `fhc.h` of `fhc.f fhc.h fhc.c`), and a part name made Blender 5.0's
-//! Image node fail. The background depth is finite because an infinite `Z` turns into NaN when
-//! a filter or a resize mixes it with its neighbours (`∞ · 0`, `∞ − ∞`); 10¹⁰ is what Blender's
-//! Cycles writes there, so depth set-ups made for Cycles renders work unchanged, and it stays
-//! finite through any weighted sum a filter takes.
-//!
-//! Per pixel, the attributes are those of the fragment covering most of the pixel (the nearest
-//! one on ties), not blends: a pixel on a silhouette keeps one surface's `<f,h,c>`.
+//! retexture after rendering, as the paper did by post-processing its pixel buffer. The file's
+//! layout, and why: [`write_exr`].
 
 use exr::prelude::*;
 
@@ -96,8 +74,31 @@ fn premultiplied(beauty: &Image, aov: &AovPlanes) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// Write the beauty image (premultiplied) and the AOV planes as one single-part OpenEXR file,
-/// laid out as the [module](self) says.
+/// Write the beauty image (premultiplied) and the AOV planes as one single-part OpenEXR file.
+///
+/// The file is what compositors read whole (checked with Blender 5.0's compositor and the
+/// OpenEXR library; docs/compositing.md): one part without a part name, 32-bit float, scanline
+/// order, ZIP compression, the channels
+///
+/// | channels | content | where nothing is visible |
+/// | --- | --- | --- |
+/// | `R G B A` | the beauty render, linear, **premultiplied** by `A` (coverage) | 0 |
+/// | `fhc.X fhc.Y fhc.Z` | `<f,h,c>` (X = f, Y = h, Z = c) | 0 |
+/// | `N.X N.Y N.Z` | world-space unit normal | 0 |
+/// | `Z` | view depth | [`EXR_BACKGROUND_DEPTH`] (10¹⁰) |
+///
+/// Why each choice: EXR colour is premultiplied by convention (compositors' "over" adds the plate
+/// times `1 − A` to RGB as it stands), so `RGB = pixel − (1 − A)·background` — the PNG, which
+/// keeps straight colour over the scene's background, is unchanged. The vector passes are named
+/// `.X .Y .Z` because compositors group a layer's channels into one vector only under those
+/// names (Blender read just `fhc.h` of `fhc.f fhc.h fhc.c`), and a part name made Blender 5.0's
+/// Image node fail. The background depth is finite because an infinite `Z` turns into NaN when
+/// a filter or a resize mixes it with its neighbours (`∞ · 0`, `∞ − ∞`); 10¹⁰ is what Blender's
+/// Cycles writes there, so depth set-ups made for Cycles renders work unchanged, and it stays
+/// finite through any weighted sum a filter takes.
+///
+/// Per pixel, the attributes are those of the fragment covering most of the pixel (the nearest
+/// one on ties), not blends: a pixel on a silhouette keeps one surface's `<f,h,c>`.
 pub fn write_exr(
     beauty: &Image,
     aov: &AovPlanes,
@@ -122,12 +123,14 @@ pub fn write_exr(
         plane("Z", depth),
     ];
     // No layer name: a single-part file without a `name` attribute.
-    let mut attrs = LayerAttributes::default();
-    attrs.software_name = Some(Text::from("softex"));
-    attrs.comments = Some(Text::from(
-        "RGBA premultiplied; fhc.X fhc.Y fhc.Z = abstract texture coordinates <f,h,c>; N.* = world normal; \
-         Z = view depth (1e10 where nothing is visible)",
-    ));
+    let attrs = LayerAttributes {
+        software_name: Some(Text::from("softex")),
+        comments: Some(Text::from(
+            "RGBA premultiplied; fhc.X fhc.Y fhc.Z = abstract texture coordinates <f,h,c>; \
+             N.* = world normal; Z = view depth (1e10 where nothing is visible)",
+        )),
+        ..LayerAttributes::default()
+    };
     let layer = Layer::new(size, attrs, Encoding::SMALL_LOSSLESS, AnyChannels::sort(channels));
     exr::image::Image::from_layer(layer).write().to_buffered(out)
 }
@@ -156,9 +159,9 @@ mod tests {
         let coverage: Vec<f32> = (0..n).map(|i| [0.0, 1.0, 0.25][i % 3]).collect();
         // A surface colour composited over the background as the renderers do.
         let surface = |i: usize| Vec3::new(1.5, i as f32 * 0.05, 0.25);
-        for i in 0..n {
-            img.pixels[i] = surface(i) * coverage[i] + bg * (1.0 - coverage[i]);
-            img.alpha[i] = coverage[i];
+        for (i, &a) in coverage.iter().enumerate() {
+            img.pixels[i] = surface(i) * a + bg * (1.0 - a);
+            img.alpha[i] = a;
         }
         let aov = AovPlanes {
             fhc: (0..n).map(|i| [i as f32, -(i as f32), 0.5]).collect(),
