@@ -88,8 +88,8 @@ fn premultiplied(beauty: &Image, aov: &AovPlanes) -> Vec<[f32; 3]> {
 /// | `Z` | view depth | [`EXR_BACKGROUND_DEPTH`] (10¹⁰) |
 ///
 /// Why each choice: EXR colour is premultiplied by convention (compositors' "over" adds the plate
-/// times `1 − A` to RGB as it stands), so `RGB = pixel − (1 − A)·background` — the PNG, which
-/// keeps straight colour over the scene's background, is unchanged. The vector passes are named
+/// times `1 − A` to RGB as it stands), so `RGB = pixel − (1 − A)·background`; the PNG (RGB over
+/// the scene's background, the coverage as its optional alpha) is unchanged. The vector passes are named
 /// `.X .Y .Z` because compositors group a layer's channels into one vector only under those
 /// names (Blender read just `fhc.h` of `fhc.f fhc.h fhc.c`), and a part name made Blender 5.0's
 /// Image node fail. The background depth is finite because an infinite `Z` turns into NaN when
