@@ -33,7 +33,7 @@ trap 'rm -f "$tmp"' EXIT
 ffmpeg -hide_banner -nostats -loglevel error -y \
     -framerate "$fps" -start_number "$((10#$first))" -i "$dir/frame_%0${digits}d.png" -an \
     -vf scale=out_color_matrix=bt709:out_range=tv -pix_fmt yuv420p \
-    -colorspace bt709 -color_primaries bt709 -color_trc iec61966-2-1 \
+    -colorspace bt709 -color_primaries bt709 -color_trc bt709 -color_range tv \
     -c:v libx264 -preset medium -crf 18 -movflags +faststart -f mp4 "$tmp"
 mv "$tmp" "$out"
 trap - EXIT

@@ -313,7 +313,8 @@ def encode_frames(
                     + ["-video_size", f"{even[0]}x{even[1]}"]
                     + ["-framerate", _fps_arg(fps), "-i", "pipe:0", "-an"]
                     + ["-vf", "scale=out_color_matrix=bt709:out_range=tv", "-pix_fmt", "yuv420p"]
-                    + ["-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "iec61966-2-1"]
+                    + ["-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709"]
+                    + ["-color_range", "tv"]
                     + ["-c:v", encoder, *options, "-f", muxer, str(tmp)],
                     stdin=subprocess.PIPE,
                     stdout=subprocess.DEVNULL,
