@@ -54,8 +54,8 @@ name="$(basename "$wheel")"
 
 # Blender's platform names for the wheel's platform tag.
 case "$name" in
-    *manylinux*x86_64*) platform=linux-x64 ;;
-    *manylinux*aarch64*) platform=linux-arm64 ;;
+    *linux*x86_64*) platform=linux-x64 ;;  # manylinux_* or, from a local pip build, linux_x86_64
+    *linux*aarch64*) platform=linux-arm64 ;;
     *macosx*arm64*) platform=macos-arm64 ;;
     *macosx*x86_64*) platform=macos-x64 ;;
     *win_amd64*) platform=windows-x64 ;;

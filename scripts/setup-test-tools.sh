@@ -2,6 +2,7 @@
 # Install what the tests need beyond Rust; safe to run again.
 #
 #   ffmpeg, ffprobe              softex animate's video output and its tests (apt, only if missing)
+#   oiiotool                     OpenImageIO's reader of the EXR AOVs (apt openimageio-tools, if missing)
 #   .venv-test/                  Python venv with tests/python/requirements.txt (every package pinned)
 #                                and the softex package (crates/softex-py, `pip install`ed: one release
 #                                build of the extension, redone only when its inputs change)
@@ -24,16 +25,21 @@ for tool in python3 node npm; do
 done
 
 # ffmpeg (with libx264 and libvpx-vp9, which Debian's build has) writes softex animate's .mp4 and
-# .webm; ffprobe reads them back in crates/softex-cli/tests/animate_cli.rs.
-if ! command -v ffmpeg >/dev/null || ! command -v ffprobe >/dev/null; then
+# .webm; ffprobe reads them back in crates/softex-cli/tests/animate_cli.rs. oiiotool
+# (OpenImageIO, Debian's openimageio-tools) reads the EXR AOVs back in tests/python/test_exr.py.
+apt_missing=()
+if ! command -v ffmpeg >/dev/null || ! command -v ffprobe >/dev/null; then apt_missing+=(ffmpeg); fi
+if ! command -v oiiotool >/dev/null; then apt_missing+=(openimageio-tools); fi
+if [ "${#apt_missing[@]}" -gt 0 ]; then
     command -v apt-get >/dev/null || {
-        echo "setup-test-tools: ffmpeg/ffprobe are not on PATH and there is no apt-get: install ffmpeg" >&2
+        echo "setup-test-tools: ${apt_missing[*]} not installed and there is no apt-get: install them" >&2
         exit 1
     }
     sudo=()
     if [ "$(id -u)" -ne 0 ]; then sudo=(sudo); fi
     "${sudo[@]}" apt-get update -qq
-    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends ffmpeg >/dev/null
+    "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+        "${apt_missing[@]}" >/dev/null
 fi
 
 if ! "$VENV/bin/python" -c 'import sys' 2>/dev/null; then

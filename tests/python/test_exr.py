@@ -3,6 +3,9 @@ Foundation's bindings, an independent reader): one part without a part name, the
 compositors group into passes, premultiplied RGBA and a finite Z (docs/compositing.md). The
 same file in Blender's compositor: tests/blender/test_compositor.py."""
 
+import shutil
+import subprocess
+
 import numpy as np
 import OpenEXR
 import pytest
@@ -96,3 +99,28 @@ def test_the_background_does_not_reach_the_premultiplied_colour(softex, fig3, tm
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
     for k in "RGB":
         assert np.abs(a[k] - b[k]).max() < 1e-6, k
+
+
+def _oiiotool():
+    exe = shutil.which("oiiotool")
+    assert exe, "oiiotool (OpenImageIO) is not on PATH: run `bash scripts/setup-test-tools.sh` (apt openimageio-tools)"
+    return exe
+
+
+def test_openimageio_reads_one_subimage_with_the_pinned_channels(fig3):
+    """OpenImageIO (`oiiotool --info -v`, what compositors such as Nuke's and Blender's readers
+    build on): one subimage, the eleven channels, float, and the premultiplied note."""
+    out = subprocess.run([_oiiotool(), "--info", "-v", str(fig3[1])], capture_output=True, text=True, check=True).stdout
+    assert "80 x   60, 11 channel, float openexr" in out, out
+    listed = next(line for line in out.splitlines() if "channel list:" in line).split(":", 1)[1]
+    assert {c.strip() for c in listed.split(",")} == CHANNELS, out
+    assert 'oiio:subimages: 1' in out and "RGBA premultiplied" in out, out
+
+
+def test_openimageio_resizing_keeps_depth_finite(fig3, tmp_path):
+    """A filtered resize mixes background and surface depths: with a finite background Z (not
+    +inf) no NaN or inf comes out (`oiiotool --stats`)."""
+    small = tmp_path / "small.exr"
+    subprocess.run([_oiiotool(), str(fig3[1]), "--resize", "40x30", "--ch", "Z", "-o", str(small)], check=True)
+    stats = subprocess.run([_oiiotool(), "--stats", str(small)], capture_output=True, text=True, check=True).stdout
+    assert "NanCount: 0" in stats and "InfCount: 0" in stats and "FiniteCount: 1200" in stats, stats
