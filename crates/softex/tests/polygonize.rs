@@ -728,3 +728,45 @@ proptest! {
         }
     }
 }
+
+/// A dense key set (a particle slab): keys uniform in a box, R = 2.5 mean spacings, so that
+/// some 65 keys overlap each inside point and most bricks are certainly inside.
+fn dense_slab(n: usize, seed: u64, negative: bool) -> Field {
+    let mut r = rng(seed);
+    let size = DVec3::new(1.0, 0.3, 1.0);
+    let spacing = (size.x * size.y * size.z / n as f64).cbrt();
+    let keys = (0..n)
+        .map(|i| {
+            let mut k = Key::new(DVec3::new(r(), r(), r()) * size, 2.5 * spacing);
+            if negative && i % 97 == 0 {
+                k.strength = -0.5;
+            }
+            k
+        })
+        .collect();
+    Model::new(keys).field()
+}
+
+#[test]
+fn dense_key_sets_are_clean_complete_and_deterministic() {
+    // The interior bricks are skipped by bounds, the walks deduplicated, the search does the
+    // rest: the mesh must be the one the exhaustive walks (complete search off, every key
+    // walking) give, on one and two threads, closed and manifold; and with negative keys too.
+    for (n, seed, negative) in [(3000, 5, false), (6000, 6, false), (3000, 7, true)] {
+        let f = dense_slab(n, seed, negative);
+        let cell = PolygonizeOptions::default_cell(&f).unwrap();
+        let run = |threads: usize, complete: bool| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| polygonize(&f, &opts(cell).with_complete_search(complete)).unwrap())
+        };
+        let (a, sa) = run(1, true);
+        let (b, sb) = run(2, true);
+        let (c, _) = run(2, false);
+        let t = MeshTopology::analyze(&a);
+        assert_clean(&a, &sa, &t);
+        assert!(a.triangle_count() > 20_000, "{}", a.triangle_count());
+        assert_eq!(sa, sb);
+        assert!(a == b, "1 vs 2 threads differ (n = {n})");
+        assert!(a == c, "complete search and exhaustive walks differ (n = {n})");
+    }
+}

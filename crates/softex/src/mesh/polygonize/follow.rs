@@ -23,13 +23,25 @@ impl Ctx<'_> {
     pub(super) fn run(&self, stats: &mut PolygonizeStats) -> Result<Vec<BrickData>, PolygonizeError> {
         let mut done: FxMap<u64, usize> = FxMap::default();
         let mut bricks: Vec<BrickData> = Vec::new();
-        let mut rest: Vec<usize> =
-            (0..self.reaches.len()).filter(|&k| self.reaches[k].strength > 0.0).collect();
+        // With the bound search, the processed set is every brick holding a crossed cell,
+        // whatever the seeds (the search finds those that following does not reach), so the
+        // walks only need to find the surface fast: one walk per start brick (its first key),
+        // none from a certainly-interior brick. Without it, every key walks (passing through
+        // interior bricks unsampled), as the guarantee on reachable components needs.
+        let mut walked: FxMap<u64, ()> = FxMap::default();
+        let mut rest: Vec<usize> = (0..self.reaches.len())
+            .filter(|&k| self.reaches[k].strength > 0.0)
+            .filter(|&k| {
+                let id = brick_id(self.walk_start(self.reaches[k].center).1);
+                !self.opts.complete_search
+                    || (!self.interior.contains_key(&id) && walked.insert(id, ()).is_none())
+            })
+            .collect();
         let mut round = 1;
         while !rest.is_empty() {
             self.check_cancel()?;
             let take: Vec<usize> = rest.drain(..round.min(rest.len())).collect();
-            let seeds = self.centre_seeds(&take, stats);
+            let seeds = self.centre_seeds(&take, &done, stats);
             stats.seeds += seeds.len();
             self.follow(seeds, &mut done, &mut bricks, stats)?;
             rest.retain(|&k| {

@@ -34,6 +34,8 @@ pub(super) struct Ctx<'a> {
     margin: f64,
     pub(super) reaches: Vec<KeyReach>,
     bins: KeyBins,
+    /// Bricks whose every corner bounds prove inside (`interior.rs`), by brick id.
+    pub(super) interior: FxMap<u64, ()>,
     /// The caps on cells and triangles, and the errors past them.
     pub(super) budget: Budget,
 }
@@ -96,6 +98,7 @@ impl<'a> Ctx<'a> {
             margin,
             reaches,
             bins,
+            interior: FxMap::default(),
             budget,
         })
     }

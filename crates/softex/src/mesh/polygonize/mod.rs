@@ -12,6 +12,7 @@ mod assemble;
 mod brick;
 mod budget;
 mod follow;
+mod interior;
 mod lattice;
 mod seed;
 mod tables;
@@ -427,7 +428,8 @@ pub fn polygonize_into(
     if clip.is_empty() {
         return Ok(stats);
     }
-    let ctx = Ctx::new(field, opts, clip, cell)?;
+    let mut ctx = Ctx::new(field, opts, clip, cell)?;
+    ctx.interior = ctx.interior_bricks();
     let bricks = ctx.run(&mut stats)?;
     ctx.assemble(&bricks, out, &mut stats)?;
     Ok(stats)

@@ -5,6 +5,7 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
+use super::interior::Buckets;
 use super::lattice::{box_distances, brick_id, Ctx};
 use super::{PolygonizeStats, B, LEAF};
 use crate::math::hash::FxMap;
@@ -18,12 +19,22 @@ impl Ctx<'_> {
 
     /// Key-centre walks from the listed keys (positive ones): one seed brick per key whose
     /// nearest corner is inside.
-    pub(super) fn centre_seeds(&self, keys: &[usize], stats: &mut PolygonizeStats) -> Vec<[usize; 3]> {
+    ///
+    /// With the bound search, a walk that reaches a processed brick stops there without a seed:
+    /// the search makes the mesh complete whatever the seeds, so walks need only find surfaces
+    /// fast, and that one is being followed already.
+    pub(super) fn centre_seeds(
+        &self,
+        keys: &[usize],
+        done: &FxMap<u64, usize>,
+        stats: &mut PolygonizeStats,
+    ) -> Vec<[usize; 3]> {
+        let stop = self.opts.complete_search.then_some(done);
         let results: Vec<(Option<[usize; 3]>, u64)> = keys
             .par_iter()
             .map_init(
                 || (Vec::new(), Vec::new()),
-                |(list, vals), &k| self.walk(self.reaches[k].center, list, vals),
+                |(list, vals), &k| self.walk(self.reaches[k].center, stop, list, vals),
             )
             .collect();
         let mut seeds: Vec<[usize; 3]> = Vec::new();
@@ -51,15 +62,37 @@ impl Ctx<'_> {
 
     /// The walk from centre `c` along +x: the brick of the crossed cell where it leaves the
     /// inside (`None` if it starts outside), and the corners it sampled.
-    fn walk(&self, c: DVec3, keys: &mut Vec<u32>, vals: &mut Vec<f64>) -> (Option<[usize; 3]>, u64) {
+    fn walk(
+        &self,
+        c: DVec3,
+        stop: Option<&FxMap<u64, usize>>,
+        keys: &mut Vec<u32>,
+        vals: &mut Vec<f64>,
+    ) -> (Option<[usize; 3]>, u64) {
         let (g, _) = self.walk_start(c);
         let mut evals = 0u64;
         let mut first = true;
+        let mut sampled = 0;
         let (j, k) = (g[1], g[2]);
         let mut i = g[0];
         loop {
             let b = [(i / B).min(self.nb[0] - 1), (j / B).min(self.nb[1] - 1), (k / B).min(self.nb[2] - 1)];
             let end = ((b[0] + 1) * B).min(self.n[0] - 1);
+            if stop.is_some_and(|d| d.contains_key(&brick_id(b))) {
+                return (None, evals);
+            }
+            // With the search behind them, walks are only a fast way to the surface: one that
+            // has sampled two bricks without leaving the inside gives up.
+            if stop.is_some() && sampled == 2 {
+                return (None, evals);
+            }
+            if self.interior.contains_key(&brick_id(b)) {
+                // Every corner of the brick is inside, `end` (on its face) included.
+                first = false;
+                i = end;
+                continue;
+            }
+            sampled += 1;
             let len = end - i + 1;
             self.brick_keys(b, [i, j, k], [end, j, k], keys);
             vals.resize(len, 0.0);
@@ -131,12 +164,19 @@ impl Ctx<'_> {
         let results: Vec<(bool, u64, u64)> = candidates
             .par_iter()
             .map_init(
-                || (Vec::new(), Vec::new()),
-                |(bufs, vals): &mut (Vec<Vec<u32>>, Vec<f64>), (b, keys)| {
+                || (vec![Vec::new()], Vec::new(), Buckets::default()),
+                |(bufs, vals, inner): &mut (Vec<Vec<u32>>, Vec<f64>, Buckets), (b, keys)| {
                     let mut evals = 0;
                     let mut cells = 0;
+                    if self.certainly_inside(*b, inner) {
+                        return (false, 0, 0);
+                    }
                     let start = b.map(|x| x * B);
-                    let found = self.descend_cells(start, B, keys, 0, bufs, vals, &mut evals, &mut cells);
+                    let found = if self.octants_undecided(start, keys, &mut bufs[..]) {
+                        self.brick_has_change(*b, bufs, vals, &mut evals, &mut cells)
+                    } else {
+                        self.descend_cells(start, B, keys, 0, bufs, vals, &mut evals, &mut cells)
+                    };
                     (found, evals, cells)
                 },
             )
@@ -152,6 +192,57 @@ impl Ctx<'_> {
         seeds
     }
 
+    /// Does no bound decide any octant (8³ cells) of the brick at `start`? Then sampling the
+    /// brick whole costs fewer corners than descending to its 64 leaves.
+    fn octants_undecided(&self, start: [usize; 3], keys: &[u32], bufs: &mut [Vec<u32>]) -> bool {
+        let half = B / 2;
+        let near = &mut bufs[0];
+        for c in 0..8 {
+            let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+            let lo = [0, 1, 2].map(|a| start[a] + o[a] * half);
+            if (0..3).any(|a| lo[a] >= self.n[a] - 1) {
+                return false;
+            }
+            let hi = [0, 1, 2].map(|a| (lo[a] + half).min(self.n[a] - 1));
+            self.keys_near(keys, lo, hi, near);
+            if !near.iter().any(|&k| self.reaches[k as usize].strength > 0.0) || self.decided(near, lo, hi) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Does brick `b`'s lattice, sampled whole, hold an inside and an outside corner?
+    fn brick_has_change(
+        &self,
+        b: [usize; 3],
+        bufs: &mut [Vec<u32>],
+        vals: &mut Vec<f64>,
+        evals: &mut u64,
+        cells: &mut u64,
+    ) -> bool {
+        let (start, dims) = self.brick_block(b);
+        let hi = [0, 1, 2].map(|a| start[a] + dims[a] - 1);
+        let keys = &mut bufs[0];
+        self.brick_keys(b, start, hi, keys);
+        vals.resize(dims.iter().product(), 0.0);
+        self.field.sample_lattice(&self.grid, start, dims, keys, vals);
+        *evals += vals.len() as u64;
+        *cells += ((dims[0] - 1) * (dims[1] - 1) * (dims[2] - 1)) as u64;
+        let mut seen = [false; 2];
+        let mut n = 0;
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let g = [start[0] + i, start[1] + j, start[2] + k];
+                    seen[usize::from(vals[n] > self.magic && !self.forced(g))] = true;
+                    n += 1;
+                }
+            }
+        }
+        seen[0] && seen[1]
+    }
+
     /// The bricks of the octree node `lo .. lo + size` (in bricks) that no bound decides and no
     /// processed brick covers, each with the keys near it, into `out`.
     fn descend_bricks(
@@ -165,7 +256,7 @@ impl Ctx<'_> {
         if (0..3).any(|a| lo[a] >= self.nb[a]) {
             return;
         }
-        if size == 1 && done.contains_key(&brick_id(lo)) {
+        if size == 1 && (done.contains_key(&brick_id(lo)) || self.interior.contains_key(&brick_id(lo))) {
             return;
         }
         let clo = lo.map(|x| x * B);
