@@ -4,9 +4,10 @@
 //!
 //! Every error names the file; a scene's own errors keep their line, column and field.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use softex::{Animation, Scene, SceneSyntax, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
+use softex::{Animation, Scene, SceneFiles, SceneSyntax, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
 
 use crate::error::CliError;
 
@@ -33,8 +34,61 @@ pub fn load_animation(path: Option<&Path>) -> Result<(String, Animation), CliErr
     };
     let name = path.display().to_string();
     let src = read_scene_text(path)?;
-    let anim = Animation::parse(&src, &name, SceneSyntax::from_name(&name))?;
+    let anim = parse_animation(&src, &name, SceneSyntax::from_name(&name))?;
     Ok((name, anim))
+}
+
+/// Largest particle file read (`[[particles]]`): 4 GiB, some 10⁸ particles.
+pub const MAX_PARTICLE_BYTES: u64 = 4 << 30;
+
+/// Parse scene text named `name` as every front end does: its particle files read from the
+/// folder of `name` (the current folder when `name` is not a path, e.g. `<string>`).
+pub fn parse_animation(src: &str, name: &str, syntax: SceneSyntax) -> Result<Animation, softex::SceneError> {
+    Animation::parse_with(src, name, syntax, files_beside(Path::new(name)))
+}
+
+/// The [`SceneFiles`] of a scene file at `scene`: names relative to its folder, files of at
+/// most [`MAX_PARTICLE_BYTES`].
+#[must_use]
+pub fn files_beside(scene: &Path) -> Arc<dyn SceneFiles> {
+    Arc::new(FsFiles { dir: scene.parent().map(Path::to_path_buf).unwrap_or_default() })
+}
+
+/// Files read relative to a folder.
+struct FsFiles {
+    dir: PathBuf,
+}
+
+impl SceneFiles for FsFiles {
+    fn read(&self, name: &str) -> Result<Vec<u8>, String> {
+        let path = self.dir.join(name);
+        let shown = path.display();
+        let unreadable = |e: std::io::Error| format!("cannot read `{shown}`: {e}");
+        let meta = std::fs::metadata(&path).map_err(unreadable)?;
+        if meta.is_dir() {
+            return Err(format!("`{shown}` is a directory, expected a particle file"));
+        }
+        if meta.len() > MAX_PARTICLE_BYTES {
+            return Err(format!(
+                "`{shown}` is {} bytes; particle files are limited to {MAX_PARTICLE_BYTES} bytes",
+                meta.len()
+            ));
+        }
+        let mut bytes = Vec::with_capacity(meta.len() as usize);
+        let file = std::fs::File::open(&path).map_err(unreadable)?;
+        std::io::Read::read_to_end(&mut std::io::Read::take(file, MAX_PARTICLE_BYTES + 1), &mut bytes)
+            .map_err(unreadable)?;
+        if bytes.len() as u64 > MAX_PARTICLE_BYTES {
+            return Err(format!(
+                "`{shown}` is over {MAX_PARTICLE_BYTES} bytes, the limit for particle files"
+            ));
+        }
+        Ok(bytes)
+    }
+
+    fn exists(&self, name: &str) -> bool {
+        self.dir.join(name).is_file()
+    }
 }
 
 /// The built-in default animation (two droplets splitting) and its name, for when an

@@ -114,7 +114,7 @@ impl Scene {
     /// Read `text` (the scene file's content) named `name`, without the GIL.
     pub fn parse(py: Python<'_>, text: String, name: String, syntax: SceneSyntax) -> PyResult<Scene> {
         let parsed = detached(py, || {
-            let a = Animation::parse(&text, &name, syntax)?;
+            let a = softex_cli::load::parse_animation(&text, &name, syntax)?;
             let rest = a.scene_at(0.0)?;
             Ok::<_, softex::SceneError>((a, rest))
         })?;

@@ -77,17 +77,17 @@ pub use scene::{
     image_size_ok, RenderSettings, RendererKind, Scene, TextureFilter, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE,
 };
 pub use spec::{
-    json_schema, ErrorSnippet, SceneError, SceneSyntax, DEFAULT_BACKGROUND, DEFAULT_SCENE_NAME,
-    DEFAULT_SCENE_TOML, DEFAULT_SURFACE_COLOR,
+    json_schema, read_particles, ErrorSnippet, NoFiles, ParticleData, ParticleFormat, SceneError, SceneFiles,
+    SceneSyntax, DEFAULT_BACKGROUND, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML, DEFAULT_SURFACE_COLOR,
 };
 
 // The model: keys, kernels, the field and its point queries; texture space.
 pub use math::text::clip as clip_text;
 pub use math::Aabb;
 pub use model::{
-    apply_groups, degrees_from_rotation, euler_xyz_degrees, rest_poses, Field, GridSpec, GroupConflict,
-    Kernel, Key, KeyIndex, KeyReach, KeyShape, KeyShapeName, Model, ModelError, RestPoses, RigidGroup,
-    Sample, SegmentField, TextureFrame, BLINN_EXPONENT, DEFAULT_MAGIC,
+    apply_groups, degrees_from_rotation, euler_xyz_degrees, particle_rotations, rest_poses, Field, GridSpec,
+    GroupConflict, Kernel, Key, KeyIndex, KeyReach, KeyShape, KeyShapeName, Model, ModelError, RestPoses,
+    RigidGroup, Sample, SegmentField, TextureFrame, BLINN_EXPONENT, DEFAULT_MAGIC,
 };
 pub use texspace::{Affine, Expr, ExprError, FhcMap, TextureSpaceMode, MAX_EXPR_CHARS, MAX_EXPR_DEPTH};
 pub use texture::{Color, TextureDef, TextureError, TextureId, TextureLibrary, TextureRef};

@@ -28,6 +28,7 @@ use crate::scene::Scene;
 use crate::spec::anim::TrackValue;
 use crate::spec::file::SceneFile;
 use crate::spec::key::{with_constants, KeyDef, Keys};
+use crate::spec::particles::{open_all, NoFiles, ParticleSource, ParticlesSpec, SceneFiles};
 use crate::spec::{self, SceneError, SceneSyntax, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
 use track::Track;
 
@@ -76,6 +77,8 @@ impl Timing {
 #[derive(Debug, Clone)]
 pub struct Animation {
     source: Arc<Source>,
+    /// The `[[particles]]` sections' files, read.
+    particles: Arc<Vec<ParticleSource>>,
     timing: Timing,
     rest_time: f64,
     kind: Kind,
@@ -104,7 +107,23 @@ impl Animation {
     /// scene is also built at every keyframe and span boundary and at up to 48 frame times, so
     /// that a track that makes the scene invalid (a radius through 0) is reported here, with
     /// the time.
+    ///
+    /// A scene with `[[particles]]` needs [`Animation::parse_with`] and a front end that reads
+    /// files; here every particle file is an error.
     pub fn parse(src: &str, origin: &str, syntax: SceneSyntax) -> Result<Animation, SceneError> {
+        Animation::parse_with(src, origin, syntax, Arc::new(NoFiles))
+    }
+
+    /// [`Animation::parse`], with `files` reading the particle files the scene names
+    /// (`[[particles]]`): each is read once here, and a sequence's frames again as
+    /// [`Animation::scene_at`] needs them. A sequence of `n` frames makes the scene animated,
+    /// `duration = n / fps` unless the file gives one.
+    pub fn parse_with(
+        src: &str,
+        origin: &str,
+        syntax: SceneSyntax,
+        files: Arc<dyn SceneFiles>,
+    ) -> Result<Animation, SceneError> {
         let source = Arc::new(Source { text: src.to_string(), origin: origin.to_string(), syntax });
         let at = |path: &str, message: String| spec::error_at(src, origin, syntax, path, &message);
         // A first, lenient read for the parameter names, which `fhc` expressions need while
@@ -119,25 +138,33 @@ impl Animation {
         }
         let file = with_constants(constants(0.0, &params), || spec::read(src, origin, syntax))?;
         check_spans(&file, &at)?;
+        let particles =
+            Arc::new(open_all(&file.particles, &files, &|i, m| at(&format!("particles[{i}].file"), m))?);
+        let sequence = particles.iter().map(ParticleSource::frames).max().unwrap_or(1);
         let all_keys = || file.keys.0.iter().chain(file.morphs.iter().flat_map(|m| m.keys.0.iter()));
         let uses_time = all_keys().any(|k| k.uses_time);
         let has_rest = all_keys().any(|k| k.rest);
         let animated = !(file.tracks.is_empty() && file.morphs.is_empty() && file.texture_morphs.is_empty())
-            || uses_time;
+            || uses_time
+            || sequence > 1;
         let fps = file.fps.map_or(DEFAULT_FPS, |f| f.0);
         let rest_time = file.rest_time.map_or(0.0, |r| r.0);
         if !animated {
             let duration = file.duration.map_or(0.0, |d| d.0);
+            let mut file = file;
+            append_particles(&mut file, &particles, 0, &at)?;
             let still = spec::build(file, &at, None)?;
             return Ok(Animation {
                 source,
+                particles,
                 timing: Timing { duration, fps },
                 rest_time,
                 kind: Kind::Still(Box::new(still)),
                 framing: None,
             });
         }
-        let duration = file.duration.map_or(DEFAULT_DURATION, |d| d.0);
+        let default_duration = if sequence > 1 { sequence as f64 / fps } else { DEFAULT_DURATION };
+        let duration = file.duration.map_or(default_duration, |d| d.0);
         let doc = pre
             .or_else(|| to_document(src, syntax))
             .expect("a scene that parsed strictly also parses leniently");
@@ -160,6 +187,7 @@ impl Animation {
         }
         let mut anim = Animation {
             source,
+            particles,
             timing: Timing { duration, fps },
             rest_time,
             kind: Kind::Animated { doc: Arc::new(doc), tracks, rest: None },
@@ -321,6 +349,9 @@ impl Animation {
             break;
         }
         file.keys = Keys(keys);
+        // Frame k of a particle sequence shows from k/fps until (k + 1)/fps.
+        let frame = (t * self.timing.fps + 1e-9).floor().max(0.0) as usize;
+        append_particles(&mut file, &self.particles, frame, &at)?;
         for (i, m) in file.texture_morphs.iter().enumerate() {
             let s = m.easing.progress(t, m.start.0, m.end.0);
             morph::morph_texture(&mut file.textures, m, s)
@@ -328,6 +359,20 @@ impl Animation {
         }
         spec::build(file, &at, rest)
     }
+}
+
+/// Append the keys of frame `frame` of every `[[particles]]` section to the file's keys.
+fn append_particles(
+    file: &mut SceneFile,
+    sources: &[ParticleSource],
+    frame: usize,
+    at: &dyn Fn(&str, String) -> SceneError,
+) -> Result<(), SceneError> {
+    let specs: &[ParticlesSpec] = &file.particles;
+    for (i, (spec, src)) in specs.iter().zip(sources).enumerate() {
+        src.append_keys(spec, frame, &mut file.keys.0).map_err(|m| at(&format!("particles[{i}].file"), m))?;
+    }
+    Ok(())
 }
 
 /// Parse and validate a scene (TOML or JSON); an animated scene as it is at time 0. Every

@@ -7,6 +7,7 @@ mod field;
 mod index;
 mod kernel;
 mod key;
+mod particles;
 mod rigid;
 
 pub use field::{Field, GridSpec, KeyReach, Sample, SegmentField};
@@ -14,6 +15,7 @@ pub use index::KeyIndex;
 pub(crate) use kernel::with_kernel;
 pub use kernel::{Kernel, BLINN_EXPONENT};
 pub use key::{degrees_from_rotation, euler_xyz_degrees, Key, KeyShape, KeyShapeName, TextureFrame};
+pub use particles::particle_rotations;
 pub use rigid::{apply_groups, rest_poses, GroupConflict, RestPoses, RigidGroup};
 
 use glam::DVec3;

@@ -8,6 +8,7 @@ use serde::Deserialize;
 
 use super::anim::{GroupSpec, MorphSpec, TextureMorphSpec, TrackSpec};
 use super::key::Keys;
+use super::particles::ParticlesSpec;
 use super::view::{CameraSpec, LightSpec, RenderSpec, SurfaceSpec};
 use crate::de::{Finite, Positive};
 use crate::model::{Kernel, DEFAULT_MAGIC};
@@ -29,9 +30,13 @@ pub struct SceneFile {
     /// Where `<f,h,c>` comes from: `"keys"` (default), `"world"` or `"centroid"`.
     #[serde(default)]
     pub texture_space: TextureSpaceMode,
-    /// The keys (`[[key]]` tables in TOML, an array `"key"` in JSON). At least one.
-    #[serde(rename = "key")]
+    /// The keys (`[[key]]` tables in TOML, an array `"key"` in JSON). At least one, unless
+    /// the scene has `[[particles]]`.
+    #[serde(rename = "key", default)]
     pub keys: Keys,
+    /// Keys read from particle files (`[[particles]]`, see docs/scene-format.md).
+    #[serde(default)]
+    pub particles: Vec<ParticlesSpec>,
     /// The camera; default: one that frames every key's surface.
     #[serde(default)]
     pub camera: Option<CameraSpec>,

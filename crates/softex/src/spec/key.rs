@@ -152,8 +152,9 @@ impl<'de> Deserialize<'de> for KeyDef {
     }
 }
 
-/// The list of keys: at least one, names unique.
-#[derive(Debug)]
+/// The list of keys: at least one when written, names unique (empty when the scene has none
+/// but `[[particles]]`).
+#[derive(Debug, Default)]
 pub struct Keys(pub Vec<KeyDef>);
 
 impl<'de> Deserialize<'de> for Keys {

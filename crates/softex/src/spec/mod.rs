@@ -13,11 +13,13 @@ mod error;
 pub(crate) mod file;
 pub(crate) mod key;
 mod locate;
+pub(crate) mod particles;
 mod view;
 
 pub(crate) use build::build;
 pub use error::{ErrorSnippet, SceneError};
 pub(crate) use file::SceneFile;
+pub use particles::{read_particles, NoFiles, ParticleData, ParticleFormat, SceneFiles};
 
 use error::{json_value_start, Spot};
 
@@ -56,10 +58,11 @@ pub const DEFAULT_SCENE_NAME: &str = "<default scene>";
 
 /// Read `src` into its serde form; every error is located in `src` (`origin` names it).
 pub(crate) fn read(src: &str, origin: &str, syntax: SceneSyntax) -> Result<SceneFile, SceneError> {
-    match syntax {
+    let file = match syntax {
         SceneSyntax::Toml => parse_toml(src, origin),
         SceneSyntax::Json => parse_json(src, origin),
-    }
+    }?;
+    check_has_keys(file, src, origin, syntax)
 }
 
 /// An error at field `path` of `src`, located by the path.
@@ -71,6 +74,25 @@ pub(crate) fn error_at(
     message: &str,
 ) -> SceneError {
     SceneError::at(origin, src, path.to_string(), message, locate::locate(src, syntax, path))
+}
+
+/// A scene needs keys: written ones or particles.
+fn check_has_keys(
+    file: SceneFile,
+    src: &str,
+    origin: &str,
+    syntax: SceneSyntax,
+) -> Result<SceneFile, SceneError> {
+    if file.keys.0.is_empty() && file.particles.is_empty() {
+        return Err(error_at(
+            src,
+            origin,
+            syntax,
+            "",
+            "a scene needs at least one key: add a `[[key]]` table with `position` and `radius` (or a `[[particles]]` section)",
+        ));
+    }
+    Ok(file)
 }
 
 fn parse_toml(src: &str, origin: &str) -> Result<SceneFile, SceneError> {

@@ -43,9 +43,13 @@ impl TextureSpaceMode {
 
 /// A key's map from local coordinates `(x, y, z)` to `<f,h,c>`: three compiled expressions,
 /// with the affine ones (the common case) also held as a matrix for a fast path.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// A map made by [`FhcMap::from_affine`] (a key's rest pose, a particle's texture frame) holds
+/// only its matrix; its expressions are written out the first time [`FhcMap::exprs`] asks, so
+/// that a million particles cost no string formatting and parsing.
+#[derive(Debug, Clone)]
 pub struct FhcMap {
-    exprs: [Expr; 3],
+    exprs: std::sync::OnceLock<Box<[Expr; 3]>>,
     /// `fhc = matrix·local + offset` when all three expressions are affine.
     affine: Option<(DMat3, DVec3)>,
 }
@@ -74,7 +78,7 @@ impl FhcMap {
         for (component, src) in srcs.iter().enumerate() {
             exprs.push(Expr::parse(src, constants).map_err(|error| FhcError { component, error })?);
         }
-        let exprs: [Expr; 3] = exprs.try_into().expect("three expressions");
+        let exprs: Box<[Expr; 3]> = Box::new(exprs.try_into().expect("three expressions"));
         let affine = match (exprs[0].as_affine(), exprs[1].as_affine(), exprs[2].as_affine()) {
             (Some(f), Some(h), Some(c)) => Some((
                 // Rows are the components: fhc_k = coeffs_k · local + offset_k.
@@ -83,13 +87,18 @@ impl FhcMap {
             )),
             _ => None,
         };
-        Ok(FhcMap { exprs, affine })
+        Ok(FhcMap { exprs: exprs.into(), affine })
     }
 
     /// The affine map `fhc = matrix·local + offset` (e.g. a key's rest pose).
     #[must_use]
     pub fn from_affine(matrix: DMat3, offset: DVec3) -> FhcMap {
-        // Written out with round-trip number formatting, so the compiled map is exact.
+        FhcMap { exprs: std::sync::OnceLock::new(), affine: Some((matrix, offset)) }
+    }
+
+    /// The expressions of an affine map, written out with round-trip number formatting, so
+    /// that the compiled map is exact.
+    fn affine_exprs(matrix: DMat3, offset: DVec3) -> Box<[Expr; 3]> {
         let row = |k: usize| {
             let r = matrix.row(k);
             format!("({:?})*x + ({:?})*y + ({:?})*z + ({:?})", r.x, r.y, r.z, offset[k])
@@ -97,17 +106,21 @@ impl FhcMap {
         let (f, h, c) = (row(0), row(1), row(2));
         FhcMap::parse([f.as_str(), h.as_str(), c.as_str()], &[])
             .expect("an affine map of finite numbers compiles")
+            .exprs
+            .into_inner()
+            .expect("a parsed map has its expressions")
     }
 
     /// `(1 − s)·a + s·b`, component by component (shape in-betweening of two keys' maps).
     #[must_use]
     pub fn blend(a: &FhcMap, b: &FhcMap, s: f64) -> FhcMap {
-        let exprs = [0, 1, 2].map(|k| Expr::blend(&a.exprs[k], &b.exprs[k], s));
+        let (ea, eb) = (a.exprs(), b.exprs());
+        let exprs = Box::new([0, 1, 2].map(|k| Expr::blend(&ea[k], &eb[k], s)));
         let affine = match (a.affine, b.affine) {
             (Some((ma, oa)), Some((mb, ob))) => Some((ma * (1.0 - s) + mb * s, oa * (1.0 - s) + ob * s)),
             _ => None,
         };
-        FhcMap { exprs, affine }
+        FhcMap { exprs: exprs.into(), affine }
     }
 
     /// `<f,h,c>` at local point `local`.
@@ -118,7 +131,8 @@ impl FhcMap {
             Some((m, b)) => *m * local + *b,
             None => {
                 let p = local.to_array();
-                DVec3::new(self.exprs[0].eval(p), self.exprs[1].eval(p), self.exprs[2].eval(p))
+                let e = self.exprs();
+                DVec3::new(e[0].eval(p), e[1].eval(p), e[2].eval(p))
             }
         }
     }
@@ -132,7 +146,25 @@ impl FhcMap {
     /// The three compiled expressions.
     #[must_use]
     pub fn exprs(&self) -> &[Expr; 3] {
-        &self.exprs
+        self.exprs.get_or_init(|| {
+            let (m, b) = self.affine.expect("a map without expressions is affine");
+            FhcMap::affine_exprs(m, b)
+        })
+    }
+}
+
+impl PartialEq for FhcMap {
+    /// The same expressions (which, for affine maps, means the same matrix and offset).
+    fn eq(&self, other: &FhcMap) -> bool {
+        match (self.exprs.get(), other.exprs.get()) {
+            (Some(a), Some(b)) => a == b,
+            _ => {
+                self.affine.is_some() && self.affine == other.affine && {
+                    // One side has not written its expressions yet: compare them written out.
+                    self.exprs() == other.exprs()
+                }
+            }
+        }
     }
 }
 
