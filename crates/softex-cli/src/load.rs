@@ -21,7 +21,7 @@ pub const DEFAULT_ANIMATION_NAME: &str = "<default animation>";
 /// the name is the file's, for messages.
 pub fn load_scene(path: Option<&Path>, time: f64) -> Result<(String, Scene), CliError> {
     let (name, anim) = load_animation(path)?;
-    let scene = anim.scene_at(time)?;
+    let scene = anim.into_scene_at(time)?;
     Ok((name, scene))
 }
 

@@ -97,7 +97,8 @@ fn particles_and_the_same_keys_inline_give_the_identical_mesh() {
     let from_file = |name: &str| mesh_of(&format!("[[particles]]\nfile = \"{name}\"\nradius = {R}\n"));
     let mut inline = String::new();
     for p in &pts {
-        inline += &format!("[[key]]\nposition = [{:?}, {:?}, {:?}]\nradius = {R}\nfhc = \"rest\"\n", p.x, p.y, p.z);
+        inline +=
+            &format!("[[key]]\nposition = [{:?}, {:?}, {:?}]\nradius = {R}\nfhc = \"rest\"\n", p.x, p.y, p.z);
     }
     let a = from_file("p.ply");
     let b = mesh_of(&inline);
@@ -130,7 +131,9 @@ fn a_rigidly_moved_block_keeps_its_texture_and_new_particles_rest_where_they_app
     let files = Arc::new(Mem::default());
     files.put("f_0000.ply", ply(&rest, Some(&ids)));
     files.put("f_0001.ply", ply(&pts1, Some(&ids1)));
-    let anim = parse(&format!("fps = 10\n[[particles]]\nfile = \"f_{{frame:04}}.ply\"\nradius = {R}\n"), &files).unwrap();
+    let anim =
+        parse(&format!("fps = 10\n[[particles]]\nfile = \"f_{{frame:04}}.ply\"\nradius = {R}\n"), &files)
+            .unwrap();
     assert!(anim.is_animated());
     assert!((anim.timing().duration - 0.2).abs() < 1e-12, "{:?}", anim.timing());
     let s0 = anim.scene_at(0.0).unwrap();
@@ -190,8 +193,12 @@ fn bad_particle_files_give_located_errors() {
     let e = err(&format!("[[particles]]\nfile = \"f_{{frame:4}}.ply\"\nradius = {R}\n"));
     assert!(e.message.contains("{frame:0N}"), "{}", e.message);
     // Without a file reader (the browser), a particle file is an error, not a panic.
-    let e = Animation::parse(&format!("[[particles]]\nfile = \"ok.ply\"\nradius = {R}\n"), "s.toml", SceneSyntax::Toml)
-        .unwrap_err();
+    let e = Animation::parse(
+        &format!("[[particles]]\nfile = \"ok.ply\"\nradius = {R}\n"),
+        "s.toml",
+        SceneSyntax::Toml,
+    )
+    .unwrap_err();
     assert!(e.message.contains("reads no particle files"), "{}", e.message);
     // Still a scene needs keys of one kind or the other.
     assert!(err("magic = 0.5\n").message.contains("at least one key"));

@@ -281,6 +281,19 @@ impl Animation {
         Ok(scene)
     }
 
+    /// [`Animation::scene_at`], consuming the animation: a still scene is moved out, not
+    /// copied (a million particle keys are then held once).
+    pub fn into_scene_at(self, t: f64) -> Result<Scene, SceneError> {
+        if let Kind::Still(s) = self.kind {
+            let mut scene = *s;
+            if scene.camera.is_none() {
+                scene.framing = self.framing;
+            }
+            return Ok(scene);
+        }
+        self.scene_at(t)
+    }
+
     /// Steps 1–6 of the module documentation.
     fn build(&self, t: f64, rest: Option<&RestPoses>) -> Result<Scene, SceneError> {
         let Kind::Animated { doc, tracks, .. } = &self.kind else {

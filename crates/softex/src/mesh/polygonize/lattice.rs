@@ -2,6 +2,7 @@
 //! margins, key reaches), the coarse key bins, and the one test of which keys may matter in a box.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use super::budget::Budget;
 use super::{PolygonizeError, PolygonizeOptions, B};
@@ -203,7 +204,8 @@ impl KeyBins {
                 }
             }
         }
-        pairs.sort_unstable();
+        // Ties cannot occur (each (bin, key) pair once), so a parallel sort is deterministic.
+        pairs.par_sort_unstable();
         let mut map = FxMap::default();
         let mut i = 0;
         while i < pairs.len() {

@@ -11,6 +11,10 @@ use super::{PolygonizeStats, B, LEAF};
 use crate::math::hash::FxMap;
 use crate::math::Aabb;
 
+/// Key lists longer than this are not filtered per octree node in the search's descent over
+/// bricks.
+const HUGE_LIST: usize = 1 << 15;
+
 impl Ctx<'_> {
     /// Brick holding cell `c`.
     fn brick_of_cell(&self, c: [usize; 3]) -> [usize; 3] {
@@ -262,7 +266,25 @@ impl Ctx<'_> {
         let clo = lo.map(|x| x * B);
         let chi = [0, 1, 2].map(|a| ((lo[a] + size) * B).min(self.n[a] - 1));
         let mut keys = Vec::new();
-        self.keys_near(parent, clo, chi, &mut keys);
+        if parent.len() > HUGE_LIST {
+            // Filtering a huge list (a dense key set's top nodes, where no bound decides
+            // anything) costs more than it saves, and runs on one thread: pass it down, and
+            // take a brick's keys from the key bins.
+            if size > 1 {
+                let half = size / 2;
+                for c in 0..8 {
+                    let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+                    let child = [0, 1, 2].map(|a| lo[a] + o[a] * half);
+                    self.descend_bricks(child, half, parent, done, out);
+                }
+                return;
+            }
+            let mut listed = Vec::new();
+            self.brick_keys(lo, clo, chi, &mut listed);
+            self.keys_near(&listed, clo, chi, &mut keys);
+        } else {
+            self.keys_near(parent, clo, chi, &mut keys);
+        }
         if !keys.iter().any(|&k| self.reaches[k as usize].strength > 0.0) || self.decided(&keys, clo, chi) {
             return;
         }
