@@ -308,6 +308,15 @@ pub fn polygonize(
 /// them (corners on brick faces are evaluated once per brick that holds them: 19 % extra work
 /// that keeps bricks independent).
 ///
+/// **Dense key sets** (particles: tens of keys overlapping each point) would still cost
+/// their volume through the seeding below, so bricks that bounds prove certainly inside
+/// (`interior.rs`: over each 4³-cell leaf, halved down to single cells where needed, a lower
+/// bound of `F` from the positive keys bucketed around it; never with a negative key near)
+/// are never sampled: walks pass through them, and neither the walks nor the bound search start
+/// there. With the bound search on, the processed set is every brick holding a crossed cell,
+/// whatever the seeds, so walks only need to reach the surface fast: one per start brick,
+/// stopping at processed bricks and after two sampled bricks. The mesh is the same either way.
+///
 /// # Seeding, and which components are found
 ///
 /// Two sources of seed bricks, then surface following from them:
