@@ -2,6 +2,7 @@
 //! margins, key reaches), the coarse key bins, and the one test of which keys may matter in a box.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use super::budget::Budget;
 use super::{PolygonizeError, PolygonizeOptions, B};
@@ -34,6 +35,8 @@ pub(super) struct Ctx<'a> {
     margin: f64,
     pub(super) reaches: Vec<KeyReach>,
     bins: KeyBins,
+    /// Bricks whose every corner bounds prove inside (`interior.rs`), by brick id.
+    pub(super) interior: FxMap<u64, ()>,
     /// The caps on cells and triangles, and the errors past them.
     pub(super) budget: Budget,
 }
@@ -96,6 +99,7 @@ impl<'a> Ctx<'a> {
             margin,
             reaches,
             bins,
+            interior: FxMap::default(),
             budget,
         })
     }
@@ -200,7 +204,8 @@ impl KeyBins {
                 }
             }
         }
-        pairs.sort_unstable();
+        // Ties cannot occur (each (bin, key) pair once), so a parallel sort is deterministic.
+        pairs.par_sort_unstable();
         let mut map = FxMap::default();
         let mut i = 0;
         while i < pairs.len() {
