@@ -7,13 +7,28 @@ scripts/setup-test-tools.sh installs into tests/python/node_modules. A missing t
 never a skip.
 """
 
+import importlib.util
 import json
 import os
+import shutil
 import subprocess
+import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
+
+# What the tests need beyond the standard library, checked before anything imports it: a missing
+# one fails the run at once with how to install it (never a skip, never a bare ImportError).
+_MODULES = ["numpy", "plyfile", "trimesh", "PIL", "jsonschema", "nbformat", "nbclient", "softex"]
+_missing = [m for m in _MODULES if importlib.util.find_spec(m) is None]
+_missing += [t for t in ["node"] if shutil.which(t) is None]
+if _missing:
+    raise pytest.UsageError(
+        f"tests/python needs {', '.join(_missing)}, which this Python ({sys.executable}) or PATH lacks: "
+        "run `bash scripts/setup-test-tools.sh`, then `.venv-test/bin/pytest -q tests/python`"
+    )
+
+import numpy as np  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]

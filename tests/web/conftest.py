@@ -8,6 +8,7 @@ that `cargo test` builds (as tests/python). A missing tool is an error, never a 
 """
 
 import contextlib
+import importlib.util
 import json
 import os
 import re
@@ -18,6 +19,15 @@ import time
 from pathlib import Path
 
 import pytest
+
+# What the tests need beyond the standard library: a missing one fails the run at once with how
+# to install it (never a skip, never a bare ImportError).
+_missing = [m for m in ["playwright", "numpy", "PIL", "skimage"] if importlib.util.find_spec(m) is None]
+if _missing:
+    raise pytest.UsageError(
+        f"tests/web needs {', '.join(_missing)}, which this Python ({sys.executable}) lacks: "
+        "run `bash scripts/setup-web-tools.sh`, then `.venv-web/bin/pytest -q tests/web`"
+    )
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]

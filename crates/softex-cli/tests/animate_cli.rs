@@ -198,6 +198,28 @@ fn shards_cover_every_frame_exactly_once() {
     assert_eq!(frame_indices(&part), BTreeSet::from([3]));
 }
 
+/// No silent skip: without ffmpeg a video test fails and says how to install it, unless
+/// explicitly opted out with exactly `SOFTEX_SKIP_VIDEO_TESTS=1`, which CI may not do.
+#[test]
+fn video_tests_fail_without_ffmpeg_unless_opted_out() {
+    use common::video_checks;
+    use std::ffi::OsStr;
+    let one = Some(OsStr::new("1"));
+    assert_eq!(video_checks("t", true, None, true), Ok(true));
+    assert_eq!(video_checks("t", true, one, false), Ok(true), "the tools there: the checks run");
+    assert_eq!(video_checks("t", false, one, false), Ok(false));
+    for (skip, ci, needle) in [
+        (None, false, "bash scripts/setup-test-tools.sh"),
+        (None, true, "bash scripts/setup-test-tools.sh"),
+        (one, true, "CI is set"),
+        (Some(OsStr::new("0")), false, "is not an opt-out"),
+        (Some(OsStr::new("")), false, "is not an opt-out"),
+    ] {
+        let e = video_checks("t", false, skip, ci).unwrap_err();
+        assert!(e.contains(needle) && e.contains("ffmpeg"), "{skip:?} {ci}: {e}");
+    }
+}
+
 #[test]
 fn mp4_has_every_frame_at_the_size() {
     if !have_ffmpeg("mp4_has_every_frame_at_the_size") {

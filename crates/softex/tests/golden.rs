@@ -3,7 +3,11 @@
 //!
 //! Regenerate after an intended change with
 //! `SOFTEX_UPDATE_GOLDEN=1 cargo test -p softex --test golden`, then look at the images.
+//! Only the exact value `1` updates; any other value is an error, and so is `1` under CI (`CI`
+//! set): CI compares, never rewrites. A failed comparison writes the image it got and an
+//! amplified difference image under `target/tmp/golden-failures/`, never into the checkout.
 
+use std::ffi::OsStr;
 use std::path::PathBuf;
 
 use softex::{render_raster, write_png, PngDepth, RenderRequest, Scene};
@@ -39,6 +43,57 @@ fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
 }
 
+/// Where a failed comparison leaves what it got: under the target directory (Cargo's
+/// per-project temporary folder for integration tests), which git ignores.
+fn failure_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("golden-failures")
+}
+
+/// Whether to rewrite the golden images, from `SOFTEX_UPDATE_GOLDEN` and whether `CI` is set:
+/// unset compares; exactly `1` rewrites, except under CI; anything else is an error.
+fn update_mode(value: Option<&OsStr>, ci: bool) -> Result<bool, String> {
+    match value {
+        None => Ok(false),
+        Some(v) if v == "1" && ci => Err("SOFTEX_UPDATE_GOLDEN=1 under CI (`CI` is set): CI compares with the \
+             golden images and never rewrites them; update them on a developer machine and commit them"
+            .to_string()),
+        Some(v) if v == "1" => Ok(true),
+        Some(v) => Err(format!(
+            "SOFTEX_UPDATE_GOLDEN={v:?}: only `SOFTEX_UPDATE_GOLDEN=1` rewrites the golden images; unset it to \
+             compare with them"
+        )),
+    }
+}
+
+#[test]
+fn only_an_explicit_1_outside_ci_updates_the_goldens() {
+    assert_eq!(update_mode(None, false), Ok(false));
+    assert_eq!(update_mode(None, true), Ok(false));
+    assert_eq!(update_mode(Some(OsStr::new("1")), false), Ok(true));
+    for v in ["0", "", "true", "yes", " 1", "1 ", "01"] {
+        let e = update_mode(Some(OsStr::new(v)), false).unwrap_err();
+        assert!(e.contains("only `SOFTEX_UPDATE_GOLDEN=1` rewrites"), "{v:?}: {e}");
+    }
+    let e = update_mode(Some(OsStr::new("1")), true).unwrap_err();
+    assert!(e.contains("under CI"), "{e}");
+}
+
+/// An 8-bit grey PNG of the largest channel difference per pixel, times 4 (so small drifts show).
+fn diff_png(a: &[u8], b: &[u8]) -> Vec<u8> {
+    let channels = a.len() / (SIZE * SIZE) as usize;
+    let grey: Vec<u8> = a
+        .chunks_exact(channels)
+        .zip(b.chunks_exact(channels))
+        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p.abs_diff(*q)).max().unwrap_or(0).saturating_mul(4))
+        .collect();
+    let mut out = Vec::new();
+    let mut enc = png::Encoder::new(&mut out, SIZE, SIZE);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header().unwrap().write_image_data(&grey).unwrap();
+    out
+}
+
 fn scene(tex: &str, surface: &str) -> String {
     format!(
         "[camera]\nposition = [0.0, 0.0, 6.0]\nfov = 25\n[render]\ncell = 0.03\n[textures.t]\n{tex}\n[surface]\ncolor = \"t\"\n{surface}\n\
@@ -57,7 +112,9 @@ fn decode(bytes: &[u8]) -> Vec<u8> {
 
 #[test]
 fn texture_nodes_match_their_golden_images() {
-    let update = std::env::var_os("SOFTEX_UPDATE_GOLDEN").is_some();
+    let update =
+        update_mode(std::env::var_os("SOFTEX_UPDATE_GOLDEN").as_deref(), std::env::var_os("CI").is_some())
+            .unwrap_or_else(|e| panic!("{e}"));
     let mut failures = Vec::new();
     for (name, tex, surface) in CASES {
         let src = scene(tex, surface);
@@ -82,11 +139,15 @@ fn texture_nodes_match_their_golden_images() {
         let mean = diffs.iter().map(|&d| f64::from(d)).sum::<f64>() / diffs.len() as f64;
         let big = diffs.iter().filter(|&&d| d > 24).count();
         if mean > 0.5 || big > diffs.len() / 200 {
-            let got = golden_dir().join(format!("{name}.actual.png"));
-            let _ = std::fs::write(&got, &png_bytes);
+            let dir = failure_dir();
+            std::fs::create_dir_all(&dir).unwrap();
+            let (got, diff) = (dir.join(format!("{name}.actual.png")), dir.join(format!("{name}.diff.png")));
+            std::fs::write(&got, &png_bytes).unwrap();
+            std::fs::write(&diff, diff_png(&a, &b)).unwrap();
             failures.push(format!(
-                "{name}: mean channel difference {mean:.2}, {big} channels off by > 24 (wrote {})",
-                got.display()
+                "{name}: mean channel difference {mean:.2}, {big} channels off by > 24 (wrote {} and {})",
+                got.display(),
+                diff.display()
             ));
         }
     }

@@ -117,23 +117,51 @@ pub fn png_decoded_size(path: &Path) -> (u32, u32) {
     (info.width, info.height)
 }
 
-/// Whether ffmpeg and ffprobe are there; without them a test prints a note and skips its video
-/// checks, except under CI (`CI` set), where it fails.
+/// The one opt-out of the video checks: `SOFTEX_SKIP_VIDEO_TESTS=1` (docs/testing.md). CI never
+/// sets it, and is refused if it does.
+pub const SKIP_VIDEO: &str = "SOFTEX_SKIP_VIDEO_TESTS";
+
+/// Whether a test runs its video checks, given whether ffmpeg and ffprobe run, the value of
+/// [`SKIP_VIDEO`] and whether `CI` is set: `Ok(true)` with the tools; without them `Ok(false)`
+/// only when explicitly opted out (exactly `1`, outside CI); otherwise the error to fail with.
+pub fn video_checks(
+    test: &str,
+    tools: bool,
+    skip: Option<&std::ffi::OsStr>,
+    ci: bool,
+) -> Result<bool, String> {
+    let how = "install them with `bash scripts/setup-test-tools.sh` (apt-get install ffmpeg)";
+    match (tools, skip) {
+        (true, _) => Ok(true),
+        (false, Some(v)) if v == "1" && !ci => Ok(false),
+        (false, Some(v)) if v == "1" => {
+            Err(format!("{test}: ffmpeg/ffprobe are not on PATH and CI is set: CI runs every video check ({SKIP_VIDEO}=1 is not for CI); {how}"))
+        }
+        (false, Some(v)) => Err(format!(
+            "{test}: ffmpeg/ffprobe are not on PATH: {how}; {SKIP_VIDEO}={v:?} is not an opt-out (only {SKIP_VIDEO}=1 skips the video checks)"
+        )),
+        (false, None) => Err(format!(
+            "{test}: ffmpeg/ffprobe are not on PATH: {how}, or set {SKIP_VIDEO}=1 to skip the video checks on purpose"
+        )),
+    }
+}
+
+/// Whether ffmpeg and ffprobe are there. Without them the test fails with how to install them,
+/// unless [`SKIP_VIDEO`]` = 1` opts out (never under CI): then it prints a note and skips its
+/// video checks.
 pub fn have_ffmpeg(test: &str) -> bool {
     let runs = |p: &str| Command::new(p).arg("-version").output().is_ok_and(|o| o.status.success());
-    if runs("ffmpeg") && runs("ffprobe") {
-        return true;
+    let tools = runs("ffmpeg") && runs("ffprobe");
+    let run =
+        video_checks(test, tools, std::env::var_os(SKIP_VIDEO).as_deref(), std::env::var_os("CI").is_some())
+            .unwrap_or_else(|e| panic!("{e}"));
+    if !run {
+        // Straight to the stream: eprintln! output of a passing test is captured by the harness.
+        let note =
+            format!("note: {test}: video checks skipped ({SKIP_VIDEO}=1): ffmpeg/ffprobe are not on PATH\n");
+        let _ = std::io::stderr().write_all(note.as_bytes());
     }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "{test}: ffmpeg/ffprobe are not on PATH, and CI is set: run scripts/setup-test-tools.sh"
-    );
-    // Straight to the stream: eprintln! output of a passing test is captured by the harness.
-    let note = format!(
-        "note: {test}: video checks skipped: ffmpeg/ffprobe are not on PATH (run scripts/setup-test-tools.sh)\n"
-    );
-    let _ = std::io::stderr().write_all(note.as_bytes());
-    false
+    run
 }
 
 /// ffprobe's decoded frame count, width, height and pixel format of the first video stream.
