@@ -47,7 +47,7 @@ fn model(n: std::ops::Range<usize>) -> impl Strategy<Value = Model> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     #[test]
     fn gradient_matches_finite_differences(m in model(1..6), p in vec3(-1.5..1.5)) {

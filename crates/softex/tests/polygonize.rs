@@ -251,8 +251,12 @@ fn scene(n: std::ops::Range<usize>, negative: bool) -> impl Strategy<Value = Mod
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(12))]
+    // The mesh invariants: 256 cases (issue 23), about 1.5 s together in the test profile on
+    // one core (the scenes span about 60 cells a side).
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
+    /// Watertight, 2-manifold, consistently oriented, clean; each component a closed
+    /// orientable surface (χ = 2 − 2g: even, at most 2), and χ = V − E + F with E = 3F/2.
     #[test]
     fn random_scenes_are_clean_closed_manifolds(m in scene(1..6, true), cell in 0.04f64..0.09) {
         let f = m.field();
@@ -260,6 +264,11 @@ proptest! {
         let t = MeshTopology::analyze(&mesh);
         prop_assert!(t.is_clean_closed_manifold(), "{t:?}");
         prop_assert_eq!(s.components, t.components);
+        prop_assert_eq!(t.component_euler.len(), t.components);
+        prop_assert!(t.component_euler.iter().all(|&x| x <= 2 && x % 2 == 0), "{:?}", t.component_euler);
+        // χ = V − E + F, and every edge has two triangles: E = 3F/2.
+        prop_assert_eq!(2 * t.edges, 3 * t.triangles);
+        prop_assert_eq!(t.euler_characteristic, t.vertices as i64 - t.edges as i64 + t.triangles as i64);
         if mesh.triangle_count() > 0 {
             prop_assert!(t.signed_volume > 0.0);
         }
@@ -298,7 +307,7 @@ fn noisy_fields_across_many_bricks_are_clean() {
 // The Field helpers the polygonizer relies on.
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(16))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     /// A lattice point gets bitwise the same value from every block holding it, within 1e-12 of
     /// `value`.
@@ -687,7 +696,7 @@ fn cpu_seconds() -> f64 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(96))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     /// The batched queries give bit for bit the one-point ones (and, over every key, `sample`),
     /// for any number of points (full and partial batches), any key subset, every kernel, key

@@ -104,7 +104,7 @@ fn a_ramp_of_a_coordinate_is_averaged_over_the_footprint() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     /// As the footprint shrinks the filtered value tends to the unfiltered one (away from the
     /// measure-zero set of edges, which random points miss).

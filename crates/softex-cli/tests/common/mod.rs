@@ -135,13 +135,13 @@ pub fn video_checks(
         (true, _) => Ok(true),
         (false, Some(v)) if v == "1" && !ci => Ok(false),
         (false, Some(v)) if v == "1" => {
-            Err(format!("{test}: ffmpeg/ffprobe are not on PATH and CI is set: CI runs every video check ({SKIP_VIDEO}=1 is not for CI); {how}"))
+            Err(format!("{test}: ffmpeg/ffprobe are not on PATH (or fail to run) and CI is set: CI runs every video check ({SKIP_VIDEO}=1 is not for CI); {how}"))
         }
         (false, Some(v)) => Err(format!(
-            "{test}: ffmpeg/ffprobe are not on PATH: {how}; {SKIP_VIDEO}={v:?} is not an opt-out (only {SKIP_VIDEO}=1 skips the video checks)"
+            "{test}: ffmpeg/ffprobe are not on PATH (or fail to run): {how}; {SKIP_VIDEO}={v:?} is not an opt-out (only {SKIP_VIDEO}=1 skips the video checks)"
         )),
         (false, None) => Err(format!(
-            "{test}: ffmpeg/ffprobe are not on PATH: {how}, or set {SKIP_VIDEO}=1 to skip the video checks on purpose"
+            "{test}: ffmpeg/ffprobe are not on PATH (or fail to run): {how}, or set {SKIP_VIDEO}=1 to skip the video checks on purpose"
         )),
     }
 }
@@ -158,7 +158,7 @@ pub fn have_ffmpeg(test: &str) -> bool {
     if !run {
         // Straight to the stream: eprintln! output of a passing test is captured by the harness.
         let note =
-            format!("note: {test}: video checks skipped ({SKIP_VIDEO}=1): ffmpeg/ffprobe are not on PATH\n");
+            format!("note: {test}: video checks skipped ({SKIP_VIDEO}=1): ffmpeg/ffprobe are not on PATH (or fail to run)\n");
         let _ = std::io::stderr().write_all(note.as_bytes());
     }
     run
