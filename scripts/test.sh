@@ -9,8 +9,8 @@ cargo fmt --all --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
 # The API documentation builds without a warning (broken or private links included).
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
-# Before the Rust tests: softex animate's video tests need ffmpeg and ffprobe (and fail under CI
-# without them).
+# Before the Rust tests: softex animate's video tests need ffmpeg and ffprobe (and fail
+# without them; docs/testing.md).
 bash scripts/setup-test-tools.sh
 cargo test --workspace --locked
 .venv-test/bin/pytest -q tests/python

@@ -3,8 +3,9 @@
 //! and every bad input as a precise error with a non-zero exit that leaves nothing behind.
 //!
 //! The video tests need ffmpeg and ffprobe (scripts/setup-test-tools.sh installs them): where
-//! they are missing, those tests print a note and pass, except under CI (`CI` set), where
-//! they fail.
+//! they are missing, those tests fail and say how to install them, unless opted out with
+//! `SOFTEX_SKIP_VIDEO_TESTS=1` (never under CI): then they print a note and skip the video
+//! checks.
 
 mod common;
 

@@ -4,8 +4,9 @@
 //! scene passes `softex check`, and every `examples/...` scene the docs name exists.
 //!
 //! The MP4 assertions need ffmpeg and ffprobe (scripts/setup-test-tools.sh installs them):
-//! where they are missing, they print a note and pass, except under CI (`CI` set), where they
-//! fail. The GIF fallback is tested with ffmpeg hidden from `PATH`.
+//! where they are missing, the test fails and says how to install them, unless opted out with
+//! `SOFTEX_SKIP_VIDEO_TESTS=1` (never under CI). The GIF fallback is tested with ffmpeg
+//! hidden from `PATH`.
 
 mod common;
 
