@@ -134,7 +134,7 @@ CHILD = textwrap.dedent(
         "render": lambda: scene.render(size=(640, 480), cell=0.0005, **big),
         "eval": lambda: [scene.eval(pts) for pts in [rng.uniform(0.2, 0.8, (5_000_000, 3))] * 1000],
         "gif": lambda: scene.animate("out.gif", size=(320, 240), cell=0.001, **big, progress=False),
-        "frames": lambda: softex.default_animation().animate("frames/", fps=600, size=(64, 48), samples=1,
+        "frames": lambda: softex.default_animation().animate("frames/", fps=4800, size=(64, 48), samples=1,
                                                              progress=False),
     }[sys.argv[1]]
     print("started", flush=True)
