@@ -39,6 +39,9 @@ for (const dir of ["", ...fs.readdirSync(examplesDir).filter((d) => fs.statSync(
   for (const f of fs.readdirSync(path.join(examplesDir, dir)).sort()) {
     if (!/\.(toml|json)$/.test(f)) continue;
     const file = dir ? `${dir}/${f}` : f;
+    // Scenes whose keys come from particle files ([[particles]]) are left out: the page has no
+    // file system to read them from (the core in WebAssembly gets no files).
+    if (/^\s*\[\[particles\]\]/m.test(fs.readFileSync(path.join(examplesDir, file), "utf8"))) continue;
     fs.mkdirSync(path.join(dist, "examples", dir), { recursive: true });
     fs.copyFileSync(path.join(examplesDir, file), path.join(dist, "examples", file));
     examples.push({ name: file.replace(/\.(toml|json)$/, ""), file });
