@@ -6,6 +6,7 @@
 
 use glam::DVec3;
 
+use crate::de::MAX_MAGNITUDE;
 use crate::math::Aabb;
 
 /// Perspective or orthographic projection.
@@ -51,7 +52,9 @@ impl Camera {
         let (center, radius) = if bounds.is_empty() {
             (DVec3::ZERO, 1.0)
         } else {
-            (bounds.center(), (0.5 * bounds.size().length()).max(1e-9))
+            // No absolute floor: a scene scaled by 1e-12 frames like the same scene at scale 1.
+            let r = 0.5 * bounds.size().length();
+            (bounds.center(), if r > 0.0 { r } else { 1.0 })
         };
         // The narrower of the two fields of view decides the distance that fits the sphere.
         let half_h = (DEFAULT_FOV_Y.to_radians() * 0.5).tan();
@@ -79,6 +82,14 @@ impl Camera {
         if !(self.position.is_finite() && self.look_at.is_finite() && self.up.is_finite()) {
             return Err("camera position, look_at and up must be finite".into());
         }
+        // Distances must square without overflow (scene files keep to ±1e30, far inside).
+        let far = self.position.abs().max(self.look_at.abs()).max_element();
+        if far > 1e100 {
+            return Err(format!(
+                "camera position or look_at {far:e} is outside softex's numeric range (scene files \
+                 allow -{MAX_MAGNITUDE:e}..{MAX_MAGNITUDE:e}; see docs/limits.md)"
+            ));
+        }
         if self.basis().is_none() {
             return Err("camera `look_at` must differ from `position`, and `up` must not be parallel to the view direction".into());
         }
@@ -93,10 +104,18 @@ impl Camera {
         }
     }
 
+    /// [`Camera::view`] for a camera that passes [`Camera::validate`], or what is wrong with it:
+    /// the way for a camera that is not known to be valid (a scene's framing camera).
+    pub fn try_view(&self, width: u32, height: u32) -> Result<View, String> {
+        self.validate()?;
+        Ok(self.view(width, height))
+    }
+
     /// The camera prepared for an image of `width × height` pixels.
     ///
     /// # Panics
-    /// If the camera is degenerate (see [`Camera::validate`]).
+    /// If the camera is degenerate (see [`Camera::validate`]; [`Camera::try_view`] returns
+    /// the error instead).
     #[must_use]
     pub fn view(&self, width: u32, height: u32) -> View {
         let (right, up, forward) = self.basis().expect("a valid camera");

@@ -15,12 +15,25 @@ use serde::Deserialize;
 /// so that the error reporter can point at the element rather than the whole array.
 pub(crate) const ELEMENT_MARK: &str = "@element=";
 
-/// What a number must be.
+/// The largest magnitude any scene-file number may have (positions, radii, axes, strengths,
+/// camera values, track values, texture parameters): 1e30. Squares and sums of such values
+/// stay far inside `f64` (1e60 ≪ 1.8e308), so no distance, bound or framing overflows.
+pub const MAX_MAGNITUDE: f64 = 1e30;
+
+/// The smallest value a number that must be > 0 may have (radii, axes, lengths, scales): 1e-30,
+/// so that reciprocals and squares stay normal `f64` numbers.
+pub const MIN_POSITIVE: f64 = 1e-30;
+
+/// How many times its smallest extent `R·axis` a key may lie from the origin: 1e12, so that
+/// `f64` positions (about 16 digits) still resolve its surface to about 1e-4 of its size.
+pub const MAX_POSITION_RATIO: f64 = 1e12;
+
+/// What a number must be (always also of magnitude ≤ [`MAX_MAGNITUDE`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Range {
     /// Any finite number.
     Finite,
-    /// Finite and > 0.
+    /// Finite and > 0 (in fact ≥ [`MIN_POSITIVE`]).
     Positive,
     /// Finite and ≥ 0.
     NonNegative,
@@ -39,8 +52,8 @@ impl Range {
         }
     }
 
-    /// Whether `v` is in the range (never for NaN or ±∞).
-    pub(crate) fn contains(self, v: f64) -> bool {
+    /// Whether `v` is in the range, ignoring the magnitude rule (never for NaN or ±∞).
+    pub(crate) fn contains_sign(self, v: f64) -> bool {
         v.is_finite()
             && match self {
                 Range::Finite => true,
@@ -50,16 +63,38 @@ impl Range {
             }
     }
 
+    /// Whether `v` is in the range and obeys the magnitude rule (never for NaN or ±∞).
+    pub(crate) fn contains(self, v: f64) -> bool {
+        self.contains_sign(v) && in_magnitude(self, v)
+    }
+
     /// `v`, or the error saying what was expected.
     pub(crate) fn check<E: de::Error>(self, v: f64) -> Result<f64, E> {
         if self.contains(v) {
             Ok(v)
         } else if !v.is_finite() {
             Err(E::custom(format!("expected a finite number, found {v}")))
-        } else {
+        } else if !self.contains_sign(v) {
             Err(E::custom(format!("expected {}, found {v}", self.describe())))
+        } else {
+            Err(E::custom(magnitude_error(self, v)))
         }
     }
+}
+
+/// The magnitude rule: `|v| ≤ MAX_MAGNITUDE`, and `v ≥ MIN_POSITIVE` where it must be > 0.
+fn in_magnitude(range: Range, v: f64) -> bool {
+    v.abs() <= MAX_MAGNITUDE && (range != Range::Positive || v >= MIN_POSITIVE)
+}
+
+/// Why `v` (already of the right sign) breaks the magnitude rule.
+pub(crate) fn magnitude_error(range: Range, v: f64) -> String {
+    let allowed = match range {
+        Range::Positive => "1e-30..1e30",
+        Range::NonNegative | Range::Unit => "0..1e30",
+        Range::Finite => "-1e30..1e30",
+    };
+    format!("{v:e} is outside softex's numeric range: allowed {allowed} (see docs/limits.md)")
 }
 
 /// Reads a number (TOML integers too) and checks its range inside the visitor.
@@ -167,6 +202,13 @@ impl<'de> Visitor<'de> for Triple {
             if !c.is_finite() {
                 return Err(de::Error::custom(format!(
                     "{axis} is {c}; expected a finite number{ELEMENT_MARK}{i}@"
+                )));
+            }
+            let range = if self.positive { Range::Positive } else { Range::Finite };
+            if !in_magnitude(range, c) {
+                return Err(de::Error::custom(format!(
+                    "{axis}: {}{ELEMENT_MARK}{i}@",
+                    magnitude_error(range, c)
                 )));
             }
         }

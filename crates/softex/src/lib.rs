@@ -73,6 +73,8 @@ pub mod texture;
 pub use anim::{
     parse_scene, Animation, Timing, DEFAULT_ANIMATION_TOML, DEFAULT_DURATION, DEFAULT_FPS, MAX_FRAMES,
 };
+/// The numeric-range rule (docs/limits.md): what magnitudes a scene may use.
+pub use de::{MAX_MAGNITUDE, MAX_POSITION_RATIO, MIN_POSITIVE};
 pub use scene::{
     image_size_ok, RenderSettings, RendererKind, Scene, TextureFilter, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE,
 };

@@ -5,6 +5,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use super::{Kernel, ModelError};
+use crate::de::{magnitude_error, Range, MAX_MAGNITUDE, MAX_POSITION_RATIO, MIN_POSITIVE};
 use crate::math::Aabb;
 use crate::texspace::FhcMap;
 
@@ -165,6 +166,55 @@ impl Key {
             if !(length.is_finite() && length > 0.0) {
                 return Err(ModelError::new("length", "must be a finite number > 0"));
             }
+        }
+        self.check_range()
+    }
+
+    /// The numeric-range rule for one key (docs/limits.md), on a key whose numbers are finite:
+    /// position, strength and segment length of magnitude ≤ [`MAX_MAGNITUDE`]; each extent
+    /// `R·axis` in [`MIN_POSITIVE`]`..=`[`MAX_MAGNITUDE`]; and the key no farther from the
+    /// origin than [`MAX_POSITION_RATIO`] times its smallest extent, so that `f64` (16 digits)
+    /// still resolves its surface to about 1e-4 of its size there.
+    pub fn check_range(&self) -> Result<(), ModelError> {
+        let big = |v: f64| v.abs() > MAX_MAGNITUDE;
+        if self.position.to_array().into_iter().any(big) {
+            return Err(ModelError::new(
+                "position",
+                magnitude_error(Range::Finite, self.position.abs().max_element()),
+            ));
+        }
+        if big(self.strength) {
+            return Err(ModelError::new("strength", magnitude_error(Range::Finite, self.strength)));
+        }
+        if let KeyShape::Segment { length } = self.shape {
+            if big(length) {
+                return Err(ModelError::new("length", magnitude_error(Range::Positive, length)));
+            }
+        }
+        let extents = self.axes * self.radius;
+        let (lo, hi) = (extents.min_element(), extents.max_element());
+        if !(MIN_POSITIVE..=MAX_MAGNITUDE).contains(&lo) || !(MIN_POSITIVE..=MAX_MAGNITUDE).contains(&hi) {
+            let bad = if (MIN_POSITIVE..=MAX_MAGNITUDE).contains(&lo) { hi } else { lo };
+            let field = if self.axes == DVec3::ONE { "radius" } else { "axes" };
+            return Err(ModelError::new(
+                field,
+                format!(
+                    "the key's extent R·axis = {bad:e} is outside softex's numeric range: allowed \
+                     1e-30..1e30 (see docs/limits.md)"
+                ),
+            ));
+        }
+        let far = self.position.abs().max_element();
+        if far > MAX_POSITION_RATIO * lo {
+            return Err(ModelError::new(
+                "position",
+                format!(
+                    "the key lies {far:e} from the origin, {:.1e} times its smallest extent R·axis = {lo:e}; \
+                     at most {MAX_POSITION_RATIO:e} times resolves its surface in f64: move the scene \
+                     nearer the origin, or scale it up (see docs/limits.md)",
+                    far / lo
+                ),
+            ));
         }
         Ok(())
     }

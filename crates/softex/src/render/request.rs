@@ -163,6 +163,10 @@ pub enum RenderError {
     /// A rasterizer setting asked of the ray tracer.
     #[error("`{name}` sets the rasterizer's mesh; the ray tracer uses none", name = .0.name())]
     RasterOnly(RenderSetting),
+    /// The camera (the scene's, or the one framing the scene) cannot form an image: its
+    /// position equals its `look_at`, `up` is along the view, or a value is out of range.
+    #[error("the camera cannot form an image: {0}")]
+    Camera(String),
     /// The model cannot be compiled (a value out of range).
     #[error(transparent)]
     Model(#[from] ModelError),

@@ -9,7 +9,7 @@ use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
 
 use super::key::Keys;
-use crate::de::{Finite, Positive, Vec3};
+use crate::de::{magnitude_error, Finite, Positive, Range, Vec3};
 use crate::model::{RigidGroup, TextureFrame};
 use crate::texture::{Color, TextureRef};
 
@@ -120,10 +120,12 @@ impl<'de> Visitor<'de> for TrackValueVisitor {
         f.write_str("a number, an array of numbers, or a colour \"#rrggbb\"")
     }
     fn visit_f64<E: de::Error>(self, v: f64) -> Result<TrackValue, E> {
-        if v.is_finite() {
-            Ok(TrackValue::Number(v))
-        } else {
+        if !v.is_finite() {
             Err(E::custom(format!("expected a finite number, found {v}")))
+        } else if !Range::Finite.contains(v) {
+            Err(E::custom(magnitude_error(Range::Finite, v)))
+        } else {
+            Ok(TrackValue::Number(v))
         }
     }
     fn visit_i64<E: de::Error>(self, v: i64) -> Result<TrackValue, E> {
@@ -142,6 +144,9 @@ impl<'de> Visitor<'de> for TrackValueVisitor {
         while let Some(x) = seq.next_element::<f64>()? {
             if !x.is_finite() {
                 return Err(de::Error::custom(format!("expected finite numbers, found {x}")));
+            }
+            if !Range::Finite.contains(x) {
+                return Err(de::Error::custom(magnitude_error(Range::Finite, x)));
             }
             v.push(x);
         }

@@ -38,6 +38,11 @@ pub(crate) fn build(
     }
     let groups: Vec<RigidGroup> = file.groups.iter().map(GroupSpec::to_rigid).collect();
     apply_groups(&mut keys, &groups).map_err(|e| at(&format!("group[{}].keys", e.group), e.to_string()))?;
+    // The numeric-range rule on what each number alone cannot show: extents R·axis, and the
+    // distance from the origin against the key's size (after groups and morphs moved it).
+    for (i, k) in keys.iter().enumerate() {
+        k.check_range().map_err(|e| at(&format!("key[{i}].{}", e.field), e.message))?;
+    }
     for i in rest_keys {
         let k = &keys[i];
         let (position, world_from_texture) = match rest {

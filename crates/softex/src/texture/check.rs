@@ -7,7 +7,7 @@ use glam::DVec3;
 
 use super::color::Color;
 use super::params::{Axis, Scale};
-use crate::de::Range;
+use crate::de::{magnitude_error, Range};
 
 /// A texture that could not be compiled: where, and what is allowed.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,6 +72,8 @@ pub(super) fn join(path: &str, field: &str) -> String {
 fn in_range(r: Range, v: f64, path: &str) -> Result<f64, TextureError> {
     if r.contains(v) {
         Ok(v)
+    } else if r.contains_sign(v) {
+        Err(invalid(path, magnitude_error(r, v)))
     } else {
         Err(invalid(path, format!("must be {}, found {v}", r.describe())))
     }

@@ -77,7 +77,7 @@ pub(crate) fn render_raster_cancellable(
         c.to_array().map(linear_to_srgb8)
     };
     let camera = scene.camera_for(opts.width, opts.height);
-    let view = camera.view(opts.width, opts.height);
+    let view = camera.try_view(opts.width, opts.height).map_err(RenderError::Camera)?;
     let mut popts = PolygonizeOptions::DEFAULT
         .with_max_triangles(opts.max_triangles)
         .with_max_cells(opts.max_cells)
@@ -159,7 +159,7 @@ pub(crate) fn render_raster_cancellable(
 pub fn auto_cell(scene: &Scene, field: &Field, view: &View) -> Option<f64> {
     let base = PolygonizeOptions::default_cell(field)?;
     let b = scene.model.surface_bounds();
-    let distance = if view.ortho { 1.0 } else { (b.center() - view.eye).dot(view.forward).max(1e-9) };
+    let distance = if view.ortho { 1.0 } else { (b.center() - view.eye).dot(view.forward).max(1e-9 * base) };
     let pixel = 2.0 * view.half_h * distance / view.height;
     // The polygonizer's default is R·min(axes)/8; the key's own sphere has radius R·min(axes)/2.
     let radius_px = 4.0 * base / pixel;

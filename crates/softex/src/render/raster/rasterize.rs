@@ -305,7 +305,12 @@ fn view_scale(mesh: &Mesh, view: &View) -> f64 {
     for p in mesh.positions.iter().step_by((mesh.positions.len() / 64).max(1)) {
         far = far.max((DVec3::from_array(p.map(f64::from)) - view.eye).length());
     }
-    far.max(1e-6)
+    // No absolute floor: the near plane must scale with the scene (a scene at 1e-12 scale).
+    if far > 0.0 {
+        far
+    } else {
+        1.0
+    }
 }
 
 /// Snap, cull back faces and orient front faces to positive [`edge`] area.

@@ -407,6 +407,7 @@ pub(crate) fn render_trace_cancellable(
 ) -> Result<TraceOutput, RenderError> {
     let req = RenderRequest { renderer: RendererKind::Raytrace, ..*req };
     req.validate()?;
+    scene.camera_for(req.width, req.height).try_view(req.width, req.height).map_err(RenderError::Camera)?;
     progress(Stage::Trace);
     trace_image(scene, field, &req, cancel).ok_or(RenderError::Cancelled)
 }
