@@ -98,8 +98,9 @@ pub fn polygonize_problem(e: &PolygonizeError) -> String {
              --max-triangles or use a larger --cell"
         ),
         PolygonizeError::BelowPrecision { cell, coordinate } => format!(
-            "cell size {cell} is below f32 resolution at coordinate {coordinate} (vertices would \
-             merge); use a larger --cell or move the model nearer the origin"
+            "cell size {cell} is below f32 resolution at {coordinate} from the mesh's centre \
+             (vertices would merge: the mesh spans more than about 28 000 cells each way); use a \
+             larger --cell (see docs/limits.md)"
         ),
         other => other.to_string(),
     }

@@ -112,9 +112,16 @@ pub struct Mesh {
 
 #[pymethods]
 impl Mesh {
-    /// Vertex positions, world space: ``(V, 3)`` float32.
+    /// Vertex positions, world space: ``(V, 3)`` float32 (a mesh far from the origin, meshed
+    /// relative to a local origin, is shifted back to world space here, rounded to float32).
     #[getter]
     fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArrayDyn<f32>> {
+        if self.mesh.has_origin() {
+            let world: Vec<[f32; 3]> = (0..self.mesh.vertex_count())
+                .map(|i| self.mesh.world_position(i).as_vec3().to_array())
+                .collect();
+            return copy_rows(py, &world);
+        }
         copy_rows(py, &self.mesh.positions)
     }
 

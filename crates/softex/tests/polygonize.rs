@@ -507,6 +507,7 @@ fn the_output_buffer_is_reused_and_reset() {
         normals: vec![[9.0; 3]; 5],
         fhc: vec![[9.0; 3]; 5],
         colors: Some(vec![[1; 3]; 5]),
+        origin: [0.0; 3],
         triangles: vec![[0, 1, 2]; 7],
     };
     polygonize_into(&f, &opts(0.05), &mut out).unwrap();

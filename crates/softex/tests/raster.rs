@@ -32,6 +32,7 @@ fn icosphere(center: DVec3, r: f64, level: u32) -> Mesh {
         normals: pos.iter().map(|&p| f(p)).collect(),
         fhc: pos.iter().map(|&p| f(center + p * r)).collect(),
         colors: None,
+        origin: [0.0; 3],
         triangles: tris,
     }
 }
@@ -132,6 +133,7 @@ fn coverage_masks_name_the_covered_sub_samples() {
         normals: vec![[0.0, 0.0, 1.0]; 3],
         fhc: vec![[0.0; 3]; 3],
         colors: None,
+        origin: [0.0; 3],
         triangles: vec![[0, 1, 2]],
     };
     let mask = |mesh: &Mesh| {

@@ -688,6 +688,7 @@ fn screen_mesh(verts: &[[f64; 2]], tris: &[[u32; 3]]) -> Mesh {
         fhc: positions.clone(),
         positions,
         colors: None,
+        origin: [0.0; 3],
         triangles: tris.to_vec(),
     }
 }

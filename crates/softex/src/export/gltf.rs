@@ -127,6 +127,12 @@ fn document(mesh: &Mesh, views: &[View]) -> json::Root {
         ..Default::default()
     };
     let mut node = json::Node { name: Some("softex".into()), ..Default::default() };
+    if mesh.has_origin() {
+        // glTF positions are f32: a mesh far from the world's origin keeps its f32 offsets,
+        // and the node's translation carries the origin (f32 too: the whole mesh moves by at
+        // most half an f32 step of the origin, its shape is kept).
+        node.translation = Some(mesh.origin.map(|x| x as f32));
+    }
     if mesh.vertex_count() > 0 && mesh.triangle_count() > 0 {
         let total: u64 = views.iter().map(|v| v.len).sum();
         let buffer = root.push(json::Buffer {

@@ -380,7 +380,7 @@ pub(crate) mod test_meshes {
                 .map(|i| [(i * 37 % 256) as u8, (255 - i % 256) as u8, (i * 11) as u8])
                 .collect()
         });
-        Mesh { positions, normals, fhc, colors, triangles }
+        Mesh { positions, normals, fhc, colors, origin: [0.0; 3], triangles }
     }
 }
 

@@ -43,7 +43,23 @@ pub fn write_obj<W: Write>(mesh: &Mesh, w: W) -> Result<(), ExportError> {
         w.write_all(line.as_bytes())
     };
     for (i, &p) in mesh.positions.iter().enumerate() {
-        emit(&mut w, "v", p, mesh.colors.as_ref().map(|c| c[i]))?;
+        if mesh.has_origin() {
+            // Far from the world's origin: world positions in f64 (OBJ is text).
+            let mut line = String::from("v");
+            for x in mesh.world_position(i).to_array() {
+                line.push_str(&format!(" {x}"));
+            }
+            if let Some(c) = mesh.colors.as_ref().map(|c| c[i]) {
+                for b in c {
+                    line.push(' ');
+                    push_f32(&mut line, f32::from(b) / 255.0);
+                }
+            }
+            line.push('\n');
+            w.write_all(line.as_bytes())?;
+        } else {
+            emit(&mut w, "v", p, mesh.colors.as_ref().map(|c| c[i]))?;
+        }
     }
     for &n in normals.iter() {
         emit(&mut w, "vn", n, None)?;

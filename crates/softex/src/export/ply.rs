@@ -37,8 +37,12 @@ pub fn header(mesh: &Mesh, encoding: PlyEncoding) -> String {
         super::generator(),
         mesh.vertex_count()
     );
-    for p in ["x", "y", "z", "nx", "ny", "nz", "f", "h", "c"] {
-        h.push_str("property float ");
+    // A mesh with an origin (far from the world's) writes world positions in double.
+    let position = if mesh.has_origin() { "double" } else { "float" };
+    for (i, p) in ["x", "y", "z", "nx", "ny", "nz", "f", "h", "c"].into_iter().enumerate() {
+        h.push_str("property ");
+        h.push_str(if i < 3 { position } else { "float" });
+        h.push(' ');
         h.push_str(p);
         h.push('\n');
     }
@@ -60,10 +64,19 @@ pub fn write_ply<W: Write>(mesh: &Mesh, encoding: PlyEncoding, w: W) -> Result<(
     w.write_all(header(mesh, encoding).as_bytes())?;
     match encoding {
         PlyEncoding::BinaryLittleEndian => {
-            let mut rec = Vec::with_capacity(39);
+            let mut rec = Vec::with_capacity(51);
             for i in 0..mesh.vertex_count() {
                 rec.clear();
-                for v in [mesh.positions[i], normals[i], mesh.fhc[i]] {
+                if mesh.has_origin() {
+                    for x in mesh.world_position(i).to_array() {
+                        rec.extend_from_slice(&x.to_le_bytes());
+                    }
+                } else {
+                    for x in mesh.positions[i] {
+                        rec.extend_from_slice(&x.to_le_bytes());
+                    }
+                }
+                for v in [normals[i], mesh.fhc[i]] {
                     for x in v {
                         rec.extend_from_slice(&x.to_le_bytes());
                     }
@@ -85,7 +98,17 @@ pub fn write_ply<W: Write>(mesh: &Mesh, encoding: PlyEncoding, w: W) -> Result<(
             let mut line = String::with_capacity(200);
             for i in 0..mesh.vertex_count() {
                 line.clear();
-                for v in [mesh.positions[i], normals[i], mesh.fhc[i]] {
+                if mesh.has_origin() {
+                    for x in mesh.world_position(i).to_array() {
+                        line.push_str(&format!("{x} "));
+                    }
+                } else {
+                    for x in mesh.positions[i] {
+                        push_f32(&mut line, x);
+                        line.push(' ');
+                    }
+                }
+                for v in [normals[i], mesh.fhc[i]] {
                     for x in v {
                         push_f32(&mut line, x);
                         line.push(' ');

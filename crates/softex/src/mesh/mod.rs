@@ -22,8 +22,15 @@ pub use topology::MeshTopology;
 /// counter-clockwise seen from outside (the right-hand normal points outward).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Mesh {
-    /// Vertex positions, world space.
+    /// Vertex positions, relative to [`Mesh::origin`] (world space when it is zero, as for
+    /// every mesh near the world's origin).
     pub positions: Vec<[f32; 3]>,
+    /// The world position the vertex positions are relative to (world = `origin + position`,
+    /// in `f64`; [`Mesh::world_position`]). The polygonizer leaves it zero unless `f32` world
+    /// positions would be too coarse for its cell (a model far from the world's origin); then
+    /// it is a lattice corner near the mesh's centre, and the renderer and the exports add it
+    /// back (PLY and OBJ in `f64`, glTF as the node's translation).
+    pub origin: [f64; 3],
     /// Unit outward normals, `−∇F/|∇F|`.
     pub normals: Vec<[f32; 3]>,
     /// Texture coordinates `<f,h,c>` per vertex.
@@ -47,8 +54,26 @@ impl Mesh {
         self.triangles.len()
     }
 
+    /// The world position of vertex `i`: `origin + positions[i]`, in `f64`.
+    #[must_use]
+    pub fn world_position(&self, i: usize) -> glam::DVec3 {
+        let p = glam::Vec3::from_array(self.positions[i]).as_dvec3();
+        if self.origin == [0.0; 3] {
+            p
+        } else {
+            glam::DVec3::from_array(self.origin) + p
+        }
+    }
+
+    /// Whether the positions are relative to a non-zero [`Mesh::origin`].
+    #[must_use]
+    pub fn has_origin(&self) -> bool {
+        self.origin != [0.0; 3]
+    }
+
     /// Empty the mesh, keeping its allocations for reuse.
     pub fn clear(&mut self) {
+        self.origin = [0.0; 3];
         self.positions.clear();
         self.normals.clear();
         self.fhc.clear();

@@ -295,6 +295,7 @@ mod tests {
             normals: vec![[0.0; 3]; 4],
             fhc: vec![[0.0; 3]; 4],
             colors: None,
+            origin: [0.0; 3],
             // Outward: counter-clockwise seen from outside.
             triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
         }

@@ -20,6 +20,7 @@ impl Ctx<'_> {
     ) -> Result<(), PolygonizeError> {
         let voff = self.number(bricks, stats)?;
         copy_vertices(bricks, out);
+        out.origin = self.origin.to_array();
         triangles(bricks, &voff, stats.triangles, &mut out.triangles);
         if self.opts.count_components {
             stats.components = count_components(stats.vertices, &out.triangles);

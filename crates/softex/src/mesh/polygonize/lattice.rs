@@ -28,6 +28,9 @@ pub(super) struct Ctx<'a> {
     /// Bricks per axis.
     pub(super) nb: [usize; 3],
     pub(super) clip: Aabb,
+    /// The mesh's origin ([`Mesh::origin`](crate::mesh::Mesh::origin)): vertex positions are
+    /// stored as `f32` offsets from it. Zero unless world `f32` positions would be too coarse.
+    pub(super) origin: DVec3,
     pub(super) h: f64,
     /// Smallest edge parameter (and 1 − largest).
     pub(super) delta: f64,
@@ -76,7 +79,17 @@ impl<'a> Ctx<'a> {
             n[a] = n_in + 2;
         }
         let grid = GridSpec { origin, spacing: DVec3::splat(h), dims: n };
-        let far = grid.point(n[0] - 1, n[1] - 1, n[2] - 1).abs().max(origin.abs()).max_element();
+        let top = grid.point(n[0] - 1, n[1] - 1, n[2] - 1);
+        let mut far = top.abs().max(origin.abs()).max_element();
+        // Near the origin vertices are stored in world coordinates (so meshes there are what
+        // they always were); farther out, where world `f32` positions would be too coarse for
+        // the cell, relative to a local origin at a lattice corner near the lattice's centre.
+        let mut local = DVec3::ZERO;
+        if 3.0 * ulp32(far) / h > 0.01 {
+            let mid = n.map(|c| c / 2);
+            local = grid.point(mid[0], mid[1], mid[2]);
+            far = (top - local).abs().max((origin - local).abs()).max_element();
+        }
         let delta_abs = 3.0 * ulp32(far);
         let delta = (delta_abs / h).max(1e-9);
         if delta > 0.01 {
@@ -94,6 +107,7 @@ impl<'a> Ctx<'a> {
             n,
             nb,
             clip,
+            origin: local,
             h,
             delta,
             margin,
@@ -102,6 +116,27 @@ impl<'a> Ctx<'a> {
             interior: FxMap::default(),
             budget,
         })
+    }
+
+    /// `p` as stored in the mesh: its `f32` offset from the mesh's origin.
+    #[inline]
+    pub(super) fn local(&self, p: DVec3) -> glam::Vec3 {
+        if self.origin == DVec3::ZERO {
+            p.as_vec3()
+        } else {
+            (p - self.origin).as_vec3()
+        }
+    }
+
+    /// The world point a stored position `v` stands for (exactly, in `f64`).
+    #[inline]
+    pub(super) fn world(&self, v: glam::Vec3) -> DVec3 {
+        // Without an origin, no addition: `0.0 + -0.0` would turn a `-0.0` into `+0.0`.
+        if self.origin == DVec3::ZERO {
+            v.as_dvec3()
+        } else {
+            self.origin + v.as_dvec3()
+        }
     }
 
     /// Does corner `g` lie outside the clip box (so it counts as outside)?

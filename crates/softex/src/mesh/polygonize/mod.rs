@@ -257,15 +257,18 @@ pub enum PolygonizeError {
     /// [`PolygonizeOptions::cancel`] was set before the mesh was finished.
     #[error("cancelled")]
     Cancelled,
-    /// The cell is too small for `f32` vertex positions this far from the origin.
+    /// The cell is too small for `f32` vertex positions across the lattice: even relative to
+    /// a local origin at its centre ([`Mesh::origin`](crate::mesh::Mesh::origin)), the lattice
+    /// reaches more than about 28 000 cells from it.
     #[error(
-        "cell size {cell} is below f32 resolution at coordinate {coordinate} (vertices would \
-         merge); use a larger cell or move the model nearer the origin"
+        "cell size {cell} is below f32 resolution at {coordinate} from the mesh's centre \
+         (vertices would merge: the mesh spans more than about 28 000 cells each way); use a \
+         larger cell"
     )]
     BelowPrecision {
         /// The cell size.
         cell: f64,
-        /// The largest coordinate magnitude of the lattice.
+        /// The largest coordinate magnitude of the lattice relative to the mesh's origin.
         coordinate: f64,
     },
 }

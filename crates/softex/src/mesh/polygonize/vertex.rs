@@ -279,9 +279,9 @@ impl Ctx<'_> {
             bt.rounded.clear();
             for &(j, _, _, next, _) in &bt.fast {
                 let e = &bt.edges[j as usize];
-                let p32 = e.at(next.clamp(delta, 1.0 - delta)).as_vec3();
+                let p32 = self.local(e.at(next.clamp(delta, 1.0 - delta)));
                 bt.rounded.push(p32);
-                bt.points.push(p32.as_dvec3());
+                bt.points.push(self.world(p32));
             }
             bt.samples.resize(bt.points.len(), Sample { value: 0.0, gradient: DVec3::ZERO, fhc: None });
             self.field.sample_many_with(keys, &bt.points, &mut bt.samples);
@@ -294,7 +294,7 @@ impl Ctx<'_> {
                 let (sample, pr, p32) = (&bt.samples[i], bt.points[i], bt.rounded[i]);
                 let tr = (pr[e.a] - e.p0[e.a]) / e.len;
                 let root = tr + poly.step(tr, sample.value - magic, sample.gradient[e.a] * e.len);
-                if e.at(root.clamp(delta, 1.0 - delta)).as_vec3() == p32 {
+                if self.local(e.at(root.clamp(delta, 1.0 - delta))) == p32 {
                     let v = self.vertex(e, p32, sample, e.f0 > magic, false, evals);
                     data.store(jobs[order[j as usize] as usize].vertex, v);
                 } else if attempt + 1 < FAST_TRIES && root > lo && root < hi {
@@ -405,13 +405,13 @@ impl Ctx<'_> {
             }
         }
         let t = t.clamp(self.delta, 1.0 - self.delta);
-        let p32 = e.at(t).as_vec3();
-        let sample = self.field.sample_with(seg.keys(), p32.as_dvec3());
+        let p32 = self.local(e.at(t));
+        let sample = self.field.sample_with(seg.keys(), self.world(p32));
         evals += 1;
         self.vertex(e, p32, &sample, in0, cap, evals)
     }
 
-    /// The vertex at `p32` from the field's sample there.
+    /// The vertex at `p32` (relative to the mesh's origin) from the field's sample there.
     fn vertex(&self, e: &Edge, p32: glam::Vec3, sample: &Sample, in0: bool, cap: bool, evals: u32) -> Vertex {
         // Outward along the edge: from its inside end towards its outside end.
         let mut along = DVec3::ZERO;
@@ -428,7 +428,7 @@ impl Ctx<'_> {
             }
         };
         let fhc = sample.fhc.unwrap_or(DVec3::ZERO);
-        let color = self.opts.color.map(|c| c(fhc, p32.as_dvec3()));
+        let color = self.opts.color.map(|c| c(fhc, self.world(p32)));
         Vertex {
             position: p32.to_array(),
             normal: normal.as_vec3().to_array(),

@@ -75,7 +75,7 @@ impl Vertices<'_> {
                 .colors
                 .as_ref()
                 .map_or(DVec3::ZERO, |c| DVec3::from_array(c[i].map(|b| self.to_linear[usize::from(b)])));
-            [v(m.positions[i]), v(m.normals[i]), v(m.fhc[i]), color]
+            [m.world_position(i), v(m.normals[i]), v(m.fhc[i]), color]
         } else {
             let c = &self.clipped[i - m.positions.len()];
             [c.position, c.normal, c.fhc, c.color]
@@ -238,10 +238,9 @@ fn setup_triangles<'a>(mesh: &'a Mesh, view: &View, opts: &RasterOptions) -> (Ve
     }
     // Near plane: a tiny distance in front of the eye, relative to the mesh's extent.
     let z_near = if view.ortho { f64::NEG_INFINITY } else { 1e-5 * view_scale(mesh, view) };
-    let mut screen: Vec<ScreenVertex> = mesh
-        .positions
-        .par_iter()
-        .map(|p| ScreenVertex::project(view, DVec3::from_array(p.map(f64::from))))
+    let mut screen: Vec<ScreenVertex> = (0..mesh.positions.len())
+        .into_par_iter()
+        .map(|i| ScreenVertex::project(view, mesh.world_position(i)))
         .collect();
     let simple = |screen: &[ScreenVertex], tri: &[u32; 3]| {
         tri.iter().all(|&i| screen[i as usize].z > z_near && !outside_guard_band(&screen[i as usize], opts))
@@ -302,8 +301,8 @@ fn setup_triangles<'a>(mesh: &'a Mesh, view: &View, opts: &RasterOptions) -> (Ve
 
 fn view_scale(mesh: &Mesh, view: &View) -> f64 {
     let mut far = 0.0f64;
-    for p in mesh.positions.iter().step_by((mesh.positions.len() / 64).max(1)) {
-        far = far.max((DVec3::from_array(p.map(f64::from)) - view.eye).length());
+    for i in (0..mesh.positions.len()).step_by((mesh.positions.len() / 64).max(1)) {
+        far = far.max((mesh.world_position(i) - view.eye).length());
     }
     // No absolute floor: the near plane must scale with the scene (a scene at 1e-12 scale).
     if far > 0.0 {
