@@ -280,4 +280,21 @@ mod tests {
         cam.projection = Projection::Perspective { fov_y: 180.0 };
         assert!(cam.validate().is_err());
     }
+
+    /// Issue 18, finding 4: a framing camera for bounds whose size overflows, or a camera at
+    /// 1e308, is an error from `try_view`, never the panic `view` documents.
+    #[test]
+    fn try_view_returns_errors_instead_of_panicking() {
+        let huge = Aabb::new(DVec3::splat(-1e200), DVec3::splat(1e200));
+        assert!(Camera::framing(&huge, 1.0).try_view(8, 8).is_err());
+        let mut cam = Camera::framing(&Aabb::new(DVec3::ZERO, DVec3::ONE), 1.0);
+        cam.position = DVec3::new(1e308, 0.0, 0.0);
+        assert!(cam.try_view(8, 8).unwrap_err().contains("numeric range"));
+        cam.position = cam.look_at;
+        assert!(cam.try_view(8, 8).is_err());
+        // Tiny scenes frame like unit ones (no absolute floor on the framing radius).
+        let tiny = Camera::framing(&Aabb::new(DVec3::splat(-1e-12), DVec3::splat(1e-12)), 1.0);
+        let unit = Camera::framing(&Aabb::new(DVec3::splat(-1.0), DVec3::splat(1.0)), 1.0);
+        assert!((tiny.position * 1e12 - unit.position).length() < 1e-9);
+    }
 }

@@ -606,8 +606,36 @@ fn invalid_options_are_errors() {
     }
     let o = opts(0.1).with_bounds(Aabb::EMPTY);
     assert!(matches!(polygonize(&f, &o), Err(PolygonizeError::InvalidBounds { .. })));
-    let far = Model::new(vec![Key::new(DVec3::splat(1e6), 1.0)]).field();
-    assert!(matches!(polygonize(&far, &opts(1e-3)), Err(PolygonizeError::BelowPrecision { .. })));
+    // Beyond f32 resolution even relative to the mesh's centre: a lattice more than ~28 000
+    // cells from its centre (two keys 200 apart at cell 1e-3; far under the cell cap's reach).
+    let wide =
+        Model::new(vec![Key::new(DVec3::ZERO, 1.0), Key::new(DVec3::new(200.0, 0.0, 0.0), 1.0)]).field();
+    let o = opts(1e-3).with_max_cells(u64::MAX);
+    assert!(matches!(polygonize(&wide, &o), Err(PolygonizeError::BelowPrecision { .. })));
+}
+
+/// Issue 18, finding 5: a key far from the origin (f32 world positions far coarser than the
+/// cell) is meshed relative to a local origin: the same mesh as at the origin, up to the
+/// lattice's alignment, its vertices on the surface in world coordinates; near the origin the
+/// origin stays zero.
+#[test]
+fn far_from_the_origin_meshes_in_a_local_frame() {
+    let near = Model::new(vec![Key::new(DVec3::ZERO, 1.0)]).field();
+    let (m0, s0) = polygonize(&near, &opts(0.01)).unwrap();
+    assert_eq!(m0.origin, [0.0; 3]);
+    for x in [2049.0, 1e6, 1e9] {
+        let c = DVec3::new(x, -3.0, 7.0);
+        let far = Model::new(vec![Key::new(c, 1.0)]).field();
+        let (m, s) = polygonize(&far, &opts(0.01)).unwrap();
+        assert!(m.has_origin() && (DVec3::from_array(m.origin) - c).length() < 0.1, "{:?}", m.origin);
+        let ratio = s.triangles as f64 / s0.triangles as f64;
+        assert!((0.98..1.02).contains(&ratio), "x = {x}: {} vs {} triangles", s.triangles, s0.triangles);
+        assert!(MeshTopology::analyze(&m).is_clean_closed_manifold(), "x = {x}");
+        for i in 0..m.vertex_count() {
+            let d = (m.world_position(i) - c).length();
+            assert!((d - 0.5).abs() < 1e-5, "x = {x}: vertex {i} at {d}");
+        }
+    }
 }
 
 #[test]
