@@ -146,9 +146,10 @@ fn describe(st: &RenderStats, shadows: bool) -> String {
             st.trace_time.as_secs_f64()
         ),
         (Some(m), None) => format!(
-            "{} triangles (cell {:.6}), mesh {:.2} s, raster {:.2} s, shade {:.2} s",
+            "{} triangles (cell {}), mesh {:.2} s, raster {:.2} s, shade {:.2} s",
             m.triangles,
-            m.cell,
+            // Six decimals at ordinary scales (as always); significant digits at tiny or huge ones.
+            if (1e-3..1e6).contains(&m.cell) { format!("{:.6}", m.cell) } else { format!("{:.6e}", m.cell) },
             st.mesh_time.as_secs_f64(),
             st.raster_time.as_secs_f64(),
             st.shade_time.as_secs_f64()
