@@ -22,8 +22,8 @@ vec3 toLinear(vec3 c) {
 }
 void main() {
   vAlbedo = toLinear(srgb);
-  vNormal = normal;              // the mesh is in world space (identity model matrix)
-  vPosition = position;
+  vNormal = normal;              // no rotation or scale: the model matrix only translates
+  vPosition = (modelMatrix * vec4(position, 1.0)).xyz;  // world space (the mesh's origin added)
   gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
 }`;
 
@@ -217,6 +217,8 @@ export class Viewport {
     g.setAttribute("srgb", new THREE.BufferAttribute(mesh.colors, 3, true));
     g.setAttribute("fhc", new THREE.BufferAttribute(mesh.fhc, 3));
     g.setIndex(new THREE.BufferAttribute(mesh.indices, 1));
+    // A mesh far from the origin has positions relative to its origin: move it there.
+    this.surface.position.fromArray(mesh.origin ?? [0, 0, 0]);
     this.surface.geometry.dispose();
     this.surface.geometry = g;
     this.draw();

@@ -24,6 +24,8 @@ function meshArrays() {
     fhc: studio.fhc().slice(),
     colors: studio.colors().slice(),
     indices: studio.indices().slice(),
+    // Far from the origin the positions are relative to this point (softex's Mesh::origin).
+    origin: Float64Array.from(studio.origin()),
   };
   const transfer = Object.values(mesh).map((a) => a.buffer);
   return { mesh, transfer, copyMs: now() - t0 };

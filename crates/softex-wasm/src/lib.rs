@@ -93,6 +93,13 @@ impl Studio {
         unsafe { Float32Array::view(self.session.mesh().positions.as_flattened()) }
     }
 
+    /// The world position the mesh's positions are relative to (`[0, 0, 0]` unless the mesh
+    /// lies far from the origin: `Mesh::origin`); the view places the mesh there.
+    #[must_use]
+    pub fn origin(&self) -> Vec<f64> {
+        self.session.mesh().origin.to_vec()
+    }
+
     /// Unit normals, per vertex (a view).
     #[must_use]
     pub fn normals(&self) -> Float32Array {
