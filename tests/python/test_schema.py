@@ -40,6 +40,11 @@ def test_every_shipped_scene_validates(validator, path):
     [
         {"key": [{"position": [0, 0, 0], "raduis": 1}]},
         {"key": [{"position": [0, 0, 0], "radius": -1}]},
+        # The numeric-range rule (docs/limits.md): magnitudes up to 1e30, positive ones from 1e-30.
+        {"key": [{"position": [0, 0, 0], "radius": 1e160}]},
+        {"key": [{"position": [0, 0, 0], "radius": 1e-31}]},
+        {"key": [{"position": [1e308, 0, 0], "radius": 1}]},
+        {"key": [{"position": [0, 0, 0], "radius": 1, "axes": [1e300, 1, 1]}]},
         {"key": [{"position": [0, 0], "radius": 1}]},
         {"key": []},
         {"kernel": "wyvil", "key": [{"position": [0, 0, 0], "radius": 1}]},

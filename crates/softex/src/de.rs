@@ -140,22 +140,22 @@ macro_rules! number {
 }
 
 number!(
-    /// A finite number.
+    /// A finite number, |v| ≤ [`MAX_MAGNITUDE`].
     Finite,
     Range::Finite,
-    { "type": "number" }
+    { "type": "number", "minimum": -1e30, "maximum": 1e30 }
 );
 number!(
-    /// A finite number > 0.
+    /// A number in [`MIN_POSITIVE`]`..=`[`MAX_MAGNITUDE`].
     Positive,
     Range::Positive,
-    { "type": "number", "exclusiveMinimum": 0.0 }
+    { "type": "number", "minimum": 1e-30, "maximum": 1e30 }
 );
 number!(
-    /// A finite number ≥ 0.
+    /// A number in `0..=`[`MAX_MAGNITUDE`].
     NonNegative,
     Range::NonNegative,
-    { "type": "number", "minimum": 0.0 }
+    { "type": "number", "minimum": 0.0, "maximum": 1e30 }
 );
 number!(
     /// A number in `0..=1`.
@@ -241,7 +241,12 @@ impl JsonSchema for Vec3 {
         "Vec3".into()
     }
     fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        json_schema!({ "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 })
+        json_schema!({
+            "type": "array",
+            "items": { "type": "number", "minimum": -1e30, "maximum": 1e30 },
+            "minItems": 3,
+            "maxItems": 3
+        })
     }
 }
 
@@ -252,7 +257,7 @@ impl JsonSchema for Axes {
     fn json_schema(_: &mut SchemaGenerator) -> Schema {
         json_schema!({
             "type": "array",
-            "items": { "type": "number", "exclusiveMinimum": 0.0 },
+            "items": { "type": "number", "minimum": 1e-30, "maximum": 1e30 },
             "minItems": 3,
             "maxItems": 3,
             "default": [1.0, 1.0, 1.0]

@@ -99,4 +99,7 @@ fn the_range_ends_are_accepted_and_beyond_them_refused() {
         assert!(e.contains("docs/limits.md"), "{pos} {radius}: {e}");
     }
     assert_eq!((MAX_MAGNITUDE, MIN_POSITIVE), (1e30, 1e-30));
+    // The JSON schema states the same bounds (editors check them as you type).
+    let schema = softex::json_schema().to_string();
+    assert!(schema.contains("\"maximum\":1e+30") && schema.contains("\"minimum\":1e-30"), "{schema}");
 }
