@@ -32,7 +32,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::Serialize;
-use softex::{Animation, RenderOverrides, RendererKind, Timing, DEFAULT_SCENE_NAME, MAX_FRAMES};
+use softex::{Animation, RenderOverrides, RendererKind, Timing, DEFAULT_SCENE_NAME};
 
 use crate::atomic;
 use crate::error::CliError;
@@ -334,23 +334,7 @@ fn plan(job: &Job<'_>) -> Result<Plan, CliError> {
     let scene_name = job.scene_name;
     let timing = job.animation.timing();
     let fps = job.fps.unwrap_or(timing.fps);
-    if !(fps.is_finite() && fps > 0.0) {
-        return Err(CliError::new(
-            scene_name,
-            format!("the frame rate must be a finite number of frames per second > 0, got {fps}"),
-        ));
-    }
-    let exact = (timing.duration * fps).round();
-    if exact > MAX_FRAMES as f64 {
-        return Err(CliError::new(
-            scene_name,
-            format!(
-                "{} s at {fps} fps is {exact} frames; an animation has at most {MAX_FRAMES}",
-                timing.duration
-            ),
-        ));
-    }
-    let total = timing.frame_count(fps);
+    let total = timing.frames(fps).map_err(|m| CliError::new(scene_name, m))?;
     let (first, last) = job.frames.unwrap_or((0, total - 1));
     if first > last {
         return Err(CliError::new(

@@ -185,3 +185,153 @@ fn leftovers_of_a_killed_run_are_removed_by_the_next_one() {
     assert!(out.exists() && !dead.exists(), "{:?}", entries(dir.path()));
     assert!(alive.exists() && other.exists(), "{:?}", entries(dir.path()));
 }
+
+/// A scene of one key whose surface colour is `color`, with the texture definitions `textures`.
+fn textured_scene(textures: &str, color: &str) -> String {
+    format!(
+        "[camera]\nposition = [0.0, 0.0, 6.0]\nfov = 40\n{textures}\n[surface]\ncolor = \"{color}\"\n\n\
+         [[key]]\nposition = [0.0, 0.0, 0.0]\nradius = 1.5\n"
+    )
+}
+
+/// Finding 1: textures that each `mix` the previous one with itself, 30 deep (2³⁰ evaluations
+/// per pixel without sharing), render at once: shared sub-trees are evaluated once per point.
+#[test]
+fn shared_texture_subtrees_render_without_hanging() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut t = String::from("[textures.t0]\ntype = \"stripes\"\naxis = \"h\"\nperiod = 0.3\n");
+    for i in 1..=30 {
+        t += &format!(
+            "[textures.t{i}]\ntype = \"mix\"\na = \"t{}\"\nb = \"t{}\"\nby = \"t{}\"\n",
+            i - 1,
+            i - 1,
+            i - 1
+        );
+    }
+    let scene = dir.path().join("mix.toml");
+    std::fs::write(&scene, textured_scene(&t, "t30")).unwrap();
+    let out = dir.path().join("mix.png");
+    let o = softex(&["render", path_str(&scene), "-o", path_str(&out), "--size", "64x48"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Where sharing cannot help, `check` refuses the tree and names it.
+    let mut t = String::from("[textures.t0]\ntype = \"noise\"\n");
+    for i in 1..=20 {
+        t += &format!(
+            "[textures.t{i}]\ntype = \"mix\"\na = \"t{p}\"\nb = {{ type = \"transform\", texture = \"t{p}\", rotation = [0, 0, 10] }}\n",
+            p = i - 1
+        );
+    }
+    std::fs::write(&scene, textured_scene(&t, "t20")).unwrap();
+    let err =
+        assert_fails(&["check", path_str(&scene)], 1, &["node evaluations per point, the limit is 10000"]);
+    assert!(err.contains("mix.toml:") && err.contains("in `textures.t1"), "{err}");
+}
+
+/// Finding 8: a chain of 6000 named textures, unused, is refused with the depth limit and its
+/// location by `check` and `render` (it overflowed the stack).
+#[test]
+fn deep_texture_chains_are_refused_not_overflowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut t = String::from("[textures.c0]\ntype = \"noise\"\n");
+    for i in 1..6000 {
+        t += &format!("[textures.c{i}]\ntype = \"mix\"\na = \"c{}\"\nb = 0\n", i - 1);
+    }
+    t += "[textures.plain]\ntype = \"noise\"\n";
+    let scene = dir.path().join("chain.toml");
+    std::fs::write(&scene, textured_scene(&t, "plain")).unwrap();
+    for cmd in ["check", "render"] {
+        let out = dir.path().join("chain.png");
+        let args: &[&str] = if cmd == "check" {
+            &[cmd, path_str(&scene)]
+        } else {
+            &[cmd, path_str(&scene), "-o", path_str(&out)]
+        };
+        let err = assert_fails(args, 1, &["more than 256 levels deep", "chain.toml:"]);
+        assert!(err.len() < 2000, "{err}");
+    }
+}
+
+/// Finding 8: a reference cycle through 100 000 textures gives the cycle error (it overflowed
+/// the stack), its chain abbreviated.
+#[test]
+fn long_reference_cycles_give_the_cycle_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 100_000;
+    let t: String = (0..n)
+        .map(|i| format!("[textures.y{i}]\ntype = \"transform\"\ntexture = \"y{}\"\n", (i + 1) % n))
+        .collect();
+    let scene = dir.path().join("cycle.toml");
+    std::fs::write(&scene, textured_scene(&t, "y0")).unwrap();
+    let err = assert_fails(
+        &["check", path_str(&scene)],
+        1,
+        &["reference cycle: `y", "more) …", "a texture cannot contain itself"],
+    );
+    assert!(err.len() < 2000, "{err}");
+}
+
+/// Finding 8: nesting that a user controls elsewhere is bounded too, each with a located
+/// error: parentheses in an `fhc` expression, inline textures in TOML and in JSON.
+#[test]
+fn deep_nesting_elsewhere_is_refused_with_a_located_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("parens.toml");
+    let e = format!("{}x{}", "(".repeat(4999), ")".repeat(4999));
+    std::fs::write(
+        &scene,
+        format!("[[key]]\nposition = [0, 0, 0]\nradius = 1\nfhc = [\"{e}\", \"y\", \"z\"]\n"),
+    )
+    .unwrap();
+    assert_fails(
+        &["check", path_str(&scene)],
+        1,
+        &["parens.toml:4:", "nested too deeply: at most 256 levels"],
+    );
+    let inline = format!(
+        "{}{{ type = \"noise\" }}{}",
+        "{ type = \"transform\", texture = ".repeat(3000),
+        " }".repeat(3000)
+    );
+    std::fs::write(
+        &scene,
+        format!("[surface]\ncolor = {inline}\n[[key]]\nposition = [0, 0, 0]\nradius = 1\n"),
+    )
+    .unwrap();
+    assert_fails(&["check", path_str(&scene)], 1, &["parens.toml:2:"]);
+    let scene = dir.path().join("nest.json");
+    let inline = format!(
+        "{}{{\"type\": \"noise\"}}{}",
+        "{\"type\": \"transform\", \"texture\": ".repeat(3000),
+        "}".repeat(3000)
+    );
+    std::fs::write(
+        &scene,
+        format!(
+            "{{\"surface\": {{\"color\": {inline}}}, \"key\": [{{\"position\": [0, 0, 0], \"radius\": 1}}]}}"
+        ),
+    )
+    .unwrap();
+    assert_fails(&["check", path_str(&scene)], 1, &["nest.json:1:"]);
+}
+
+/// Finding 9: `check` applies `animate`'s frame limit, with its error (it printed a clamped
+/// "1000000 frames").
+#[test]
+fn check_refuses_animations_that_animate_refuses() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("long.toml");
+    std::fs::write(
+        &scene,
+        "duration = 100000\nfps = 1000\n[[key]]\nposition = [0, 0, 0]\nradius = 1\n\n[[track]]\n\
+         target = \"key[0].radius\"\nkeys = [[0, 1], [1, 2]]\n",
+    )
+    .unwrap();
+    let message = "100000 s at 1000 fps is 100000000 frames; an animation has at most 1000000";
+    assert_fails(&["check", path_str(&scene)], 1, &[message]);
+    let out = dir.path().join("frames");
+    assert_fails(&["animate", path_str(&scene), "-o", path_str(&out)], 1, &[message]);
+    // At the limit, both accept (check says how many frames).
+    std::fs::write(&scene, std::fs::read_to_string(&scene).unwrap().replace("100000\n", "1000\n")).unwrap();
+    let o = softex(&["check", path_str(&scene)]);
+    assert!(stdout(&o).contains("(1000000 frames)"), "{}", stderr(&o));
+}

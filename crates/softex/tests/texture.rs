@@ -1111,3 +1111,158 @@ fn lerp_defs_recurses_into_children() {
     let e = inline_names(&mix(0.0, 0.0, "nope"), &cyclic, "anim").unwrap_err();
     assert_eq!(e.path, "anim.a");
 }
+
+// ---- issue 18: shared sub-trees, depth and size limits ------------------------------------
+
+/// Every query of texture `name` of `lib` at `p` (filtered with `fp`), as bits.
+fn all_queries(lib: &TextureLibrary, name: &str, p: DVec3, fp: &Footprint) -> Vec<u64> {
+    let id = lib.id(name).unwrap();
+    let (s, g) = lib.scalar_gradient(id, p);
+    let (sf, gf) = lib.scalar_gradient_filtered(id, p, fp);
+    let c = lib.color_f64(id, p);
+    let cf = lib.color_filtered(id, p, fp);
+    [c.x, c.y, c.z, lib.scalar(id, p), s, g.x, g.y, g.z, cf.x, cf.y, cf.z, lib.scalar_filtered(id, p, fp), sf]
+        .into_iter()
+        .chain([gf.x, gf.y, gf.z])
+        .map(f64::to_bits)
+        .collect()
+}
+
+/// A chain of `depth` textures `t1..`, each a node of `make(previous)` over `t0`.
+fn chain(depth: usize, t0: TextureDef, make: impl Fn(&str) -> TextureDef) -> BTreeMap<String, TextureDef> {
+    let mut defs = BTreeMap::from([("t0".to_string(), t0)]);
+    for i in 1..=depth {
+        defs.insert(format!("t{i}"), make(&format!("t{}", i - 1)));
+    }
+    defs
+}
+
+/// Finding 1: a chain of `mix`es of the previous texture with itself, 48 deep, would cost
+/// 2⁴⁸ evaluations per point without sharing; it evaluates at once, in every query (plain,
+/// gradient, filtered), and bit for bit what the same tree written out without sharing gives.
+#[test]
+fn shared_texture_subtrees_are_evaluated_once_per_point() {
+    let stripes =
+        || parse("[textures.s]\ntype = \"stripes\"\naxis = \"h\"\nperiod = 0.3\n").remove("s").unwrap();
+    let noise = || TextureDef::Noise(NoiseDef::default());
+    let mix = |n: &str| TextureDef::Mix(MixDef { a: n.into(), b: n.into(), by: "w".into() });
+    let mut defs = chain(48, stripes(), mix);
+    defs.insert("w".into(), noise());
+    let lib = TextureLibrary::compile(&defs).unwrap();
+    // The same chain, 6 deep, with every reference an inline copy (no sharing): the values agree.
+    let mut copy = TextureRef::Inline(Box::new(stripes()));
+    for _ in 0..6 {
+        copy = TextureDef::Mix(MixDef { a: copy.clone(), b: copy, by: noise().into() }).into();
+    }
+    let TextureRef::Inline(copy) = copy else { unreachable!() };
+    let unshared = TextureLibrary::compile(&BTreeMap::from([("t6".to_string(), *copy)])).unwrap();
+    let fp = Footprint { du: DVec3::new(0.05, 0.01, 0.0), dv: DVec3::new(0.0, 0.04, 0.02) };
+    for i in 0..50 {
+        let p = DVec3::new(i as f64 * 0.37 - 9.0, (i as f64 * 0.61).sin() * 3.0, i as f64 * 0.11);
+        assert_eq!(all_queries(&lib, "t6", p, &fp), all_queries(&unshared, "t6", p, &fp), "at {p}");
+        // A mix of a texture with itself is that texture, at every depth.
+        assert_eq!(all_queries(&lib, "t48", p, &fp)[..4], all_queries(&lib, "t0", p, &fp)[..4]);
+    }
+    // A chain of ramps reads its input once per filtered gradient (it read it twice: 2^depth).
+    let ramp = |n: &str| TextureDef::Ramp(RampDef { input: n.into(), ..RampDef::default() });
+    let lib = TextureLibrary::compile(&chain(200, noise(), ramp)).unwrap();
+    let id = lib.id("t200").unwrap();
+    assert!(lib.scalar_gradient_filtered(id, DVec3::splat(0.3), &fp).0.is_finite());
+}
+
+/// Finding 1: where sharing cannot help (each level uses the previous one at two different
+/// points), the tree's cost is bounded at compile time with an error naming the texture.
+#[test]
+fn costly_texture_trees_are_refused_at_compile_time() {
+    let t = |n: &str| {
+        TextureDef::Transform(TransformDef {
+            texture: n.into(),
+            scale: Scale::default(),
+            rotation: [0.0, 0.0, 10.0],
+            offset: [0.0; 3],
+        })
+    };
+    let doubling = |n: &str| TextureDef::Mix(MixDef { a: n.into(), b: t(n).into(), by: 0.5.into() });
+    let e =
+        TextureLibrary::compile(&chain(20, TextureDef::Noise(NoiseDef::default()), doubling)).unwrap_err();
+    assert_eq!(e.kind, TextureErrorKind::Invalid);
+    assert!(e.message.contains("node evaluations per point, the limit is 10000"), "{}", e.message);
+    // 11 levels cost 2¹³ − 3 = 8189 evaluations: allowed.
+    assert!(TextureLibrary::compile(&chain(11, TextureDef::Noise(NoiseDef::default()), doubling)).is_ok());
+}
+
+/// Finding 8: a chain of thousands of named textures (unused) is refused with the depth limit,
+/// not a stack overflow — even on a thread with a small stack.
+#[test]
+fn deep_texture_chains_are_refused_without_recursion() {
+    let t = |n: &str| {
+        TextureDef::Transform(TransformDef {
+            texture: n.into(),
+            scale: Scale::default(),
+            rotation: [0.0; 3],
+            offset: [0.0; 3],
+        })
+    };
+    let defs = chain(30_000, TextureDef::Noise(NoiseDef::default()), t);
+    let e = std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(move || TextureLibrary::compile(&defs).unwrap_err())
+        .unwrap()
+        .join()
+        .unwrap();
+    assert!(e.message.contains("more than 256 levels deep"), "{}", e.message);
+    assert!(e.path.starts_with('t'), "{}", e.path);
+    // 256 levels are allowed, and evaluate on the same small stack.
+    let defs = chain(255, TextureDef::Noise(NoiseDef::default()), t);
+    std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(move || {
+            let lib = TextureLibrary::compile(&defs).unwrap();
+            let id = lib.id("t255").unwrap();
+            let fp = Footprint { du: DVec3::X * 0.01, dv: DVec3::Y * 0.01 };
+            assert!(lib.color_filtered(id, DVec3::splat(0.2), &fp).is_finite());
+            assert!(lib.scalar_gradient(id, DVec3::splat(0.2)).0.is_finite());
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+    let deeper = chain(256, TextureDef::Noise(NoiseDef::default()), t);
+    assert!(TextureLibrary::compile(&deeper).is_err());
+    // Nesting inline nodes counts the same.
+    let mut inline: TextureRef = TextureDef::Noise(NoiseDef::default()).into();
+    for _ in 0..300 {
+        let TextureDef::Transform(mut tr) = t("x") else { unreachable!() };
+        tr.texture = inline;
+        inline = TextureDef::Transform(tr).into();
+    }
+    let e = TextureLibrary::default().compile_inline(&inline, "surface.color").unwrap_err();
+    assert!(e.message.contains("more than 256 levels deep"), "{}", e.message);
+    assert!(e.path.starts_with("surface.color.texture.texture"), "{}", e.path);
+}
+
+/// Finding 8: a reference cycle of 100 000 names is reported as the cycle (its first and last
+/// names, the count between), not a stack overflow.
+#[test]
+fn long_reference_cycles_are_reported_as_cycles() {
+    let n = 100_000;
+    let defs: BTreeMap<String, TextureDef> = (0..n)
+        .map(|i| {
+            let next = format!("y{}", (i + 1) % n);
+            (
+                format!("y{i}"),
+                TextureDef::Mix(MixDef { a: 0.0.into(), b: next.as_str().into(), by: 0.5.into() }),
+            )
+        })
+        .collect();
+    let e = std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(move || TextureLibrary::compile(&defs).unwrap_err())
+        .unwrap()
+        .join()
+        .unwrap();
+    let TextureErrorKind::Cycle { names } = &e.kind else { panic!("{e:?}") };
+    assert_eq!(names.len(), n + 1);
+    assert_eq!(names.first(), names.last());
+    assert!(e.message.contains("more) …") && e.message.len() < 400, "{}", e.message);
+    assert!(e.path.ends_with(".b"), "{}", e.path);
+}

@@ -1,7 +1,7 @@
 //! `softex animate`: the animation engine ([`softex_cli::animate`]) with the command line's
 //! arguments, progress bar, Ctrl-C handler and summary line.
 
-use std::cell::OnceCell;
+use std::cell::{OnceCell, RefCell};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -133,6 +133,8 @@ fn human(s: &AnimateSummary, describe: &str, total_s: f64) -> String {
 #[derive(Default)]
 struct Terminal {
     bar: OnceCell<ProgressBar>,
+    /// The bar's plain lines when standard error is not a terminal.
+    plain: RefCell<Option<super::progress::PlainTicker>>,
 }
 
 impl AnimateProgress for Terminal {
@@ -155,6 +157,7 @@ impl AnimateProgress for Terminal {
             ProgressStyle::with_template("{bar:30} {pos}/{len} frames, {elapsed} elapsed, ETA {eta}")
                 .expect("valid template"),
         );
+        *self.plain.borrow_mut() = Some(super::progress::PlainTicker::start("softex animate", "frame", &bar));
         let _ = self.bar.set(bar);
     }
 
@@ -168,5 +171,7 @@ impl AnimateProgress for Terminal {
         if let Some(bar) = self.bar.get() {
             bar.finish_and_clear();
         }
+        // Not a line after the summary: the ticker stops with the frames.
+        drop(self.plain.borrow_mut().take());
     }
 }

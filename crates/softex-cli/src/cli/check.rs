@@ -10,12 +10,9 @@ pub fn run(args: &SceneArgs) -> Result<(), CliError> {
     let scene = anim.scene_at(args.time)?;
     let timing = anim.timing();
     let animated = if anim.is_animated() {
-        format!(
-            ", animated: {} s at {} fps ({} frames)",
-            timing.duration,
-            timing.fps,
-            timing.frame_count(timing.fps)
-        )
+        // The limits `animate` applies at the scene's own frame rate, with its error.
+        let frames = timing.frames(timing.fps).map_err(|m| CliError::new(&name, m))?;
+        format!(", animated: {} s at {} fps ({frames} frames)", timing.duration, timing.fps)
     } else {
         String::new()
     };

@@ -309,11 +309,13 @@ pub fn run(args: &GalleryArgs) -> Result<(), CliError> {
         ProgressStyle::with_template("{bar:30} {pos}/{len} images, {msg}, {elapsed} elapsed, ETA {eta}")
             .expect("valid template"),
     );
+    let ticker = super::progress::PlainTicker::start("softex gallery", "image", &bar);
     let mut done = Vec::with_capacity(plans.len());
     for p in &plans {
         bar.set_message(p.entry.id);
         done.push(render_entry(p, mode, video, dir, &bar)?);
     }
+    drop(ticker);
     bar.finish_and_clear();
 
     let index = dir.join("index.html");

@@ -10,5 +10,6 @@ pub mod eval;
 pub mod gallery;
 pub mod interrupt;
 pub mod mesh;
+pub mod progress;
 pub mod render;
 pub mod summary;

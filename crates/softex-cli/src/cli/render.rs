@@ -88,7 +88,9 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
     bar.set_style(ProgressStyle::with_template("{spinner} {elapsed_precise} {msg}").expect("valid template"));
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
     let progress = |stage: Stage| bar.set_message(stage.describe());
+    let ticker = super::progress::PlainTicker::start("softex render", "", &bar);
     let result = renderer.render(&scene, exr_path.is_some(), &progress);
+    drop(ticker);
     bar.finish_and_clear();
     let rendered = result.map_err(|e| CliError::new(&name, e))?;
     if let Some(w) = softex_cli::renderer::blank_image_warning(&rendered) {

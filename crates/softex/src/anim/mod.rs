@@ -66,6 +66,30 @@ impl Timing {
         ((self.duration * fps).round() as u64).clamp(1, MAX_FRAMES)
     }
 
+    /// [`frame_count`](Self::frame_count) at `fps`, or why an animation cannot be made at that
+    /// rate: `fps` not a finite number > 0, or more than [`MAX_FRAMES`] frames. Every front end
+    /// asks this one question (`check` for the scene's rate, `animate` for the rate it renders
+    /// at), so that `check` accepts exactly what `animate` does.
+    ///
+    /// # Errors
+    /// The message, e.g. "100000 s at 1000 fps is 100000000 frames; an animation has at most
+    /// 1000000".
+    pub fn frames(&self, fps: f64) -> Result<u64, String> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(format!(
+                "the frame rate must be a finite number of frames per second > 0, got {fps}"
+            ));
+        }
+        let exact = (self.duration * fps).round();
+        if exact > MAX_FRAMES as f64 {
+            return Err(format!(
+                "{} s at {fps} fps is {exact} frames; an animation has at most {MAX_FRAMES}",
+                self.duration
+            ));
+        }
+        Ok(self.frame_count(fps))
+    }
+
     /// The time of frame `k` at `fps`.
     #[must_use]
     pub fn frame_time(k: u64, fps: f64) -> f64 {

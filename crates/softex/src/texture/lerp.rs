@@ -4,8 +4,9 @@
 
 use std::collections::BTreeMap;
 
-use super::check::{join, TextureError, TextureErrorKind};
+use super::check::{invalid, join, TextureError, TextureErrorKind};
 use super::color::Color;
+use super::compile::{MAX_TEXTURE_COST, MAX_TEXTURE_DEPTH};
 use super::def::{node_table, TextureDef, TextureRef};
 use super::nodes::NodeDef;
 use super::params::Scale;
@@ -45,14 +46,15 @@ node_table!(lerp_nodes);
 
 /// Replace every name in `def` (recursively) by an inline copy of its definition in `defs`,
 /// so that [`lerp_defs`] can interpolate what the names refer to. Errors (unknown names,
-/// cycles) carry the path of the reference relative to `path`.
+/// cycles, a tree deeper than [`MAX_TEXTURE_DEPTH`] or, once inlined, larger than
+/// [`MAX_TEXTURE_COST`] nodes) carry the path of the reference relative to `path`.
 pub fn inline_names(
     def: &TextureDef,
     defs: &BTreeMap<String, TextureDef>,
     path: &str,
 ) -> Result<TextureDef, TextureError> {
     let mut stack = Vec::new();
-    inline_def(def, defs, path, &mut stack)
+    inline_def(def, defs, path, &mut stack, &mut 0)
 }
 
 fn inline_def(
@@ -60,10 +62,28 @@ fn inline_def(
     defs: &BTreeMap<String, TextureDef>,
     path: &str,
     stack: &mut Vec<String>,
+    made: &mut u64,
 ) -> Result<TextureDef, TextureError> {
+    // A shared sub-tree is copied once per reference: bound the copies (and the recursion).
+    *made += 1;
+    if *made > MAX_TEXTURE_COST {
+        return Err(invalid(
+            path,
+            format!(
+                "in-betweening copies every use of a named texture: this one makes more than \
+                 {MAX_TEXTURE_COST} nodes"
+            ),
+        ));
+    }
+    if stack.len() >= MAX_TEXTURE_DEPTH as usize {
+        return Err(invalid(
+            path,
+            format!("textures are nested more than {MAX_TEXTURE_DEPTH} levels deep; at most {MAX_TEXTURE_DEPTH} are allowed"),
+        ));
+    }
     let mut out = def.clone();
     out.each_child(|child, field| {
-        *child = inline_ref(child, defs, &join(path, field), stack)?;
+        *child = inline_ref(child, defs, &join(path, field), stack, made)?;
         Ok(())
     })?;
     Ok(out)
@@ -74,10 +94,11 @@ fn inline_ref(
     defs: &BTreeMap<String, TextureDef>,
     path: &str,
     stack: &mut Vec<String>,
+    made: &mut u64,
 ) -> Result<TextureRef, TextureError> {
     match r {
         TextureRef::Constant(_) => Ok(r.clone()),
-        TextureRef::Inline(d) => Ok(TextureRef::inline(inline_def(d, defs, path, stack)?)),
+        TextureRef::Inline(d) => Ok(TextureRef::inline(inline_def(d, defs, path, stack, made)?)),
         TextureRef::Name(n) => {
             if let Some(i) = stack.iter().position(|s| s == n) {
                 let mut names = stack[i..].to_vec();
@@ -98,7 +119,7 @@ fn inline_ref(
             };
             stack.push(n.clone());
             // Paths inside the named definition are relative to that definition.
-            let d = inline_def(def, defs, n, stack)?;
+            let d = inline_def(def, defs, n, stack, made)?;
             stack.pop();
             Ok(TextureRef::inline(d))
         }

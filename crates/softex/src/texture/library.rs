@@ -8,6 +8,7 @@ use glam::{DVec3, Vec3};
 
 use super::def::node_table;
 use super::filter::Footprint;
+use super::memo::{self, Query};
 use super::nodes::{self, Eval};
 
 /// The handle of a compiled texture node.
@@ -36,6 +37,26 @@ pub struct TextureLibrary {
     pub(super) nodes: Vec<Node>,
     /// The named ones.
     pub(super) names: BTreeMap<String, TextureId>,
+    /// Per node: what compiling learnt about its place in the graph (same index as `nodes`).
+    pub(super) meta: Vec<NodeMeta>,
+    /// This library's identity in the evaluation memo (`memo.rs`): fresh whenever nodes are
+    /// added, so that a cached value is never read back for another library's node.
+    pub(super) uid: u64,
+}
+
+/// What compiling learnt about a node: how often it is referenced, how deep its tree is and how
+/// many node evaluations one evaluation of it costs.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct NodeMeta {
+    /// References to it from other nodes' slots (with repeats) and from compiled inline slots.
+    /// A node referenced more than once is *shared*: its evaluations go through the memo, so
+    /// that a shared sub-tree is evaluated once per point, not once per reference.
+    pub(super) refs: u32,
+    /// Levels of nodes from it to its deepest leaf (a leaf is 1).
+    pub(super) depth: u32,
+    /// Node evaluations one evaluation costs, a repeated child counted once (the memo answers
+    /// the repeats): `1 + Σ` over its distinct children. Saturates.
+    pub(super) cost: u64,
 }
 
 impl TextureLibrary {
@@ -74,7 +95,13 @@ impl TextureLibrary {
     /// [`color`](Self::color) in `f64`.
     #[must_use]
     pub fn color_f64(&self, id: TextureId, p: DVec3) -> DVec3 {
-        self.nodes[id.index()].color(self, p)
+        let i = id.index();
+        if self.shared(i) {
+            let [r, g, b, _] =
+                memo::cached(self.uid, i, Query::Color, p, None, || v3(self.nodes[i].color(self, p)));
+            return DVec3::new(r, g, b);
+        }
+        self.nodes[i].color(self, p)
     }
 
     /// Scalar value of texture `id` at `fhc`.
@@ -83,7 +110,12 @@ impl TextureLibrary {
     /// If `id` is not from this library.
     #[must_use]
     pub fn scalar(&self, id: TextureId, p: DVec3) -> f64 {
-        self.nodes[id.index()].scalar(self, p)
+        let i = id.index();
+        if self.shared(i) {
+            return memo::cached(self.uid, i, Query::Scalar, p, None, || s1(self.nodes[i].scalar(self, p)))
+                [0];
+        }
+        self.nodes[i].scalar(self, p)
     }
 
     /// Scalar value of texture `id` at `fhc` and its gradient with respect to `fhc`.
@@ -97,7 +129,13 @@ impl TextureLibrary {
     /// If `id` is not from this library.
     #[must_use]
     pub fn scalar_gradient(&self, id: TextureId, p: DVec3) -> (f64, DVec3) {
-        self.nodes[id.index()].gradient(self, p)
+        let i = id.index();
+        if self.shared(i) {
+            let [v, x, y, z] =
+                memo::cached(self.uid, i, Query::Gradient, p, None, || sg(self.nodes[i].gradient(self, p)));
+            return (v, DVec3::new(x, y, z));
+        }
+        self.nodes[i].gradient(self, p)
     }
 
     /// Linear RGB colour of texture `id` averaged over the footprint `fp` about `fhc`
@@ -108,7 +146,14 @@ impl TextureLibrary {
     /// If `id` is not from this library.
     #[must_use]
     pub fn color_filtered(&self, id: TextureId, p: DVec3, fp: &Footprint) -> DVec3 {
-        self.nodes[id.index()].color_filtered(self, p, fp)
+        let i = id.index();
+        if self.shared(i) {
+            let [r, g, b, _] = memo::cached(self.uid, i, Query::ColorFiltered, p, Some(fp), || {
+                v3(self.nodes[i].color_filtered(self, p, fp))
+            });
+            return DVec3::new(r, g, b);
+        }
+        self.nodes[i].color_filtered(self, p, fp)
     }
 
     /// Scalar of texture `id` averaged over the footprint `fp` about `fhc`. Exactly
@@ -118,7 +163,13 @@ impl TextureLibrary {
     /// If `id` is not from this library.
     #[must_use]
     pub fn scalar_filtered(&self, id: TextureId, p: DVec3, fp: &Footprint) -> f64 {
-        self.nodes[id.index()].scalar_filtered(self, p, fp)
+        let i = id.index();
+        if self.shared(i) {
+            return memo::cached(self.uid, i, Query::ScalarFiltered, p, Some(fp), || {
+                s1(self.nodes[i].scalar_filtered(self, p, fp))
+            })[0];
+        }
+        self.nodes[i].scalar_filtered(self, p, fp)
     }
 
     /// [`scalar_filtered`](Self::scalar_filtered) and its gradient with respect to `fhc`
@@ -129,8 +180,36 @@ impl TextureLibrary {
     /// If `id` is not from this library.
     #[must_use]
     pub fn scalar_gradient_filtered(&self, id: TextureId, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
-        self.nodes[id.index()].gradient_filtered(self, p, fp)
+        let i = id.index();
+        if self.shared(i) {
+            let [v, x, y, z] = memo::cached(self.uid, i, Query::GradientFiltered, p, Some(fp), || {
+                sg(self.nodes[i].gradient_filtered(self, p, fp))
+            });
+            return (v, DVec3::new(x, y, z));
+        }
+        self.nodes[i].gradient_filtered(self, p, fp)
     }
+
+    /// Whether node `i` is referenced more than once (its evaluations are memoised).
+    #[inline]
+    fn shared(&self, i: usize) -> bool {
+        // `meta` is as long as `nodes` for a compiled library; a node without one is unshared.
+        self.meta.get(i).is_some_and(|m| m.refs > 1)
+    }
+}
+
+// The memo stores four numbers: a colour (and a spare), a scalar, or a scalar and its gradient.
+#[inline]
+fn v3(c: DVec3) -> [f64; 4] {
+    [c.x, c.y, c.z, 0.0]
+}
+#[inline]
+fn s1(s: f64) -> [f64; 4] {
+    [s, 0.0, 0.0, 0.0]
+}
+#[inline]
+fn sg((v, g): (f64, DVec3)) -> [f64; 4] {
+    [v, g.x, g.y, g.z]
 }
 
 /// Generates [`Node`] and its evaluation `match`es from the node table.

@@ -42,6 +42,7 @@ mod def;
 pub mod filter;
 mod lerp;
 mod library;
+mod memo;
 mod nodes;
 pub mod noise;
 mod params;
@@ -49,6 +50,7 @@ mod read;
 
 pub use check::{TextureError, TextureErrorKind};
 pub use color::Color;
+pub use compile::{MAX_TEXTURE_COST, MAX_TEXTURE_DEPTH};
 pub use def::{Kind, TextureDef, TextureRef};
 pub use filter::Footprint;
 pub use lerp::{inline_names, lerp_defs};

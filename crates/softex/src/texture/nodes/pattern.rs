@@ -492,13 +492,7 @@ impl Eval for Ramp {
             return self.color(lib, p);
         }
         let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
-        let w = fp.width_along(g);
-        // Below that width the difference of the ramp's integral loses to rounding.
-        if w > 1e-7 * (1.0 + s.abs()) && w.is_finite() {
-            filter::ramp_box(&self.stops, s, w)
-        } else {
-            ramp(&self.stops, s)
-        }
+        self.box_filtered(s, g, fp)
     }
     #[inline]
     fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
@@ -509,8 +503,23 @@ impl Eval for Ramp {
         if fp.is_zero() {
             return self.gradient(lib, p);
         }
+        // The input evaluated once for both (evaluating it again per use would double the cost
+        // at every level of a chain of ramps).
         let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
-        (self.scalar_filtered(lib, p, fp), ramp_luminance_slope(&self.stops, s) * g)
+        (luminance(self.box_filtered(s, g, fp)), ramp_luminance_slope(&self.stops, s) * g)
+    }
+}
+
+impl Ramp {
+    /// The ramp averaged over the box of the input's spread `fp.width_along(g)` about `s`.
+    fn box_filtered(&self, s: f64, g: DVec3, fp: &Footprint) -> DVec3 {
+        let w = fp.width_along(g);
+        // Below that width the difference of the ramp's integral loses to rounding.
+        if w > 1e-7 * (1.0 + s.abs()) && w.is_finite() {
+            filter::ramp_box(&self.stops, s, w)
+        } else {
+            ramp(&self.stops, s)
+        }
     }
 }
 
