@@ -335,3 +335,28 @@ fn check_refuses_animations_that_animate_refuses() {
     let o = softex(&["check", path_str(&scene)]);
     assert!(stdout(&o).contains("(1000000 frames)"), "{}", stderr(&o));
 }
+
+/// Finding 10: long work reports progress in plain lines when standard error is not a terminal
+/// (here a pipe; the interval shortened from 2 s with `SOFTEX_PROGRESS_SECONDS`), and stops
+/// before the summary line.
+#[test]
+fn long_work_prints_progress_lines_without_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("frames");
+    let o = Command::new(env!("CARGO_BIN_EXE_softex"))
+        .args(["animate", &example("fig8-sphere-to-torus.toml"), "-o", path_str(&out), "--size", "320x240"])
+        .args(["--renderer", "raytrace"])
+        .env("SOFTEX_PROGRESS_SECONDS", "0.1")
+        .stderr(Stdio::piped())
+        .stdout(Stdio::piped())
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("softex animate: frame ")).collect();
+    assert!(!lines.is_empty(), "{err}");
+    assert!(lines.iter().all(|l| l.contains(" s elapsed") && l.contains('/')), "{err}");
+    // No bar drawing (carriage returns, escapes) in a pipe, and the summary comes last.
+    assert!(!err.contains('\r') && !err.contains('\u{1b}'), "{err:?}");
+    assert!(!err.lines().last().unwrap().starts_with("softex animate: frame "), "{err}");
+}

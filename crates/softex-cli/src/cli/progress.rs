@@ -19,8 +19,17 @@ pub struct PlainTicker {
 }
 
 impl PlainTicker {
-    /// Time between two lines (and before the first).
+    /// Time between two lines (and before the first), unless `SOFTEX_PROGRESS_SECONDS` gives
+    /// another (at least 0.1 s).
     pub const EVERY: Duration = Duration::from_secs(2);
+
+    fn every() -> Duration {
+        std::env::var("SOFTEX_PROGRESS_SECONDS")
+            .ok()
+            .and_then(|s| s.parse::<f64>().ok())
+            .filter(|s| s.is_finite())
+            .map_or(Self::EVERY, |s| Duration::from_secs_f64(s.clamp(0.1, 3600.0)))
+    }
 
     /// Lines `COMMAND: UNIT POS/LEN MESSAGE, N s elapsed` (or `COMMAND: MESSAGE, N s elapsed`
     /// for a bar without a length) every [`EVERY`](Self::EVERY) until dropped; nothing when
@@ -39,11 +48,12 @@ impl PlainTicker {
         let (stop, stopped) = mpsc::channel::<()>();
         let (command, bar) = (command.to_string(), bar.clone());
         let start = Instant::now();
+        let every = Self::every();
         let thread = std::thread::Builder::new()
             .name("progress".into())
             .spawn(move || {
                 // Woken every EVERY; the sender's drop ends it at once.
-                while let Err(RecvTimeoutError::Timeout) = stopped.recv_timeout(Self::EVERY) {
+                while let Err(RecvTimeoutError::Timeout) = stopped.recv_timeout(every) {
                     let secs = start.elapsed().as_secs();
                     let msg = bar.message();
                     let line = match bar.length() {
