@@ -89,6 +89,9 @@ impl Model {
     #[must_use]
     pub fn surface_bounds(&self) -> Aabb {
         let mut b = Aabb::EMPTY;
+        // The bisection's answer for the last (kernel, target): keys mostly share both, and a
+        // scene of 200 000 keys is bounded at every checked time of its animation.
+        let mut last: Option<(Kernel, u64, f64)> = None;
         for k in &self.keys {
             if k.strength <= 0.0 {
                 continue;
@@ -99,16 +102,23 @@ impl Model {
                 b = b.union(&support);
                 continue;
             }
-            // K is decreasing: bisect K(t) = magic / strength.
-            let (mut lo, mut hi) = (0.0f64, 1.0f64);
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                if k.kernel.value(mid) > target {
-                    lo = mid;
-                } else {
-                    hi = mid;
+            let hi = match last {
+                Some((kernel, bits, hi)) if kernel == k.kernel && bits == target.to_bits() => hi,
+                _ => {
+                    // K is decreasing: bisect K(t) = magic / strength.
+                    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+                    for _ in 0..60 {
+                        let mid = 0.5 * (lo + hi);
+                        if k.kernel.value(mid) > target {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    last = Some((k.kernel, target.to_bits(), hi));
+                    hi
                 }
-            }
+            };
             let t = (hi * 1.25).min(1.0);
             let c = support.center();
             let half = support.size() * 0.5;
