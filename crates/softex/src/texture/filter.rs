@@ -183,6 +183,19 @@ where
     (boxed(t - 1.5 * o, w) + boxed(t - 0.5 * o, w) + boxed(t + 0.5 * o, w) + boxed(t + 1.5 * o, w)) * 0.25
 }
 
+/// True when the support of [`pixel_average`]'s trapezoid about `t` (extent `(a, b)`, the wider
+/// side combined with a `blend` box) lies inside one cell `[k·period, (k + 1)·period)`. A
+/// periodic step with its edges at the cells' ends (bands, a check's square wave), blended over
+/// at most `blend` across each edge, is constant there: its average is its value at `t`, and
+/// the filtered evaluation can skip the integrals (most fragments are clear of every edge).
+#[inline]
+#[must_use]
+pub fn inside_cell(t: f64, period: f64, (a, b): (f64, f64), blend: f64) -> bool {
+    let r = 0.5 * (combined(blend, a) + b);
+    let x = t - (t / period).floor() * period;
+    x > r && period - x > r
+}
+
 /// Colour of the bands `colors` of thickness `period` (band `k` is `colors[k mod n]`) averaged
 /// over the box `t ± w/2`: the difference of the bands' integral over `w`. The mean colour once
 /// the box spans many cycles.

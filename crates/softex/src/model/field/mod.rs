@@ -169,7 +169,12 @@ impl Field {
     /// `"centroid"` modes are defined everywhere.
     #[must_use]
     pub fn fhc(&self, p: DVec3) -> Option<DVec3> {
-        self.sample(p).fhc
+        // The same as `sample(p).fhc`, without a pass over the keys where it does not need one.
+        match self.mode {
+            TextureSpaceMode::Keys => self.sample(p).fhc,
+            TextureSpaceMode::World => Some(p),
+            TextureSpaceMode::Centroid => Some(p - self.centroid),
+        }
     }
 
     /// Value, gradient and `<f,h,c>` in one pass over the keys.

@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use glam::{DMat3, DVec3, Vec3};
+use rayon::prelude::*;
 // std's `Instant::now` panics in the browser (wasm32-unknown-unknown); this is std's elsewhere.
 use web_time::Instant;
 
@@ -111,10 +112,42 @@ pub(crate) fn render_raster_cancellable(
     // Vertex colours are looked up at the vertices: nothing to filter per fragment.
     let side = (1..=8u32).find(|n| n * n >= opts.samples).unwrap_or(8);
     let filtered = req.texture_filter == TextureFilter::Box && surface.texture_at == TextureAt::Pixel;
+    // Filtering needs, per visible triangle, its `∂<f,h,c>/∂P` and the bulge of the true
+    // `<f,h,c>` over the linear interpolant: computed once per triangle (in parallel), not per
+    // fragment. Where the mesh has more triangles than the A-buffer has fragments (triangles
+    // under a pixel), each fragment computes its own instead.
+    let triangles: Vec<TriangleFilter> = if filtered
+        && mesh.triangles.len() <= gbuffer.tiles.iter().map(|t| t.fragments.len()).sum::<usize>()
+    {
+        let mut visible = vec![false; mesh.triangles.len()];
+        for f in gbuffer.fragments() {
+            visible[f.triangle as usize] = true;
+        }
+        visible
+            .par_iter()
+            .enumerate()
+            .map(
+                |(t, &v)| {
+                    if v {
+                        TriangleFilter::new(&mesh, field, t, &view)
+                    } else {
+                        TriangleFilter::default()
+                    }
+                },
+            )
+            .collect()
+    } else {
+        Vec::new()
+    };
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
         let (position, normal) = (f.position.as_dvec3(), f.normal.as_dvec3());
-        let jacobian = if bumps || filtered { sp.jacobian() } else { DMat3::ZERO };
+        let triangle = triangles.get(f.triangle as usize);
+        let jacobian = match triangle {
+            Some(t) => t.jacobian,
+            None if bumps || filtered => sp.jacobian(),
+            None => DMat3::ZERO,
+        };
         // The footprint of the part of the pixel the fragment covers (the bounding box of its
         // sub-samples; its position is their centroid): the pixel's extent on the fragment's
         // tangent plane, through the triangle's `∂<f,h,c>/∂P`, scaled to that box.
@@ -123,10 +156,16 @@ pub(crate) fn render_raster_cancellable(
             let (sx, sy) = mask_extent(f.mask, side);
             Footprint::from_world(jacobian, dx * sx, dy * sy)
         });
-        // With filtering, `<f,h,c>` is read on the true surface: one Newton step along the eye
-        // ray from the interpolated point. Linear interpolation across a triangle shifts texture
-        // edges by a fraction of a pixel, as much as the filter's own width.
-        let fhc = if filtered { on_surface(field, position, sp.to_eye) } else { None };
+        // With filtering, `<f,h,c>` is the true one on the surface, not the linear interpolation
+        // across the triangle (that shifts texture edges by a fraction of a pixel, as much as
+        // the filter's own width): quadratic across the triangle through the true values above
+        // its edges' midpoints (2.78 → 1.47 on tests/texture_filter.rs; one Newton step per
+        // fragment gave 1.46 at twice to three times the cost).
+        let fhc = match triangle {
+            Some(t) => Some(f.fhc.as_dvec3() + t.bulge_at(position)),
+            None if filtered => on_surface(field, &view, position),
+            None => None,
+        };
         let p = SurfacePoint {
             position,
             normal,
@@ -167,10 +206,60 @@ pub fn auto_cell(scene: &Scene, field: &Field, view: &View) -> Option<f64> {
     Some((cell_px * pixel).clamp(base / 32.0, base))
 }
 
-/// `<f,h,c>` where the eye ray through `p` (direction `to_eye` back to the eye) meets the
-/// iso-surface, after one Newton step from `p`; `None` where the step is not trustworthy
-/// (grazing, or not defined).
-fn on_surface(field: &Field, p: DVec3, to_eye: DVec3) -> Option<DVec3> {
+/// What filtering needs of one triangle of the mesh, computed once for all its fragments.
+#[derive(Debug, Clone, Copy, Default)]
+struct TriangleFilter {
+    /// `∂<f,h,c>/∂P` of the linear interpolation (tangential).
+    jacobian: DMat3,
+    /// The first vertex.
+    origin: DVec3,
+    /// Barycentric coordinates `λ₁ = to_bary[0]·(p − origin)`, `λ₂ = to_bary[1]·(p − origin)`.
+    to_bary: [DVec3; 2],
+    /// The true `<f,h,c>` above the midpoint of the edge opposite vertex `i` (on the surface,
+    /// along the eye ray), less the mean of the edge's two vertices' (zero where undefined).
+    bulge: [DVec3; 3],
+}
+
+impl TriangleFilter {
+    fn new(mesh: &Mesh, field: &Field, t: usize, view: &View) -> TriangleFilter {
+        let v = mesh.triangles[t].map(|i| i as usize);
+        let p = v.map(|i| DVec3::from_array(mesh.positions[i].map(f64::from)));
+        let c = v.map(|i| DVec3::from_array(mesh.fhc[i].map(f64::from)));
+        let jacobian = triangle_jacobian(p, c);
+        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+        let n = e1.cross(e2).normalize_or_zero();
+        let m = DMat3::from_cols(e1, e2, n);
+        if jacobian == DMat3::ZERO || m.determinant().abs() < 1e-300 {
+            return TriangleFilter { jacobian, ..TriangleFilter::default() };
+        }
+        let inv = m.inverse().transpose();
+        let bulge = |a: usize, b: usize| {
+            let mid = 0.5 * (c[a] + c[b]);
+            on_surface(field, view, 0.5 * (p[a] + p[b])).map_or(DVec3::ZERO, |t| t - mid)
+        };
+        TriangleFilter {
+            jacobian,
+            origin: p[0],
+            to_bary: [inv.x_axis, inv.y_axis],
+            bulge: [bulge(1, 2), bulge(2, 0), bulge(0, 1)],
+        }
+    }
+
+    /// The quadratic (six-node) interpolant's excess over the linear one at `p` on the
+    /// triangle: `Σ 4·λᵢ·λⱼ·bulge` over the edges. The same along an edge from both of its
+    /// triangles, so the corrected `<f,h,c>` stays continuous across edges.
+    fn bulge_at(&self, p: DVec3) -> DVec3 {
+        let d = p - self.origin;
+        let (l1, l2) = (self.to_bary[0].dot(d), self.to_bary[1].dot(d));
+        let l0 = 1.0 - l1 - l2;
+        4.0 * (l1 * l2 * self.bulge[0] + l2 * l0 * self.bulge[1] + l0 * l1 * self.bulge[2])
+    }
+}
+
+/// `<f,h,c>` where the eye ray through `p` meets the iso-surface, after one Newton step from
+/// `p` (`p`'s own where the step is not trustworthy: grazing, or not defined).
+fn on_surface(field: &Field, view: &View, p: DVec3) -> Option<DVec3> {
+    let to_eye = if view.ortho { -view.forward } else { (view.eye - p).normalize_or_zero() };
     let s = field.sample(p);
     let slope = s.gradient.dot(to_eye);
     if slope.abs() < 0.2 * s.gradient.length() {

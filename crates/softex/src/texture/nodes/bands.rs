@@ -284,13 +284,18 @@ impl Eval for Bands {
             BandShape::Sphere => (p.length(), p.normalize_or_zero()),
         };
         let (wt, wg) = self.warp.filtered(p, fp);
-        let extent = fp.extent_along(g + wg);
-        if extent.0 > 0.0 && extent.0.is_finite() {
-            filter::pixel_average(t + wt, extent, self.width, |t, w| {
+        let (t, extent) = (t + wt, fp.extent_along(g + wg));
+        if extent.0 > 0.0
+            && extent.0.is_finite()
+            && self.colors.len() > 1
+            && !filter::inside_cell(t, self.period, extent, self.width)
+        {
+            filter::pixel_average(t, extent, self.width, |t, w| {
                 filter::bands_box(t, self.period, &self.colors, w)
             })
         } else {
-            bands(t + wt, self.period, &self.colors, self.width)
+            // A point footprint, or one inside a single band: the band's own colour.
+            bands(t, self.period, &self.colors, self.width)
         }
     }
     #[inline]

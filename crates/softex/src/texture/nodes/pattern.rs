@@ -173,7 +173,7 @@ impl Eval for Checks {
         let (size, width) = (self.size, self.width);
         let axis = |x: f64, e: DVec3| {
             let extent = fp.extent_along(e);
-            if extent.0 > 0.0 && extent.0.is_finite() {
+            if extent.0 > 0.0 && extent.0.is_finite() && !filter::inside_cell(x, size, extent, width) {
                 filter::pixel_average(x, extent, width, |x, w| filter::square_box(x, size, w))
             } else {
                 square(x, size, width)
@@ -492,13 +492,7 @@ impl Eval for Ramp {
             return self.color(lib, p);
         }
         let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
-        let w = fp.width_along(g);
-        // Below that width the difference of the ramp's integral loses to rounding.
-        if w > 1e-7 * (1.0 + s.abs()) && w.is_finite() {
-            filter::ramp_box(&self.stops, s, w)
-        } else {
-            ramp(&self.stops, s)
-        }
+        self.filtered_at(s, g, fp)
     }
     #[inline]
     fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
@@ -509,8 +503,24 @@ impl Eval for Ramp {
         if fp.is_zero() {
             return self.gradient(lib, p);
         }
+        // The input's filtered value and gradient once, for the colour and the slope alike.
         let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
-        (self.scalar_filtered(lib, p, fp), ramp_luminance_slope(&self.stops, s) * g)
+        (luminance(self.filtered_at(s, g, fp)), ramp_luminance_slope(&self.stops, s) * g)
+    }
+}
+
+impl Ramp {
+    /// The ramp averaged over the box of the input's spread across `fp`, for the input's
+    /// filtered value `s` and gradient `g`.
+    #[inline]
+    fn filtered_at(&self, s: f64, g: DVec3, fp: &Footprint) -> DVec3 {
+        let w = fp.width_along(g);
+        // Below that width the difference of the ramp's integral loses to rounding.
+        if w > 1e-7 * (1.0 + s.abs()) && w.is_finite() {
+            filter::ramp_box(&self.stops, s, w)
+        } else {
+            ramp(&self.stops, s)
+        }
     }
 }
 
