@@ -95,6 +95,11 @@ def png_pixels(path):
         ("droplets.toml", {"size": (96, 64), "samples": 4}, ["--size", "96x64", "--samples", "4"]),
         ("centroid-texture.toml", {"size": (80, 60)}, ["--size", "80x60"]),
         (
+            "fig4-offset.toml",
+            {"size": (80, 60), "texture_filter": "none"},
+            ["--size", "80x60", "--texture-filter", "none"],
+        ),
+        (
             "droplets.toml",
             {"size": (64, 48), "renderer": "raytrace", "samples": 9, "shadows": True},
             ["--size", "64x48", "--renderer", "raytrace", "--samples", "9", "--shadows"],

@@ -189,6 +189,7 @@ def test_bad_arrays_raise_value_error(scene, points, message):
         (lambda s: s.render(aa_threshold=0.2), "`aa_threshold` needs the ray tracer"),
         (lambda s: s.render(renderer="raytrace", cell=0.1), "`cell` sets the rasterizer's mesh"),
         (lambda s: s.render(renderer="raytrace", aa_threshold=-1.0), "finite number >= 0"),
+        (lambda s: s.render(texture_filter="gauss"), 'texture_filter must be "box" or "none"'),
         (lambda s: s.render(time=float("nan")), "the time must be a finite number"),
         (lambda s: s.mesh(cell=0.0), "cell size must be a finite number > 0"),
         (lambda s: s.mesh(cell=float("inf")), "cell size must be a finite number > 0"),

@@ -135,3 +135,50 @@ fn the_scene_can_choose_the_ray_tracer() {
     let e = stderr(&o);
     assert!(o.status.success() && e.contains("triangles") && !e.contains("raytrace"), "{e}");
 }
+
+/// `--texture-filter` on render and animate: `none` gives the same image as the scene's own
+/// `[render] texture_filter = "none"`, `box` the default's, the two differ on a striped scene,
+/// and a bad name is a usage error.
+#[test]
+fn texture_filter_flag_overrides_the_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let fig4 = std::fs::read_to_string(examples().join("fig4-offset.toml")).unwrap();
+    let plain = dir.path().join("plain.toml");
+    let none = dir.path().join("none.toml");
+    std::fs::write(&plain, &fig4).unwrap();
+    std::fs::write(&none, format!("{fig4}\n[render]\ntexture_filter = \"none\"\n")).unwrap();
+    let png = |name: &str, scene: &std::path::Path, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args =
+            vec!["render", scene.to_str().unwrap(), "--size", "96x72", "-o", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = softex(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read(out).unwrap()
+    };
+    let default = png("default.png", &plain, &[]);
+    let scene_none = png("scene-none.png", &none, &[]);
+    let flag_none = png("flag-none.png", &plain, &["--texture-filter", "none"]);
+    let flag_box = png("flag-box.png", &none, &["--texture-filter", "box"]);
+    assert_eq!(flag_none, scene_none, "--texture-filter none differs from the scene's none");
+    assert_eq!(flag_box, default, "--texture-filter box differs from the default");
+    assert_ne!(default, scene_none, "filtering changed nothing on stripes");
+    // The ray tracer takes it too.
+    png("rt.png", &plain, &["--renderer", "raytrace", "--samples", "1", "--texture-filter", "none"]);
+    // animate: `--texture-filter none` makes the frame the scene's `none` makes.
+    let frame = |scene: &std::path::Path, extra: &[&str], dir_name: &str| {
+        let frames = dir.path().join(dir_name);
+        let out = format!("{}/", frames.display());
+        let mut args =
+            vec!["animate", scene.to_str().unwrap(), "--size", "96x72", "--frames", "1", "-o", &out];
+        args.extend_from_slice(extra);
+        let o = softex(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(entries(&frames), vec!["frame_00001.png"]);
+        std::fs::read(frames.join("frame_00001.png")).unwrap()
+    };
+    let animated_none = frame(&none, &[], "a");
+    assert_eq!(frame(&plain, &["--texture-filter", "none"], "b"), animated_none);
+    assert_ne!(frame(&plain, &[], "c"), animated_none);
+    assert_fails(&["--texture-filter", "gauss"], 2, "`gauss` is not a texture filter: use `box` or `none`");
+}

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use pyo3::exceptions::{PyFileNotFoundError, PyIsADirectoryError, PyNotADirectoryError, PyOSError};
 use pyo3::prelude::*;
-use softex::{RenderOverrides, RendererKind};
+use softex::{RenderOverrides, RendererKind, TextureFilter};
 use softex_cli::CliError;
 
 use crate::error::value_error;
@@ -38,6 +38,17 @@ pub fn renderer(name: Option<&str>) -> PyResult<Option<RendererKind>> {
     .transpose()
 }
 
+/// `texture_filter`: `"box"` or `"none"`.
+pub fn texture_filter(name: Option<&str>) -> PyResult<Option<TextureFilter>> {
+    name.map(|n| {
+        TextureFilter::ALL.into_iter().find(|f| f.name() == n).ok_or_else(|| {
+            let names: Vec<String> = TextureFilter::ALL.iter().map(|f| format!("\"{}\"", f.name())).collect();
+            value_error(format!("texture_filter must be {}, got \"{n}\"", names.join(" or ")))
+        })
+    })
+    .transpose()
+}
+
 /// The render keyword arguments, as overrides of the scene's `[render]` table (`None` keeps
 /// the scene's value); checked against the scene later, by the core's
 /// [`RenderRequest::resolve`](softex::RenderRequest::resolve).
@@ -58,6 +69,8 @@ pub struct RenderArgs<'a> {
     pub max_triangles: Option<u64>,
     /// The polygonizer's lattice-cell cap.
     pub max_cells: Option<u64>,
+    /// `"box"` or `"none"`.
+    pub texture_filter: Option<&'a str>,
 }
 
 impl RenderArgs<'_> {
@@ -83,6 +96,7 @@ impl RenderArgs<'_> {
         o.aa_threshold = self.aa_threshold;
         o.max_triangles = check_count("max_triangles", self.max_triangles)?;
         o.max_cells = check_count("max_cells", self.max_cells)?;
+        o.texture_filter = texture_filter(self.texture_filter)?;
         o.aov = aov;
         Ok(o)
     }

@@ -337,10 +337,12 @@ impl Scene {
     /// (polygonize, A-buffer, deferred shading; ``cell``, ``max_triangles``, ``max_cells`` set
     /// its mesh) or ``"raytrace"`` (rays against the exact surface; ``shadows``,
     /// ``aa_threshold``). ``samples``: 1, 4, 16 or 64 (the ray tracer also 9, 25, 36, 49).
-    /// ``aov=True`` also keeps the A-buffer's planes (:attr:`Image.aov`). Ctrl-C stops a
+    /// ``texture_filter``: ``"box"`` (antialiased textures, the default) or ``"none"`` (the
+    /// paper's exact look), as ``softex render --texture-filter``. ``aov=True`` also keeps the A-buffer's planes (:attr:`Image.aov`). Ctrl-C stops a
     /// rasterizer render within a second.
     #[pyo3(signature = (size = None, samples = None, renderer = None, time = 0.0, shadows = None, aov = false,
-                        cell = None, aa_threshold = None, max_triangles = None, max_cells = None))]
+                        cell = None, aa_threshold = None, max_triangles = None, max_cells = None,
+                        texture_filter = None))]
     #[allow(clippy::too_many_arguments)]
     fn render(
         &self,
@@ -355,6 +357,7 @@ impl Scene {
         aa_threshold: Option<f32>,
         max_triangles: Option<u64>,
         max_cells: Option<u64>,
+        texture_filter: Option<&str>,
     ) -> PyResult<image::Image> {
         let args = crate::options::RenderArgs {
             size,
@@ -365,6 +368,7 @@ impl Scene {
             aa_threshold,
             max_triangles,
             max_cells,
+            texture_filter,
         };
         image::render(py, &self.inner, &args, time, aov)
     }
@@ -383,7 +387,8 @@ impl Scene {
     /// leaving no partial file (a directory keeps the frames already written).
     #[pyo3(signature = (output, frames = None, fps = None, size = None, samples = None, renderer = None,
                         shadows = None, cell = None, aa_threshold = None, max_triangles = None,
-                        max_cells = None, resume = false, shard = None, progress = animate::Progress::Show(true)))]
+                        max_cells = None, resume = false, shard = None, progress = animate::Progress::Show(true),
+                        texture_filter = None))]
     #[allow(clippy::too_many_arguments)]
     fn animate<'py>(
         &self,
@@ -402,6 +407,7 @@ impl Scene {
         resume: bool,
         shard: Option<(u64, u64)>,
         progress: animate::Progress,
+        texture_filter: Option<&str>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let args = crate::options::RenderArgs {
             size,
@@ -412,6 +418,7 @@ impl Scene {
             aa_threshold,
             max_triangles,
             max_cells,
+            texture_filter,
         };
         let job = animate::Request { output, frames: frames.cloned(), fps, resume, shard, progress };
         animate::animate(py, &self.inner, &args, job)

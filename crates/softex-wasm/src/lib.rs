@@ -119,7 +119,8 @@ impl Studio {
     }
 
     /// Render the current scene; `ask` is JSON: `{width, height, camera?: {position, look_at,
-    /// up, fov | height}, renderer?: "raster" | "raytrace", samples?}`. Returns the render's
+    /// up, fov | height}, renderer?: "raster" | "raytrace", samples?, texture_filter?: "box" |
+    /// "none"}`. Returns the render's
     /// statistics as JSON; the pixels are [`Studio::rgba`].
     pub fn render(&mut self, ask: &str) -> Result<String, JsValue> {
         let stats = self.session.render(ask).map_err(into_js)?;

@@ -11,7 +11,7 @@ use serde_json::json;
 use softex::{
     polygonize_into, render, write_mesh, write_png, Animation, Camera, ExportOptions, Image, Mesh,
     MeshFormat, PngDepth, PolygonizeOptions, PolygonizeStats, Projection, RenderOverrides, RenderRequest,
-    RendererKind, Scene, SceneError, SceneSyntax,
+    RendererKind, Scene, SceneError, SceneSyntax, TextureFilter,
 };
 
 use crate::info;
@@ -60,6 +60,10 @@ pub struct RenderAsk {
     /// Sub-samples per pixel; `None`: the scene's.
     #[serde(default)]
     pub samples: Option<u32>,
+    /// `"box"` (antialiased textures) or `"none"`; `None`: the scene's `[render]
+    /// texture_filter`.
+    #[serde(default)]
+    pub texture_filter: Option<String>,
 }
 
 /// A camera as the page holds it (the scene file's `[camera]` fields).
@@ -180,6 +184,14 @@ impl Session {
                 RendererKind::from_name(name)
                     .ok_or_else(|| plain_error(&format!("unknown renderer `{name}`")))?,
             ),
+        };
+        o.texture_filter = match ask.texture_filter.as_deref() {
+            None => None,
+            Some(name) => {
+                Some(TextureFilter::ALL.into_iter().find(|f| f.name() == name).ok_or_else(|| {
+                    plain_error(&format!("unknown texture filter `{name}` (allowed: `box`, `none`)"))
+                })?)
+            }
         };
         let request = RenderRequest::resolve(&scene, &o).map_err(|e| plain_error(&e.to_string()))?;
         let out = render(&scene, &request, &|_| {}).map_err(|e| plain_error(&e.to_string()))?;

@@ -98,6 +98,21 @@ fn render_is_softex_render() {
     assert_eq!(rgb, want);
     assert!(s.png().unwrap().starts_with(b"\x89PNG"));
 
+    // The texture filter, as `softex render --texture-filter` sets it.
+    s.render(r#"{"width": 64, "height": 48, "texture_filter": "none"}"#).unwrap();
+    let none = softex::RenderRequest::for_scene(&scene)
+        .with_size(64, 48)
+        .with_texture_filter(softex::TextureFilter::None);
+    let want_none = softex::render(&scene, &none, &|_| {}).unwrap().image.to_srgb8_with_alpha(false);
+    let rgb_none: Vec<u8> = s.rgba().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    assert_eq!(rgb_none, want_none);
+    assert_ne!(rgb_none, rgb, "filtering changed nothing on the default scene's stripes");
+    let bad = s.render(r#"{"width": 8, "height": 8, "texture_filter": "gauss"}"#);
+    assert!(json(&bad.unwrap_err())[0]["message"]
+        .as_str()
+        .unwrap()
+        .contains("unknown texture filter `gauss`"));
+
     // A camera of the page's, checked as a scene file's.
     let bad = s.render(r#"{"width": 8, "height": 8, "camera": {"position": [0,0,1], "look_at": [0,0,1], "up": [0,1,0], "fov": 30}}"#);
     assert!(json(&bad.unwrap_err())[0]["message"].as_str().unwrap().contains("look_at"));

@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use softex::{RenderOverrides, RendererKind};
+use softex::{RenderOverrides, RendererKind, TextureFilter};
 
 /// A scene file, as it is at one time (check, eval, mesh, render).
 #[derive(clap::Args)]
@@ -54,6 +54,12 @@ pub struct ImageArgs {
     /// samples. Default 0.1 (POV-Ray's +A default is 0.3).
     #[arg(long, value_name = "T", value_parser = parse_threshold, allow_hyphen_values = true)]
     pub aa_threshold: Option<f32>,
+    /// Texture filtering, in both renderers: `box` (antialiased: every texture averaged over
+    /// the pixel's footprint in <f,h,c>, bumps from the filtered heights; docs/textures.md) or
+    /// `none` (the paper's exact look: each texture read at one <f,h,c>). Default: the scene's
+    /// `[render] texture_filter`, else box.
+    #[arg(long, value_name = "NAME", value_parser = parse_texture_filter)]
+    pub texture_filter: Option<TextureFilter>,
 }
 
 impl ImageArgs {
@@ -68,6 +74,7 @@ impl ImageArgs {
         o.max_cells = self.max_cells;
         o.shadows = self.shadows.then_some(true);
         o.aa_threshold = self.aa_threshold;
+        o.texture_filter = self.texture_filter;
         o
     }
 }
@@ -132,6 +139,14 @@ pub fn parse_renderer(s: &str) -> Result<RendererKind, String> {
     RendererKind::from_name(s.trim()).ok_or_else(|| {
         let names: Vec<String> = RendererKind::ALL.iter().map(|k| format!("`{}`", k.name())).collect();
         format!("`{s}` is not a renderer: use {}", names.join(" or "))
+    })
+}
+
+/// `--texture-filter`: one of [`TextureFilter::ALL`] by name.
+pub fn parse_texture_filter(s: &str) -> Result<TextureFilter, String> {
+    TextureFilter::ALL.into_iter().find(|f| f.name() == s.trim()).ok_or_else(|| {
+        let names: Vec<String> = TextureFilter::ALL.iter().map(|f| format!("`{}`", f.name())).collect();
+        format!("`{s}` is not a texture filter: use {}", names.join(" or "))
     })
 }
 

@@ -117,6 +117,7 @@ class Scene:
         aa_threshold: float | None = None,
         max_triangles: int | None = None,
         max_cells: int | None = None,
+        texture_filter: Literal["box", "none"] | None = None,
     ) -> Image:
         """An image of the scene; every option defaults to the scene's ``[render]`` table,
         else 640×480, 16 samples, the rasterizer."""
@@ -136,6 +137,7 @@ class Scene:
         resume: bool = False,
         shard: tuple[int, int] | None = None,
         progress: _Progress = True,
+        texture_filter: Literal["box", "none"] | None = None,
     ) -> dict[str, Any]:
         """Render the animation into ``output`` (.mp4, .webm, .gif, .png/.apng, or a
         directory of PNG frames) as ``softex animate`` does; returns its summary."""
