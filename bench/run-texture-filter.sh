@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Texture filtering (issue 22): what `[render] texture_filter = "box"` (the default) costs
 # against `"none"`, on every scene of examples/ at 640×480 with the rasterizer (wall time of
-# `softex render`, median of RUNS runs, alternating), and the texture-edge error of both
+# `softex render`, median of RUNS runs, alternating; and its CPU time, user + system), and the texture-edge error of both
 # renderers is computed and bounded by tests/texture_filter.rs (`cargo test -p softex --test
 # texture_filter -- --nocapture` prints it).
 # Usage: bench/run-texture-filter.sh [RUNS] (default 5). Prints a Markdown table.
@@ -22,19 +22,28 @@ with_filter() { # SCENE FILTER OUT
     fi
 }
 median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
-echo "| scene | none (s) | box (s) | box / none |"
-echo "| --- | ---: | ---: | ---: |"
+echo "| scene | none (s) | box (s) | box / none | none CPU (s) | box CPU (s) | CPU box / none |"
+echo "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"
+# CPU time (user + system, every thread) is what the 2-core machine's load disturbs least.
+TIMEFORMAT='%3U %3S'
 for scene in "$root"/examples/*.toml; do
     name="$(basename "$scene")"
-    for f in none box; do with_filter "$scene" "$f" "$tmp/$f.toml"; : >"$tmp/$f.times"; done
+    for f in none box; do
+        with_filter "$scene" "$f" "$tmp/$f.toml"
+        : >"$tmp/$f.times"
+        : >"$tmp/$f.cpu"
+    done
     for _ in $(seq "$runs"); do
         for f in none box; do
             s=$(date +%s.%N)
-            "$bin" render "$tmp/$f.toml" --size 640x480 -o "$tmp/$f.png" 2>/dev/null
+            { time "$bin" render "$tmp/$f.toml" --size 640x480 -o "$tmp/$f.png" 2>/dev/null; } 2>"$tmp/t"
             e=$(date +%s.%N)
             echo "$e - $s" | bc >>"$tmp/$f.times"
+            awk '{print $1 + $2}' "$tmp/t" >>"$tmp/$f.cpu"
         done
     done
     n=$(median <"$tmp/none.times"); b=$(median <"$tmp/box.times")
-    printf '| %s | %.3f | %.3f | %.2f× |\n' "$name" "$n" "$b" "$(echo "$b / $n" | bc -l)"
+    nc=$(median <"$tmp/none.cpu"); bc_=$(median <"$tmp/box.cpu")
+    printf '| %s | %.3f | %.3f | %.2f× | %.3f | %.3f | %.2f× |\n' "$name" "$n" "$b" "$(echo "$b / $n" | bc -l)" \
+        "$nc" "$bc_" "$(echo "$bc_ / $nc" | bc -l)"
 done
