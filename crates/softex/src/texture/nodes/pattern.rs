@@ -173,7 +173,7 @@ impl Eval for Checks {
         let (size, width) = (self.size, self.width);
         let axis = |x: f64, e: DVec3| {
             let extent = fp.extent_along(e);
-            if extent.0 > 0.0 && extent.0.is_finite() {
+            if extent.0 > 0.0 && extent.0.is_finite() && !filter::inside_cell(x, size, extent, width) {
                 filter::pixel_average(x, extent, width, |x, w| filter::square_box(x, size, w))
             } else {
                 square(x, size, width)
@@ -492,7 +492,7 @@ impl Eval for Ramp {
             return self.color(lib, p);
         }
         let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
-        self.box_filtered(s, g, fp)
+        self.filtered_at(s, g, fp)
     }
     #[inline]
     fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
@@ -503,16 +503,17 @@ impl Eval for Ramp {
         if fp.is_zero() {
             return self.gradient(lib, p);
         }
-        // The input evaluated once for both (evaluating it again per use would double the cost
-        // at every level of a chain of ramps).
+        // The input's filtered value and gradient once, for the colour and the slope alike.
         let (s, g) = lib.scalar_gradient_filtered(self.input, p, fp);
-        (luminance(self.box_filtered(s, g, fp)), ramp_luminance_slope(&self.stops, s) * g)
+        (luminance(self.filtered_at(s, g, fp)), ramp_luminance_slope(&self.stops, s) * g)
     }
 }
 
 impl Ramp {
-    /// The ramp averaged over the box of the input's spread `fp.width_along(g)` about `s`.
-    fn box_filtered(&self, s: f64, g: DVec3, fp: &Footprint) -> DVec3 {
+    /// The ramp averaged over the box of the input's spread across `fp`, for the input's
+    /// filtered value `s` and gradient `g`.
+    #[inline]
+    fn filtered_at(&self, s: f64, g: DVec3, fp: &Footprint) -> DVec3 {
         let w = fp.width_along(g);
         // Below that width the difference of the ramp's integral loses to rounding.
         if w > 1e-7 * (1.0 + s.abs()) && w.is_finite() {
