@@ -96,7 +96,7 @@ pub use texture::{Color, TextureDef, TextureError, TextureId, TextureLibrary, Te
 pub use export::{write_mesh, ExportError, ExportOptions, MeshFormat, PlyEncoding, UnknownFormat};
 pub use mesh::{
     polygonize, polygonize_into, ColorFn, Mesh, MeshTopology, PolygonizeError, PolygonizeOptions,
-    PolygonizeStats,
+    PolygonizeStats, VisibleFn,
 };
 
 // Cameras, shading and rendering.

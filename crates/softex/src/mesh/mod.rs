@@ -9,7 +9,7 @@ mod polygonize;
 mod topology;
 
 pub use polygonize::{
-    polygonize, polygonize_into, ColorFn, PolygonizeError, PolygonizeOptions, PolygonizeStats,
+    polygonize, polygonize_into, ColorFn, PolygonizeError, PolygonizeOptions, PolygonizeStats, VisibleFn,
 };
 pub use topology::MeshTopology;
 

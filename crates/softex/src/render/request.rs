@@ -33,6 +33,13 @@ pub struct RenderRequest {
     pub max_triangles: u64,
     /// Rasterizer: the polygonizer's cap on sampled lattice cells. Default 50 000 000.
     pub max_cells: u64,
+    /// Rasterizer: mesh only the bricks of the surface that can reach the image (the view
+    /// frustum, with a margin), instead of the whole surface. The image, the A-buffer and its
+    /// planes are bitwise the same either way (hidden geometry cannot change a pixel); the
+    /// mesh handed back ([`RasterOutput::mesh`](crate::RasterOutput::mesh)) and the triangle
+    /// counts hold only what was meshed. Default true; false meshes everything (the reference
+    /// the tests compare against).
+    pub visibility_culling: bool,
     /// Ray tracer: hard shadows from every light. Default false.
     pub shadows: bool,
     /// Ray tracer: the adaptive antialiasing threshold (the sum of `|Δ|` over sRGB R, G, B
@@ -56,6 +63,7 @@ impl Default for RenderRequest {
             cell: None,
             max_triangles: mesh.max_triangles,
             max_cells: mesh.max_cells,
+            visibility_culling: true,
             shadows: false,
             aa_threshold: DEFAULT_AA_THRESHOLD,
             texture_filter: TextureFilter::Box,
@@ -292,6 +300,14 @@ impl RenderRequest {
     #[must_use]
     pub fn with_max_cells(mut self, max_cells: u64) -> RenderRequest {
         self.max_cells = max_cells;
+        self
+    }
+
+    /// With or without visibility culling (rasterizer; see
+    /// [`visibility_culling`](Self::visibility_culling)).
+    #[must_use]
+    pub fn with_visibility_culling(mut self, visibility_culling: bool) -> RenderRequest {
+        self.visibility_culling = visibility_culling;
         self
     }
 

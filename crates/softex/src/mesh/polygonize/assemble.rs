@@ -38,14 +38,14 @@ impl Ctx<'_> {
         for d in bricks {
             voff.push(nv);
             nv += d.verts.positions.len();
-            nt += d.triangles as usize;
+            nt += d.emitted() as usize;
         }
         voff.push(nv);
         stats.bricks = bricks.len();
         self.budget.check_vertices(nv, nt)?;
         stats.vertices = nv;
         stats.triangles = nt;
-        stats.surface_cells = bricks.iter().map(|d| d.cells.len() as u64).sum();
+        stats.surface_cells = bricks.iter().filter(|d| d.emit).map(|d| d.cells.len() as u64).sum();
         Ok(voff)
     }
 }
@@ -68,8 +68,11 @@ fn copy_vertices(bricks: &[BrickData], out: &mut Mesh) {
 fn triangles(bricks: &[BrickData], voff: &[usize], nt: usize, out: &mut Vec<[u32; 3]>) {
     let index: FxMap<u64, usize> = bricks.iter().enumerate().map(|(i, d)| (brick_id(d.coord), i)).collect();
     let table = case_table();
-    par_fill(out, nt, bricks.iter().map(|d| d.triangles as usize), |bi, dst| {
+    par_fill(out, nt, bricks.iter().map(|d| d.emitted() as usize), |bi, dst| {
         let d = &bricks[bi];
+        if !d.emit {
+            return 0;
+        }
         // Owners of the edges a cell can use: self and the +x, +y, +z, +xy, +xz, +yz bricks.
         let mut owners: [Option<(usize, &BrickData)>; 7] = [None; 7];
         for (o, slot) in owners.iter_mut().enumerate() {

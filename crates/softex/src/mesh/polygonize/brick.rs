@@ -29,6 +29,9 @@ pub(super) struct BrickData {
     /// `(local cell index << 8) | case` of each crossed cell, in lattice order.
     pub(super) cells: Vec<u32>,
     pub(super) triangles: u32,
+    /// Whether its triangles go into the mesh ([`PolygonizeOptions::visible`](super::PolygonizeOptions::visible));
+    /// a brick processed only for the vertices it owns has `false`.
+    pub(super) emit: bool,
     /// Neighbours to visit: bit `2a` for −axis `a`, `2a + 1` for +axis `a`.
     pub(super) neighbours: u8,
     pub(super) corner_evals: u64,
@@ -36,6 +39,16 @@ pub(super) struct BrickData {
 }
 
 impl BrickData {
+    /// The triangles it puts into the mesh: its own, or none when it does not emit.
+    #[inline]
+    pub(super) fn emitted(&self) -> u32 {
+        if self.emit {
+            self.triangles
+        } else {
+            0
+        }
+    }
+
     /// Index of the vertex on the owned edge along `a` from local corner `(i, j, k)`.
     #[inline]
     pub(super) fn vertex(&self, i: usize, j: usize, k: usize, a: usize) -> u32 {
@@ -102,6 +115,7 @@ impl Ctx<'_> {
             verts,
             cells,
             triangles,
+            emit: self.emits(b),
             neighbours,
             corner_evals: (cx * cy * cz) as u64,
             cells_visited: ((cx - 1) * (cy - 1) * (cz - 1)) as u64,

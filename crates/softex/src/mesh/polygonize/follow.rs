@@ -32,9 +32,14 @@ impl Ctx<'_> {
         let mut rest: Vec<usize> = (0..self.reaches.len())
             .filter(|&k| self.reaches[k].strength > 0.0)
             .filter(|&k| {
-                let id = brick_id(self.walk_start(self.reaches[k].center).1);
+                let start = self.walk_start(self.reaches[k].center).1;
+                let id = brick_id(start);
+                // A start brick the visibility filter rules out is not walked (with the search
+                // on, the seeds do not decide the mesh).
                 !self.opts.complete_search
-                    || (!self.interior.contains_key(&id) && walked.insert(id, ()).is_none())
+                    || (!self.interior.contains_key(&id)
+                        && self.may_process(start, 1)
+                        && walked.insert(id, ()).is_none())
             })
             .collect();
         let mut round = 1;
@@ -71,7 +76,7 @@ impl Ctx<'_> {
         bricks: &mut Vec<BrickData>,
         stats: &mut PolygonizeStats,
     ) -> Result<(), PolygonizeError> {
-        frontier.retain(|b| !done.contains_key(&brick_id(*b)));
+        frontier.retain(|b| !done.contains_key(&brick_id(*b)) && self.may_process(*b, 1));
         frontier.sort_unstable_by_key(|b| (b[2], b[1], b[0]));
         frontier.dedup();
         let mut queued: FxMap<u64, ()> = frontier.iter().map(|b| (brick_id(*b), ())).collect();
@@ -105,7 +110,8 @@ impl Ctx<'_> {
                                 nb[a] += 1;
                             }
                             let id = brick_id(nb);
-                            if !done.contains_key(&id) && !queued.contains_key(&id) {
+                            if !done.contains_key(&id) && !queued.contains_key(&id) && self.may_process(nb, 1)
+                            {
                                 queued.insert(id, ());
                                 next.push(nb);
                             }

@@ -38,6 +38,11 @@ pub(super) const SUB: usize = B / LEAF;
 /// a texture) for the duration of the call.
 pub type ColorFn<'a> = dyn Fn(DVec3, DVec3) -> [u8; 3] + Sync + 'a;
 
+/// A visibility filter over world boxes, for [`PolygonizeOptions::visible`]: `false` promises
+/// that no triangle lying inside the box can matter to the caller. It must be **monotone**: a
+/// box it keeps, every box containing it is kept too (a renderer's frustum test is).
+pub type VisibleFn<'a> = dyn Fn(&Aabb) -> bool + Sync + 'a;
+
 /// Options for [`polygonize()`] and [`polygonize_into()`].
 ///
 /// Start from [`PolygonizeOptions::DEFAULT`] (or [`Default::default()`], the same) and change
@@ -81,6 +86,13 @@ pub struct PolygonizeOptions<'a> {
     /// front end's stop button), with [`PolygonizeError::Cancelled`]; it is read once per brick,
     /// so a large mesh stops within milliseconds. Default `None`: run to the end.
     pub cancel: Option<&'a AtomicBool>,
+    /// Mesh only what this filter keeps (a renderer's view): a brick whose box it rejects puts
+    /// no triangle into the mesh, and is not sampled at all unless a kept brick needs the
+    /// vertices it owns (the next brick along −x, −y or −z is kept). The triangles of the kept
+    /// bricks are bitwise, and in the same order, those of the whole mesh (a subsequence of it);
+    /// the mesh may hold vertices no triangle uses, and is not closed where the filter cuts it.
+    /// Default `None`: everything.
+    pub visible: Option<&'a VisibleFn<'a>>,
 }
 
 impl<'a> PolygonizeOptions<'a> {
@@ -95,6 +107,7 @@ impl<'a> PolygonizeOptions<'a> {
         color: None,
         count_components: true,
         cancel: None,
+        visible: None,
     };
 
     /// Set [`cell`](Self::cell), the lattice spacing.
@@ -146,6 +159,13 @@ impl<'a> PolygonizeOptions<'a> {
         self
     }
 
+    /// Set [`visible`](Self::visible), the visibility filter over bricks.
+    #[must_use]
+    pub const fn with_visible(mut self, visible: &'a VisibleFn<'a>) -> Self {
+        self.visible = Some(visible);
+        self
+    }
+
     /// Set [`count_components`](Self::count_components).
     #[must_use]
     pub const fn with_count_components(mut self, count_components: bool) -> Self {
@@ -172,6 +192,7 @@ impl std::fmt::Debug for PolygonizeOptions<'_> {
             .field("color", &self.color.map(|_| "Fn"))
             .field("count_components", &self.count_components)
             .field("cancel", &self.cancel)
+            .field("visible", &self.visible.map(|_| "Fn"))
             .finish()
     }
 }

@@ -263,6 +263,10 @@ impl Ctx<'_> {
         if size == 1 && (done.contains_key(&brick_id(lo)) || self.interior.contains_key(&brick_id(lo))) {
             return;
         }
+        // Bricks the visibility filter rules out are never processed: nothing to seed there.
+        if !self.may_process(lo, size) {
+            return;
+        }
         let clo = lo.map(|x| x * B);
         let chi = [0, 1, 2].map(|a| ((lo[a] + size) * B).min(self.n[a] - 1));
         let mut keys = Vec::new();

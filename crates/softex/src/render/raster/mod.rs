@@ -4,6 +4,7 @@
 //! `rasterize`: the algorithm); [`shade_gbuffer`] then textures and lights every visible
 //! fragment once, compositing fragments by coverage over the background (module `gbuffer`).
 
+mod cull;
 mod gbuffer;
 mod rasterize;
 
@@ -20,7 +21,10 @@ use web_time::Instant;
 use super::image::{linear_to_srgb8, Image};
 use super::request::{RenderError, RenderRequest, Stage};
 use crate::camera::View;
-use crate::mesh::{polygonize, ColorFn, Mesh, PolygonizeError, PolygonizeOptions, PolygonizeStats};
+use crate::math::Aabb;
+use crate::mesh::{
+    polygonize, ColorFn, Mesh, PolygonizeError, PolygonizeOptions, PolygonizeStats, VisibleFn,
+};
 use crate::model::Field;
 use crate::scene::{RendererKind, Scene, TextureFilter};
 use crate::shading::{per_key_fhc, Bump, SurfacePoint, TextureAt};
@@ -88,6 +92,14 @@ pub(crate) fn render_raster_cancellable(
     if surface.texture_at == TextureAt::Vertex {
         popts = popts.with_color(&vertex_color as &ColorFn);
     }
+    let frustum = cull::Frustum::new(&view);
+    let keeps = |b: &Aabb| frustum.keeps(b);
+    if req.visibility_culling {
+        popts = popts.with_visible(&keeps as &VisibleFn);
+    }
+    // The near plane from the surface's bounds, not from the mesh: the same for a part of the
+    // mesh as for the whole. (The polygonizer's clip box: the field's bounds grown by a cell.)
+    let scale = cull::near_scale(&view, &field.bounds().expanded(popts.cell.unwrap_or(0.0)));
     let (mesh, mesh_stats) = polygonize(field, &popts).map_err(|e| match e {
         PolygonizeError::Cancelled => RenderError::Cancelled,
         e => RenderError::Mesh(e),
@@ -97,10 +109,11 @@ pub(crate) fn render_raster_cancellable(
     check(cancel)?;
     progress(Stage::Rasterize);
     let t1 = Instant::now();
-    let gbuffer = rasterize(
+    let gbuffer = rasterize::rasterize_at_scale(
         &mesh,
         &view,
         &RasterOptions { width: opts.width, height: opts.height, samples: opts.samples },
+        scale,
     );
     let raster_time = t1.elapsed();
 

@@ -159,9 +159,16 @@ struct ChunkBins {
 /// or the size is zero (the caller validates user input first).
 #[must_use]
 pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
+    rasterize_at_scale(mesh, view, opts, view_scale(mesh, view))
+}
+
+/// [`rasterize`] with the near plane at `1e-5 · scale` in front of the eye (orthographic views
+/// have none); [`rasterize`] takes `scale` from the mesh, the raster renderer from the
+/// surface's bounds, so that a part of a mesh gets the near plane of the whole.
+pub(crate) fn rasterize_at_scale(mesh: &Mesh, view: &View, opts: &RasterOptions, scale: f64) -> GBuffer {
     assert!(RendererKind::Raster.supports_samples(opts.samples), "unsupported sample count {}", opts.samples);
     assert!(opts.width > 0 && opts.height > 0, "empty image");
-    let (verts, tris) = setup_triangles(mesh, view, opts);
+    let (verts, tris) = setup_triangles(mesh, view, opts, scale);
     let (w, h) = (opts.width as usize, opts.height as usize);
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
     // Bin triangles into the tiles their screen boxes touch, chunk by chunk in parallel; a
@@ -231,13 +238,18 @@ pub fn rasterize(mesh: &Mesh, view: &View, opts: &RasterOptions) -> GBuffer {
 
 /// Project every vertex once; near-clip, cull and snap every triangle. Returns the projected
 /// vertices (the mesh's, then any made by clipping) and the triangles to rasterize.
-fn setup_triangles<'a>(mesh: &'a Mesh, view: &View, opts: &RasterOptions) -> (Vertices<'a>, Vec<ScreenTri>) {
+fn setup_triangles<'a>(
+    mesh: &'a Mesh,
+    view: &View,
+    opts: &RasterOptions,
+    scale: f64,
+) -> (Vertices<'a>, Vec<ScreenTri>) {
     let mut to_linear = [0.0; 256];
     for (b, l) in to_linear.iter_mut().enumerate() {
         *l = srgb_byte_to_linear(b as u8);
     }
     // Near plane: a tiny distance in front of the eye, relative to the mesh's extent.
-    let z_near = if view.ortho { f64::NEG_INFINITY } else { 1e-5 * view_scale(mesh, view) };
+    let z_near = if view.ortho { f64::NEG_INFINITY } else { 1e-5 * scale };
     let mut screen: Vec<ScreenVertex> = mesh
         .positions
         .par_iter()
