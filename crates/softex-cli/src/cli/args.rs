@@ -39,6 +39,10 @@ pub struct ImageArgs {
     /// rasterizer).
     #[arg(long, value_name = "N", value_parser = parse_count)]
     pub max_cells: Option<u64>,
+    /// Mesh the whole surface, not only the part the camera can see (rasterizer). The image is
+    /// the same either way; this is slower, and is there to check that claim and to time it.
+    #[arg(long)]
+    pub no_visibility_culling: bool,
     // The help text and the accepted names come from `RendererKind`.
     #[arg(long, value_name = "NAME", value_parser = parse_renderer, help = renderer_help())]
     pub renderer: Option<RendererKind>,
@@ -66,6 +70,7 @@ impl ImageArgs {
         o.cell = self.cell;
         o.max_triangles = self.max_triangles;
         o.max_cells = self.max_cells;
+        o.visibility_culling = self.no_visibility_culling.then_some(false);
         o.shadows = self.shadows.then_some(true);
         o.aa_threshold = self.aa_threshold;
         o

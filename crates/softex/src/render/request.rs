@@ -89,6 +89,8 @@ pub struct RenderOverrides {
     pub max_triangles: Option<u64>,
     /// The polygonizer's lattice-cell cap.
     pub max_cells: Option<u64>,
+    /// Visibility culling (rasterizer; [`RenderRequest::visibility_culling`]).
+    pub visibility_culling: Option<bool>,
     /// Hard shadows (ray tracer).
     pub shadows: Option<bool>,
     /// The ray tracer's antialiasing threshold.
@@ -108,6 +110,7 @@ impl RenderOverrides {
         cell: None,
         max_triangles: None,
         max_cells: None,
+        visibility_culling: None,
         shadows: None,
         aa_threshold: None,
         texture_filter: None,
@@ -231,6 +234,7 @@ impl RenderRequest {
         r.cell = o.cell.or(r.cell);
         r.max_triangles = o.max_triangles.unwrap_or(r.max_triangles);
         r.max_cells = o.max_cells.unwrap_or(r.max_cells);
+        r.visibility_culling = o.visibility_culling.unwrap_or(r.visibility_culling);
         r.shadows = raytrace && o.shadows.unwrap_or(scene_trace && scene.render.shadows);
         r.aa_threshold = o
             .aa_threshold

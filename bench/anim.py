@@ -1,0 +1,155 @@
+#!/usr/bin/env python3
+"""Animation benchmark (issue 24): per frame, `softex animate` against POV-Ray's own animation
+loop on the renderer benchmark's scenes, the keys turning as one rigid body.
+
+Run through `bench/run-anim.sh` (installs POV-Ray, makes the venv, builds the release binary).
+
+Scenes: the renderer benchmark's 20, 200 and 2000 random keys (bench/softexbench/scenes.py,
+POV-Ray kernel, same view, light and finish: bench/softexbench/view.py), and 20 000 dense
+keys (the same box, R = 0.05: about 50 keys overlap each point of it). 24 frames, 640x480;
+frame i turns every key by 15·i degrees about the vertical axis through the scene centre
+(0.5, 0.5, 0.5): softex, a `[[group]]` of all keys with a linear `group.all.rotation` track
+(1 s at 24 fps, frames 0..23); POV-Ray, `rotate` on the blob with `clock` from 0 to 23/24
+(`+KFI0 +KFF23 +KI0 +KF0.958333...`), so its parse and start-up are paid once for all frames.
+POV-Ray: `+A0.3 +AM2 +R3 -J +WT2` (the renderer benchmark's antialiasing), softex: its default
+raster settings (16 samples) with RAYON_NUM_THREADS=2.
+
+Timings: wall time around each command (one run of each, after a warm-up run of softex),
+divided by 24. softex is run twice: with visibility culling (the default) and with
+`--no-visibility-culling` (meshing everything, the figures before issue 24). Triangles and
+phase times: `softex render --summary json` of frame 0 with and without culling; the
+"visible" triangles are those that own a fragment of the A-buffer, not reported by the CLI,
+so not here either.
+
+Check (the script fails otherwise): frame 0 of softex with and without culling are the same
+bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+
+import numpy as np
+
+from softexbench import env, runners, scenes
+from softexbench import view as V
+from softexbench.timing import run_child
+
+OUT = env.OUT / "anim"
+FRAMES = 24
+THREADS = 2
+AA = ["+A0.3", "+AM2", "+R3", "-J"]
+SMOKE = env.smoke_subset([0, 1, 2, 3], keep=1)
+SETS = [(20, 0.2, "random"), (200, 0.1, "random"), (2000, 0.05, "random"), (20000, 0.05, "dense")]
+
+
+def positions(n: int) -> np.ndarray:
+    if n <= 2000:
+        return scenes.keys_for(n)
+    return np.random.default_rng(7).uniform(0.2, 0.8, size=(n, 3))
+
+
+def softex_scene(p: np.ndarray, radius: float, note: str) -> str:
+    text = V.softex_toml(p, radius, note, "bench/anim.py")
+    head, _, keys = text.partition("[[key]]")
+    blocks = ("[[key]]" + keys).split("[[key]]")[1:]
+    named = "".join(f'[[key]]\nname = "k{i}"{b}' for i, b in enumerate(blocks))
+    names = ", ".join(f'"k{i}"' for i in range(len(blocks)))
+    anim = (
+        "duration = 1.0\nfps = 24\n"
+        if "duration" not in head
+        else ""
+    )
+    group = (
+        f'[[group]]\nname = "all"\nkeys = [{names}]\npivot = [0.5, 0.5, 0.5]\ntexture = "follows"\n\n'
+        '[[track]]\ntarget = "group.all.rotation"\ninterpolation = "linear"\n'
+        "keys = [[0.0, [0.0, 0.0, 0.0]], [1.0, [0.0, 360.0, 0.0]]]\n"
+    )
+    # Top-level settings must come before the first table.
+    lines = head.split("\n")
+    first_table = next(i for i, l in enumerate(lines) if l.startswith("["))
+    lines.insert(first_table, anim)
+    return "\n".join(lines) + named + "\n" + group
+
+
+def pov_scene(p: np.ndarray, radius: float, note: str) -> str:
+    text = V.pov_scene(p, radius, note, "bench/anim.py", V.WIDTH, V.HEIGHT, transparent=True)
+    # Turn the blob about the vertical axis through the centre, by 360·clock degrees. POV-Ray is
+    # left-handed, but the camera's `right -x` keeps the right-handed picture; its rotate y turns
+    # the other way round than softex's, so negate.
+    return text.replace("  no_shadow\n}", "  no_shadow\n  translate -0.5 rotate -y*360*clock translate 0.5\n}")
+
+
+def main() -> None:
+    runners.require_softex()
+    runners.require_povray("bench/run-anim.sh")
+    OUT.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for idx in SMOKE:
+        n, radius, kind = SETS[idx]
+        p = positions(n)
+        note = f"{n} {kind} keys in [0.2, 0.8]^3, R = {radius!r}, turning about y through the centre"
+        stem = f"anim-{n}"
+        toml = OUT / f"{stem}.toml"
+        pov = OUT / f"{stem}.pov"
+        toml.write_text(softex_scene(p, radius, note))
+        pov.write_text(pov_scene(p, radius, note))
+        envs = dict(__import__("os").environ, RAYON_NUM_THREADS=str(THREADS))
+        res = {}
+        for label, extra in [("culled", []), ("whole", ["--no-visibility-culling"])]:
+            d = OUT / f"{stem}-{label}"
+            shutil.rmtree(d, ignore_errors=True)
+            cmd = [str(env.SOFTEX), "animate", str(toml), "-o", f"{d}/", "--frames", f"0..{FRAMES - 1}", *extra]
+            if label == "culled":
+                run_child(cmd, env=envs)  # warm-up
+                shutil.rmtree(d, ignore_errors=True)
+            r, wall, cpu = run_child(cmd, env=envs)
+            if r.returncode != 0:
+                sys.exit(f"softex animate failed: {r.stderr}")
+            still = runners.softex_render([str(toml), "-o", str(OUT / f"{stem}-{label}.png"), *extra], THREADS)
+            res[label] = {"wall_s": wall, "cpu_s": cpu, "frame0": still["summary"]}
+        a = (OUT / f"{stem}-culled.png").read_bytes()
+        b = (OUT / f"{stem}-whole.png").read_bytes()
+        if a != b:
+            sys.exit(f"{stem}: frame 0 differs with and without culling")
+        frames_c = sorted((OUT / f"{stem}-culled").glob("*.png"))
+        frames_w = sorted((OUT / f"{stem}-whole").glob("*.png"))
+        differ = [f.name for f, g in zip(frames_c, frames_w) if f.read_bytes() != g.read_bytes()]
+        if len(frames_c) != FRAMES or differ:
+            sys.exit(f"{stem}: {len(frames_c)} frames, differing: {differ[:3]}")
+        cmd = [
+            "povray", f"+I{pov.name}", f"+O{stem}-pov.png", f"+W{V.WIDTH}", f"+H{V.HEIGHT}", *AA,
+            "+UA", "+FN8", "File_Gamma=sRGB", "-D", f"+WT{THREADS}",
+            "+KFI0", f"+KFF{FRAMES - 1}", "+KI0", f"+KF{(FRAMES - 1) / FRAMES!r}",
+        ]
+        r, wall, cpu = run_child(cmd, cwd=OUT)
+        if r.returncode != 0:
+            sys.exit(f"POV-Ray failed: {r.stderr[-2000:]}")
+        res["povray"] = {"wall_s": wall, "cpu_s": cpu}
+        row = {"keys": n, "kind": kind, "radius": radius, **res}
+        rows.append(row)
+        c, w, pv = (res[k]["wall_s"] / FRAMES for k in ("culled", "whole", "povray"))
+        print(f"{n} keys: POV-Ray {pv * 1e3:.0f} ms/frame, softex {c * 1e3:.0f} ms/frame culled, "
+              f"{w * 1e3:.0f} ms/frame whole; ratios {pv / c:.2f}x / {pv / w:.2f}x", file=sys.stderr)
+    (OUT / "anim.json").write_text(json.dumps(rows, indent=1))
+    print("| scene | POV-Ray ms/frame | softex culled ms/frame | softex whole ms/frame | POV-Ray / culled | POV-Ray / whole | triangles frame 0 culled / whole | frame 0 mesh + raster + shade s, culled | the same, whole |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- | --- |")
+    for r in rows:
+        c, w, pv = (r[k]["wall_s"] / FRAMES * 1e3 for k in ("culled", "whole", "povray"))
+        fc, fw = r["culled"]["frame0"], r["whole"]["frame0"]
+
+        def tri(f):
+            return f.get("mesh", {}).get("triangles", f.get("triangles"))
+
+        def ph(f):
+            return " + ".join(f"{f.get(k, math.nan):.3f}" for k in ("mesh_s", "raster_s", "shade_s"))
+
+        print(f"| {r['keys']} {r['kind']} keys, R = {r['radius']} | {pv:.0f} | {c:.0f} | {w:.0f} | "
+              f"{pv / c:.2f}x | {pv / w:.2f}x | {tri(fc)} / {tri(fw)} | {ph(fc)} | {ph(fw)} |")
+
+
+if __name__ == "__main__":
+    main()
