@@ -14,8 +14,8 @@ frame i turns every key by 15·i degrees about the vertical axis through the sce
 POV-Ray: `+A0.3 +AM2 +R3 -J +WT2` (the renderer benchmark's antialiasing), softex: its default
 raster settings (16 samples) with RAYON_NUM_THREADS=2.
 
-Timings: wall time around each command (one run of each, after a warm-up run of softex),
-divided by 24. softex is run twice: with visibility culling (the default) and with
+Timings: wall time around each command (one run of each),
+divided by 24 (a warm-up run of softex first at 20 and 200 keys). softex is run twice: with visibility culling (the default) and with
 `--no-visibility-culling` (meshing everything, the figures before issue 24). Triangles and
 phase times: `softex render --summary json` of frame 0 with and without culling; the
 "visible" triangles are those that own a fragment of the A-buffer, not reported by the CLI,
@@ -53,26 +53,19 @@ def positions(n: int) -> np.ndarray:
 
 
 def softex_scene(p: np.ndarray, radius: float, note: str) -> str:
+    """The renderer benchmark's scene with a 1 s, 24 fps animation: one `[[group]]` of every
+    key (its default) turning once about y through the centre."""
     text = V.softex_toml(p, radius, note, "bench/anim.py")
-    head, _, keys = text.partition("[[key]]")
-    blocks = ("[[key]]" + keys).split("[[key]]")[1:]
-    named = "".join(f'[[key]]\nname = "k{i}"{b}' for i, b in enumerate(blocks))
-    names = ", ".join(f'"k{i}"' for i in range(len(blocks)))
-    anim = (
-        "duration = 1.0\nfps = 24\n"
-        if "duration" not in head
-        else ""
-    )
+    # Top-level settings go before the first table.
+    lines = text.split("\n")
+    first_table = next(i for i, line in enumerate(lines) if line.startswith("["))
+    lines.insert(first_table, "duration = 1.0\nfps = 24\n")
     group = (
-        f'[[group]]\nname = "all"\nkeys = [{names}]\npivot = [0.5, 0.5, 0.5]\ntexture = "follows"\n\n'
+        '[[group]]\nname = "all"\npivot = [0.5, 0.5, 0.5]\ntexture = "follows"\n\n'
         '[[track]]\ntarget = "group.all.rotation"\ninterpolation = "linear"\n'
         "keys = [[0.0, [0.0, 0.0, 0.0]], [1.0, [0.0, 360.0, 0.0]]]\n"
     )
-    # Top-level settings must come before the first table.
-    lines = head.split("\n")
-    first_table = next(i for i, l in enumerate(lines) if l.startswith("["))
-    lines.insert(first_table, anim)
-    return "\n".join(lines) + named + "\n" + group
+    return "\n".join(lines) + "\n" + group
 
 
 def pov_scene(p: np.ndarray, radius: float, note: str) -> str:
@@ -103,8 +96,8 @@ def main() -> None:
             d = OUT / f"{stem}-{label}"
             shutil.rmtree(d, ignore_errors=True)
             cmd = [str(env.SOFTEX), "animate", str(toml), "-o", f"{d}/", "--frames", f"0..{FRAMES - 1}", *extra]
-            if label == "culled":
-                run_child(cmd, env=envs)  # warm-up
+            if label == "culled" and n <= 200:
+                run_child(cmd, env=envs)  # warm-up (the larger runs are long enough)
                 shutil.rmtree(d, ignore_errors=True)
             r, wall, cpu = run_child(cmd, env=envs)
             if r.returncode != 0:

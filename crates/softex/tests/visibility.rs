@@ -220,3 +220,45 @@ proptest! {
         compare("random", &scene(&src), 64, 48, false);
     }
 }
+
+/// Occlusion: a cluster of keys hidden behind a large blob is not meshed, and the image is
+/// bitwise the whole mesh's.
+#[test]
+fn what_a_blob_hides_is_not_meshed() {
+    let mut src = String::from(
+        "[camera]\nposition = [0.0, 0.0, 8.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 30\n\
+         [render]\ncell = 0.02\n[[key]]\nposition = [0, 0, 2]\nradius = 3.0\n",
+    );
+    for i in 0..40 {
+        let t = f64::from(i);
+        src.push_str(&format!(
+            "[[key]]\nposition = [{}, {}, {}]\nradius = 0.5\n",
+            0.5 * (t * 1.3).sin(),
+            0.5 * (t * 0.7).cos(),
+            -1.0 - 0.5 * (t * 0.4).sin()
+        ));
+    }
+    let (culled, whole) = compare("hidden cluster", &scene(&src), 160, 120, true);
+    assert!(10 * culled < 6 * whole, "meshed {culled} of {whole} triangles");
+}
+
+/// Culling keeps the output independent of the thread count: the same mesh, bitwise, with 1
+/// and 2 threads (the bricks are taken nearest first in waves of fixed size).
+#[test]
+fn culled_meshes_do_not_depend_on_the_thread_count() {
+    let s = scene(
+        "[camera]\nposition = [0.3, 0.4, 3.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 35\n\
+         [[key]]\nposition = [0, 0, 0]\nradius = 1.2\n[[key]]\nposition = [0.6, 0.2, -0.5]\nradius = 1.0\n\
+         [[key]]\nposition = [-0.5, -0.3, -0.9]\nradius = 0.9\n[[key]]\nposition = [0.1, 0.5, -1.4]\nradius = 0.8\n",
+    );
+    let field = s.model.try_field().unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let req = RenderRequest::for_scene(&s).with_size(120, 90);
+            let out = render_raster(&s, &field, &req, &|_| {}).unwrap();
+            (out.mesh.positions, out.mesh.triangles, out.image.pixels)
+        })
+    };
+    assert!(run(1) == run(2));
+}

@@ -8,6 +8,7 @@
 mod polygonize;
 mod topology;
 
+pub(crate) use polygonize::Occlusion;
 pub use polygonize::{
     polygonize, polygonize_into, ColorFn, PolygonizeError, PolygonizeOptions, PolygonizeStats, VisibleFn,
 };

@@ -29,9 +29,13 @@ pub(super) struct BrickData {
     /// `(local cell index << 8) | case` of each crossed cell, in lattice order.
     pub(super) cells: Vec<u32>,
     pub(super) triangles: u32,
-    /// Whether its triangles go into the mesh ([`PolygonizeOptions::visible`](super::PolygonizeOptions::visible));
-    /// a brick processed only for the vertices it owns has `false`.
+    /// Whether its triangles go into the mesh ([`PolygonizeOptions::visible`](super::PolygonizeOptions::visible)
+    /// and the occlusion test, decided once every brick is done); a brick processed only for
+    /// the vertices it owns has `false`.
     pub(super) emit: bool,
+    /// Its solid cells as boxes of local corner indices (`solid_boxes`); only under occlusion
+    /// culling (empty otherwise).
+    pub(super) solid: Vec<[[u8; 3]; 2]>,
     /// Neighbours to visit: bit `2a` for −axis `a`, `2a + 1` for +axis `a`.
     pub(super) neighbours: u8,
     pub(super) corner_evals: u64,
@@ -55,6 +59,39 @@ impl BrickData {
         let r = &self.rows[j + B * k];
         r.base[a] + (r.m[a] & ((1u32 << i) - 1)).count_ones()
     }
+}
+
+/// The brick's solid cells (all 8 corners inside) as boxes of local corner indices
+/// `[lo, hi]` (per layer of cells along z, rectangles grown greedily along x, then y).
+fn solid_boxes(signs: &Signs) -> Vec<[[u8; 3]; 2]> {
+    let [cx, cy, cz] = signs.dims;
+    let mut out = Vec::new();
+    if cx < 2 || cy < 2 || cz < 2 {
+        return out;
+    }
+    let cells = (1u64 << (cx - 1)) - 1;
+    let mut rows = vec![0u64; cy - 1];
+    for k in 0..cz - 1 {
+        for (j, r) in rows.iter_mut().enumerate() {
+            let m = signs.row(j, k) & signs.row(j + 1, k) & signs.row(j, k + 1) & signs.row(j + 1, k + 1);
+            *r = m & (m >> 1) & cells;
+        }
+        for j in 0..cy - 1 {
+            while rows[j] != 0 {
+                let i0 = rows[j].trailing_zeros() as usize;
+                let run = (!(rows[j] >> i0)).trailing_zeros() as usize;
+                let want = ((1u64 << run) - 1) << i0;
+                let mut j1 = j + 1;
+                while j1 < cy - 1 && rows[j1] & want == want {
+                    rows[j1] &= !want;
+                    j1 += 1;
+                }
+                rows[j] &= !want;
+                out.push([[i0 as u8, j as u8, k as u8], [(i0 + run) as u8, j1 as u8, (k + 1) as u8]]);
+            }
+        }
+    }
+    out
 }
 
 /// Per-thread buffers.
@@ -115,7 +152,8 @@ impl Ctx<'_> {
             verts,
             cells,
             triangles,
-            emit: self.emits(b),
+            emit: true,
+            solid: if self.opts.occlusion.is_some() { solid_boxes(&signs) } else { Vec::new() },
             neighbours,
             corner_evals: (cx * cy * cz) as u64,
             cells_visited: ((cx - 1) * (cy - 1) * (cz - 1)) as u64,

@@ -9,6 +9,7 @@ use super::brick::{BrickData, Scratch};
 use super::lattice::{brick_id, Ctx};
 use super::{PolygonizeError, PolygonizeStats, B};
 use crate::math::hash::FxMap;
+use crate::math::Aabb;
 
 impl Ctx<'_> {
     /// Seed, follow the surface, and return the processed bricks sorted by lattice coordinates.
@@ -42,9 +43,21 @@ impl Ctx<'_> {
                         && walked.insert(id, ()).is_none())
             })
             .collect();
+        if self.opts.occlusion.is_some() {
+            // Nearest keys first, so that the surface in front is meshed (and occludes) first.
+            self.add_interior_occluders();
+            let depth: Vec<f64> =
+                rest.iter().map(|&k| self.order(self.walk_start(self.reaches[k].center).1)).collect();
+            let mut idx: Vec<usize> = (0..rest.len()).collect();
+            idx.sort_by(|&a, &b| depth[a].total_cmp(&depth[b]).then(rest[a].cmp(&rest[b])));
+            rest = idx.into_iter().map(|i| rest[i]).collect();
+        }
         let mut round = 1;
         while !rest.is_empty() {
             self.check_cancel()?;
+            if self.opts.occlusion.is_some() {
+                rest.retain(|&k| self.may_process(self.walk_start(self.reaches[k].center).1, 1));
+            }
             let take: Vec<usize> = rest.drain(..round.min(rest.len())).collect();
             let seeds = self.centre_seeds(&take, &done, stats);
             stats.seeds += seeds.len();
@@ -65,6 +78,14 @@ impl Ctx<'_> {
             self.follow(more, &mut done, &mut bricks, stats)?;
         }
         bricks.sort_unstable_by_key(|d| (d.coord[2], d.coord[1], d.coord[0]));
+        if self.opts.visible.is_some() || self.opts.occlusion.is_some() {
+            // Decided now, against every solid box found: a brick kept now was kept all along
+            // (the tests only cull more as boxes are added), so the bricks owning its vertices
+            // were never ruled out, and are here.
+            for d in &mut bricks {
+                d.emit = self.emits(d.coord);
+            }
+        }
         Ok(bricks)
     }
 
@@ -79,6 +100,10 @@ impl Ctx<'_> {
         frontier.retain(|b| !done.contains_key(&brick_id(*b)) && self.may_process(*b, 1));
         frontier.sort_unstable_by_key(|b| (b[2], b[1], b[0]));
         frontier.dedup();
+        let occlusion = self.opts.occlusion.is_some();
+        if occlusion {
+            self.sort_near_first(&mut frontier);
+        }
         let mut queued: FxMap<u64, ()> = frontier.iter().map(|b| (brick_id(*b), ())).collect();
         let mut tris: u64 = bricks.iter().map(|b| u64::from(b.triangles)).sum();
         while !frontier.is_empty() {
@@ -86,8 +111,19 @@ impl Ctx<'_> {
             // brick seen so far (at first, two triangles per cell of a brick face).
             let densest =
                 bricks.iter().map(|b| u64::from(b.triangles)).max().unwrap_or(0).max(2 * (B * B) as u64);
-            let take = self.budget.wave(stats.cells_visited, tris, densest, frontier.len())?;
-            let batch: Vec<[usize; 3]> = frontier.drain(..take).collect();
+            let mut take = self.budget.wave(stats.cells_visited, tris, densest, frontier.len())?;
+            if occlusion {
+                // Small waves, nearest first: what they hide is known before the next.
+                take = take.min(OCCLUSION_WAVE);
+            }
+            let mut batch: Vec<[usize; 3]> = frontier.drain(..take).collect();
+            if occlusion {
+                // What the bricks done so far hide is ruled out now, not when it was queued.
+                batch.retain(|b| self.may_process(*b, 1));
+                if batch.is_empty() {
+                    continue;
+                }
+            }
             // A cancelled wave skips its remaining bricks (`None`) and reports the cancel.
             let results: Vec<BrickData> = batch
                 .par_iter()
@@ -95,6 +131,12 @@ impl Ctx<'_> {
                 .collect::<Option<_>>()
                 .ok_or(PolygonizeError::Cancelled)?;
             let mut next = Vec::new();
+            if occlusion {
+                let boxes: Vec<Aabb> = results.iter().flat_map(|d| self.solid_boxes(d)).collect();
+                if let Some(o) = self.opts.occlusion {
+                    o.add_solid(&boxes);
+                }
+            }
             for d in results {
                 stats.cells_visited += d.cells_visited;
                 stats.corner_evaluations += d.corner_evals;
@@ -126,8 +168,55 @@ impl Ctx<'_> {
             self.budget.check_cells(stats.cells_visited, pending)?;
             next.sort_unstable_by_key(|b| (b[2], b[1], b[0]));
             frontier.extend(next);
+            if occlusion {
+                self.sort_near_first(&mut frontier);
+            }
         }
         Ok(())
+    }
+}
+
+/// Bricks per wave under occlusion culling.
+const OCCLUSION_WAVE: usize = 32;
+
+impl Ctx<'_> {
+    /// Sort `bricks` nearest the eye first (ties by lattice order).
+    fn sort_near_first(&self, bricks: &mut [[usize; 3]]) {
+        let mut keyed: Vec<(f64, [usize; 3])> = bricks.iter().map(|&b| (self.order(b), b)).collect();
+        keyed.sort_by(|a, b| {
+            a.0.total_cmp(&b.0).then((a.1[2], a.1[1], a.1[0]).cmp(&(b.1[2], b.1[1], b.1[0])))
+        });
+        for (dst, (_, b)) in bricks.iter_mut().zip(keyed) {
+            *dst = b;
+        }
+    }
+
+    /// The solid cells of a processed brick as world boxes.
+    fn solid_boxes(&self, d: &BrickData) -> Vec<Aabb> {
+        let start = d.coord.map(|x| x * B);
+        d.solid
+            .iter()
+            .map(|[lo, hi]| {
+                let g = |c: [u8; 3]| [0, 1, 2].map(|a| start[a] + usize::from(c[a]));
+                self.corner_box(g(*lo), g(*hi))
+            })
+            .collect()
+    }
+
+    /// The bricks bounds prove inside, as solid boxes (in lattice order).
+    fn add_interior_occluders(&self) {
+        let Some(o) = self.opts.occlusion else { return };
+        let mut ids: Vec<u64> = self.interior.keys().copied().collect();
+        ids.sort_unstable();
+        let boxes: Vec<Aabb> = ids
+            .into_iter()
+            .map(|id| {
+                let b = [id & 0x1f_ffff, (id >> 21) & 0x1f_ffff, id >> 42].map(|x| x as usize);
+                let hi = [0, 1, 2].map(|a| ((b[a] + 1) * B).min(self.n[a] - 1));
+                self.corner_box(b.map(|x| x * B), hi)
+            })
+            .collect();
+        o.add_solid(&boxes);
     }
 }
 

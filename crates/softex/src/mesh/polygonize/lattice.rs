@@ -129,21 +129,31 @@ impl<'a> Ctx<'a> {
     /// Whether brick `b`'s triangles are kept by [`PolygonizeOptions::visible`] (always, without
     /// one): its cells' box, grown by the `f32` rounding of vertex positions.
     pub(super) fn emits(&self, b: [usize; 3]) -> bool {
-        self.opts.visible.is_none_or(|keep| {
-            let hi = [0, 1, 2].map(|a| ((b[a] + 1) * B).min(self.n[a] - 1));
-            keep(&self.corner_box(b.map(|x| x * B), hi).expanded(self.margin))
-        })
+        let hi = [0, 1, 2].map(|a| ((b[a] + 1) * B).min(self.n[a] - 1));
+        self.keeps(&self.corner_box(b.map(|x| x * B), hi).expanded(self.margin))
+    }
+
+    /// The visibility filter and the occlusion test on `bx`.
+    fn keeps(&self, bx: &Aabb) -> bool {
+        self.opts.visible.is_none_or(|keep| keep(bx)) && self.opts.occlusion.is_none_or(|o| o.keeps(bx))
+    }
+
+    /// The processing order of brick `b` under occlusion culling (nearest first).
+    pub(super) fn order(&self, b: [usize; 3]) -> f64 {
+        let hi = [0, 1, 2].map(|a| ((b[a] + 1) * B).min(self.n[a] - 1));
+        self.opts.occlusion.map_or(0.0, |o| o.order(&self.corner_box(b.map(|x| x * B), hi)))
     }
 
     /// Whether any brick of `lo .. lo + size` (in bricks) may be processed: it emits, or owns
     /// a vertex of a brick that emits (those lie at −x, −y, −z of it). One test of the union of
     /// their boxes: the filter is monotone in the box (a box it keeps keeps every box around it).
     pub(super) fn may_process(&self, lo: [usize; 3], size: usize) -> bool {
-        self.opts.visible.is_none_or(|keep| {
-            let first = lo.map(|x| x.saturating_sub(1) * B);
-            let hi = [0, 1, 2].map(|a| ((lo[a] + size) * B).min(self.n[a] - 1));
-            keep(&self.corner_box(first, hi).expanded(self.margin))
-        })
+        if self.opts.visible.is_none() && self.opts.occlusion.is_none() {
+            return true;
+        }
+        let first = lo.map(|x| x.saturating_sub(1) * B);
+        let hi = [0, 1, 2].map(|a| ((lo[a] + size) * B).min(self.n[a] - 1));
+        self.keeps(&self.corner_box(first, hi).expanded(self.margin))
     }
 
     /// Keys listed in the bin of brick `b` whose support box meets the corner box `lo..=hi`

@@ -43,6 +43,20 @@ pub type ColorFn<'a> = dyn Fn(DVec3, DVec3) -> [u8; 3] + Sync + 'a;
 /// box it keeps, every box containing it is kept too (a renderer's frustum test is).
 pub type VisibleFn<'a> = dyn Fn(&Aabb) -> bool + Sync + 'a;
 
+/// A renderer's occlusion test, the stateful part of visibility culling (crate-internal: the
+/// raster renderer implements it). The polygonizer processes bricks nearest the eye first,
+/// reports the solid boxes it finds in them (every lattice corner inside: the surface cannot
+/// pass through them), and asks again before each brick; `keeps` may only turn from true to
+/// false as solid boxes are added, and must be monotone in the box.
+pub(crate) trait Occlusion: Sync {
+    /// Whether anything inside `b` can still be seen.
+    fn keeps(&self, b: &Aabb) -> bool;
+    /// The order bricks are processed in: smaller first (the box's nearest depth).
+    fn order(&self, b: &Aabb) -> f64;
+    /// Boxes certainly inside the mesh's solid, in a deterministic order.
+    fn add_solid(&self, boxes: &[Aabb]);
+}
+
 /// Options for [`polygonize()`] and [`polygonize_into()`].
 ///
 /// Start from [`PolygonizeOptions::DEFAULT`] (or [`Default::default()`], the same) and change
@@ -93,6 +107,8 @@ pub struct PolygonizeOptions<'a> {
     /// the mesh may hold vertices no triangle uses, and is not closed where the filter cuts it.
     /// Default `None`: everything.
     pub visible: Option<&'a VisibleFn<'a>>,
+    /// The renderer's occlusion test (see [`Occlusion`]); `None` outside the crate.
+    pub(crate) occlusion: Option<&'a dyn Occlusion>,
 }
 
 impl<'a> PolygonizeOptions<'a> {
@@ -108,6 +124,7 @@ impl<'a> PolygonizeOptions<'a> {
         count_components: true,
         cancel: None,
         visible: None,
+        occlusion: None,
     };
 
     /// Set [`cell`](Self::cell), the lattice spacing.
@@ -166,6 +183,13 @@ impl<'a> PolygonizeOptions<'a> {
         self
     }
 
+    /// Set the occlusion test.
+    #[must_use]
+    pub(crate) const fn with_occlusion(mut self, occlusion: &'a dyn Occlusion) -> Self {
+        self.occlusion = Some(occlusion);
+        self
+    }
+
     /// Set [`count_components`](Self::count_components).
     #[must_use]
     pub const fn with_count_components(mut self, count_components: bool) -> Self {
@@ -193,6 +217,7 @@ impl std::fmt::Debug for PolygonizeOptions<'_> {
             .field("count_components", &self.count_components)
             .field("cancel", &self.cancel)
             .field("visible", &self.visible.map(|_| "Fn"))
+            .field("occlusion", &self.occlusion.map(|_| "dyn Occlusion"))
             .finish()
     }
 }

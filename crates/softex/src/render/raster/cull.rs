@@ -4,10 +4,13 @@
 //!
 //! [`PolygonizeOptions::visible`]: crate::mesh::PolygonizeOptions::visible
 
-use glam::DVec3;
+use std::sync::Mutex;
+
+use glam::{DVec2, DVec3};
 
 use crate::camera::View;
 use crate::math::Aabb;
+use crate::mesh::Occlusion;
 
 /// Pixels of margin around the image: sub-samples lie inside it, snapping moves a vertex by
 /// 1/512 pixel, and the tile bins clamp to it; two pixels is far more than all of that.
@@ -62,6 +65,263 @@ impl Frustum {
         }
         !out.iter().any(|&o| o)
     }
+}
+
+/// Occlusion culling: a per-pixel bound on the depth of what the rasterizer will draw, from
+/// boxes certainly inside the mesh's solid (the polygonizer reports them as it goes, nearest
+/// bricks first).
+///
+/// Why it is exact: with the eye outside the solid (outside the clip box, perspective), the ray
+/// of a sub-sample that passes through a solid box enters the solid before it, through a
+/// front-facing triangle of the mesh, which the rasterizer draws there (the mesh is closed and
+/// watertight, snapping moves vertices by 1/512 pixel, far less than the margin below), so the
+/// sub-sample's winner lies nearer than the box's farthest corner. A brick all of whose
+/// sub-samples have such a winner strictly nearer than the brick's nearest corner cannot win
+/// any of them: it is culled. Per pixel the buffer holds which sub-samples are covered and the
+/// largest such bound among them.
+pub(super) struct Occluder {
+    frustum: Frustum,
+    view: View,
+    width: usize,
+    height: usize,
+    /// Sub-sample offsets inside a pixel (an `n × n` grid of centres).
+    offsets: Vec<f64>,
+    full: u64,
+    state: Mutex<Buffer>,
+}
+
+struct Buffer {
+    mask: Vec<u64>,
+    far: Vec<f64>,
+}
+
+/// Screen distance (pixels) a sub-sample must lie inside an occluder's outline.
+const INSET_PX: f64 = 1.0 / 32.0;
+/// Relative depth margin between a brick and what hides it (far above `f32` rounding of keys).
+const DEPTH_MARGIN: f64 = 1e-5;
+
+impl Occluder {
+    /// Occlusion culling through `view` at `samples` sub-samples per pixel, or `None` where it
+    /// cannot be exact (orthographic views, or the eye inside or near the clip box `clip`).
+    pub(super) fn new(view: &View, samples: u32, clip: &Aabb) -> Option<Occluder> {
+        if view.ortho || clip.is_empty() {
+            return None;
+        }
+        let scale = near_scale(view, clip);
+        let d = (clip.min - view.eye).max(view.eye - clip.max).max(DVec3::ZERO).length();
+        if d < 1e-3 * scale {
+            return None;
+        }
+        let n = (1..=8u32).find(|n| n * n >= samples).unwrap_or(8) as usize;
+        let (width, height) = (view.width as usize, view.height as usize);
+        Some(Occluder {
+            frustum: Frustum::new(view),
+            view: *view,
+            width,
+            height,
+            offsets: (0..n).map(|i| (2 * i + 1) as f64 / (2 * n) as f64).collect(),
+            full: if n * n == 64 { u64::MAX } else { (1u64 << (n * n)) - 1 },
+            state: Mutex::new(Buffer { mask: vec![0; width * height], far: vec![0.0; width * height] }),
+        })
+    }
+
+    /// The box's corners in view space, or `None` if one is not in front of the eye.
+    fn corners(&self, b: &Aabb) -> Option<[DVec3; 8]> {
+        let mut out = [DVec3::ZERO; 8];
+        for (c, o) in out.iter_mut().enumerate() {
+            let p = DVec3::new(
+                if c & 1 == 0 { b.min.x } else { b.max.x },
+                if c & 2 == 0 { b.min.y } else { b.max.y },
+                if c & 4 == 0 { b.min.z } else { b.max.z },
+            );
+            *o = self.view.view_from_world(p);
+            if !(o.z > 0.0) {
+                return None;
+            }
+        }
+        Some(out)
+    }
+
+    fn screen(&self, v: DVec3) -> DVec2 {
+        let (x, y) = self.view.screen_from_view(v);
+        DVec2::new(x, y)
+    }
+
+    /// The pixel range `[x0, x1) × [y0, y1)` of screen points `pts`, grown by one pixel.
+    fn pixels(&self, pts: &[DVec2]) -> (usize, usize, usize, usize) {
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for p in pts {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let clamp = |v: f64, m: usize| v.clamp(0.0, m as f64) as usize;
+        (
+            clamp((lo.x - 1.0).floor(), self.width),
+            clamp((hi.x + 1.0).ceil(), self.width),
+            clamp((lo.y - 1.0).floor(), self.height),
+            clamp((hi.y + 1.0).ceil(), self.height),
+        )
+    }
+}
+
+impl Occlusion for Occluder {
+    fn keeps(&self, b: &Aabb) -> bool {
+        if !self.frustum.keeps(b) {
+            return false;
+        }
+        let Some(c) = self.corners(b) else { return true };
+        let near = c.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+        let pts = c.map(|v| self.screen(v));
+        let (x0, x1, y0, y1) = self.pixels(&pts);
+        let limit = near * (1.0 - DEPTH_MARGIN);
+        let buf = self.state.lock().expect("occlusion buffer");
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = x + self.width * y;
+                if buf.mask[i] != self.full || !(buf.far[i] < limit) {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    fn order(&self, b: &Aabb) -> f64 {
+        let mut near = f64::INFINITY;
+        for c in 0..8 {
+            let p = DVec3::new(
+                if c & 1 == 0 { b.min.x } else { b.max.x },
+                if c & 2 == 0 { b.min.y } else { b.max.y },
+                if c & 4 == 0 { b.min.z } else { b.max.z },
+            );
+            near = near.min(self.view.view_from_world(p).z);
+        }
+        near
+    }
+
+    fn add_solid(&self, boxes: &[Aabb]) {
+        let mut buf = self.state.lock().expect("occlusion buffer");
+        let n = self.offsets.len();
+        // Nearest boxes first: a pixel keeps the largest bound among the boxes that cover its
+        // sub-samples, so the first to cover them should be the nearest.
+        let mut order: Vec<(f64, usize, [DVec3; 8])> = boxes
+            .iter()
+            .enumerate()
+            .filter_map(|(k, b)| {
+                let c = self.corners(b)?;
+                Some((c.iter().map(|v| v.z).fold(0.0, f64::max), k, c))
+            })
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for (far, _, c) in order {
+            let hull = convex_hull(c.map(|v| self.screen(v)));
+            if hull.len() < 3 {
+                continue;
+            }
+            let (x0, x1, y0, y1) = self.pixels(&hull);
+            // Nothing to add where every pixel is covered already by something no farther.
+            let redundant = (y0..y1).all(|y| {
+                (x0..x1).all(|x| {
+                    let i = x + self.width * y;
+                    buf.mask[i] == self.full && buf.far[i] <= far
+                })
+            });
+            if redundant {
+                continue;
+            }
+            // The outline shrunk by the inset, as half-planes `n·p ≥ d` (`n` of unit length).
+            let planes: Vec<(DVec2, f64)> = (0..hull.len())
+                .filter_map(|k| {
+                    let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
+                    let e = b - a;
+                    let n = DVec2::new(-e.y, e.x).try_normalize()?;
+                    Some((n, n.dot(a) + INSET_PX))
+                })
+                .collect();
+            // The inside's x-interval on the line at height `y` (empty: lo > hi). A convex
+            // region: a pixel is inside when its four corners are, a sub-sample when its row's
+            // interval holds it.
+            let span = |y: f64| {
+                let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+                for &(nv, d) in &planes {
+                    let rest = d - nv.y * y;
+                    if nv.x > 0.0 {
+                        lo = lo.max(rest / nv.x);
+                    } else if nv.x < 0.0 {
+                        hi = hi.min(rest / nv.x);
+                    } else if rest > 0.0 {
+                        return (1.0, 0.0);
+                    }
+                }
+                (lo, hi)
+            };
+            let mut rows = [(0.0, 0.0); 8];
+            for y in y0..y1 {
+                let fy = y as f64;
+                let (t, bt) = (span(fy), span(fy + 1.0));
+                let (full_lo, full_hi) = (t.0.max(bt.0), t.1.min(bt.1));
+                let (mut any_lo, mut any_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for (r, oy) in rows.iter_mut().zip(&self.offsets) {
+                    *r = span(fy + oy);
+                    if r.0 <= r.1 {
+                        any_lo = any_lo.min(r.0);
+                        any_hi = any_hi.max(r.1);
+                    }
+                }
+                if any_lo > any_hi {
+                    continue;
+                }
+                let xa = (any_lo.floor().max(x0 as f64)) as usize;
+                let xb = ((any_hi.floor() + 1.0).min(x1 as f64)) as usize;
+                for x in xa..xb {
+                    let fx = x as f64;
+                    let m = if fx >= full_lo && fx + 1.0 <= full_hi {
+                        self.full
+                    } else {
+                        let mut m = 0u64;
+                        for (j, r) in rows[..n].iter().enumerate() {
+                            for (i, ox) in self.offsets.iter().enumerate() {
+                                let sx = fx + ox;
+                                if r.0 <= sx && sx <= r.1 {
+                                    m |= 1 << (i + n * j);
+                                }
+                            }
+                        }
+                        m
+                    };
+                    let i = x + self.width * y;
+                    if m == self.full && (buf.mask[i] != self.full || far < buf.far[i]) {
+                        // This box alone bounds every sub-sample of the pixel.
+                        buf.far[i] = far;
+                        buf.mask[i] = m;
+                    } else if m & !buf.mask[i] != 0 {
+                        buf.far[i] = if buf.mask[i] == 0 { far } else { buf.far[i].max(far) };
+                        buf.mask[i] |= m;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The convex hull of `pts`, counter-clockwise in a y-up frame (Andrew's monotone chain).
+fn convex_hull(mut pts: [DVec2; 8]) -> Vec<DVec2> {
+    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<DVec2> = Vec::with_capacity(16);
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &DVec2>> =
+            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
+        for &p in iter {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
 }
 
 /// A scale for the rasterizer's near plane that does not depend on which part of the surface

@@ -94,12 +94,18 @@ pub(crate) fn render_raster_cancellable(
     }
     let frustum = cull::Frustum::new(&view);
     let keeps = |b: &Aabb| frustum.keeps(b);
+    // The polygonizer's clip box: the field's bounds grown by a cell.
+    let clip = field.bounds().expanded(popts.cell.unwrap_or(0.0));
+    let occluder = req.visibility_culling.then(|| cull::Occluder::new(&view, opts.samples, &clip)).flatten();
     if req.visibility_culling {
         popts = popts.with_visible(&keeps as &VisibleFn);
     }
+    if let Some(o) = &occluder {
+        popts = popts.with_occlusion(o);
+    }
     // The near plane from the surface's bounds, not from the mesh: the same for a part of the
-    // mesh as for the whole. (The polygonizer's clip box: the field's bounds grown by a cell.)
-    let scale = cull::near_scale(&view, &field.bounds().expanded(popts.cell.unwrap_or(0.0)));
+    // mesh as for the whole.
+    let scale = cull::near_scale(&view, &clip);
     let (mesh, mesh_stats) = polygonize(field, &popts).map_err(|e| match e {
         PolygonizeError::Cancelled => RenderError::Cancelled,
         e => RenderError::Mesh(e),
