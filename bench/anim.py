@@ -14,15 +14,15 @@ frame i turns every key by 15·i degrees about the vertical axis through the sce
 POV-Ray: `+A0.3 +AM2 +R3 -J +WT2` (the renderer benchmark's antialiasing), softex: its default
 raster settings (16 samples) with RAYON_NUM_THREADS=2.
 
-Timings: wall time around each command (one run of each),
-divided by 24 (a warm-up run of softex first at 20 and 200 keys). softex is run twice: with visibility culling (the default) and with
-`--no-visibility-culling` (meshing everything, the figures before issue 24). Triangles and
-phase times: `softex render --summary json` of frame 0 with and without culling; the
-"visible" triangles are those that own a fragment of the A-buffer, not reported by the CLI,
-so not here either.
+softex runs three ways: the default (frustum culling), `--occlusion-culling`, and
+`--no-visibility-culling` (everything meshed: before issue 24).
 
-Check (the script fails otherwise): frame 0 of softex with and without culling are the same
-bytes.
+Timings: wall time around each command (one run of each, a warm-up run of softex first at 20
+and 200 keys), divided by 24. Triangles, bricks and phase times: `softex render --summary json`
+of frame 0 each way. (The triangles that own a fragment of the A-buffer, "visible", are not
+reported by the CLI, so not here either.)
+
+Check (the script fails otherwise): every frame of the three ways is the same bytes.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def main() -> None:
         pov.write_text(pov_scene(p, radius, note))
         envs = dict(__import__("os").environ, RAYON_NUM_THREADS=str(THREADS))
         res = {}
-        for label, extra in [("culled", []), ("whole", ["--no-visibility-culling"])]:
+        for label, extra in [("culled", []), ("occlusion", ["--occlusion-culling"]), ("whole", ["--no-visibility-culling"])]:
             d = OUT / f"{stem}-{label}"
             shutil.rmtree(d, ignore_errors=True)
             cmd = [str(env.SOFTEX), "animate", str(toml), "-o", f"{d}/", "--frames", f"0..{FRAMES - 1}", *extra]
@@ -104,15 +104,15 @@ def main() -> None:
                 sys.exit(f"softex animate failed: {r.stderr}")
             still = runners.softex_render([str(toml), "-o", str(OUT / f"{stem}-{label}.png"), *extra], THREADS)
             res[label] = {"wall_s": wall, "cpu_s": cpu, "frame0": still["summary"]}
-        a = (OUT / f"{stem}-culled.png").read_bytes()
         b = (OUT / f"{stem}-whole.png").read_bytes()
-        if a != b:
-            sys.exit(f"{stem}: frame 0 differs with and without culling")
-        frames_c = sorted((OUT / f"{stem}-culled").glob("*.png"))
         frames_w = sorted((OUT / f"{stem}-whole").glob("*.png"))
-        differ = [f.name for f, g in zip(frames_c, frames_w) if f.read_bytes() != g.read_bytes()]
-        if len(frames_c) != FRAMES or differ:
-            sys.exit(f"{stem}: {len(frames_c)} frames, differing: {differ[:3]}")
+        for label in ("culled", "occlusion"):
+            if (OUT / f"{stem}-{label}.png").read_bytes() != b:
+                sys.exit(f"{stem}: frame 0 differs ({label} against whole)")
+            frames_c = sorted((OUT / f"{stem}-{label}").glob("*.png"))
+            differ = [f.name for f, g in zip(frames_c, frames_w) if f.read_bytes() != g.read_bytes()]
+            if len(frames_c) != FRAMES or differ:
+                sys.exit(f"{stem}: {len(frames_c)} {label} frames, differing: {differ[:3]}")
         cmd = [
             "povray", f"+I{pov.name}", f"+O{stem}-pov.png", f"+W{V.WIDTH}", f"+H{V.HEIGHT}", *AA,
             "+UA", "+FN8", "File_Gamma=sRGB", "-D", f"+WT{THREADS}",
@@ -124,24 +124,20 @@ def main() -> None:
         res["povray"] = {"wall_s": wall, "cpu_s": cpu}
         row = {"keys": n, "kind": kind, "radius": radius, **res}
         rows.append(row)
-        c, w, pv = (res[k]["wall_s"] / FRAMES for k in ("culled", "whole", "povray"))
-        print(f"{n} keys: POV-Ray {pv * 1e3:.0f} ms/frame, softex {c * 1e3:.0f} ms/frame culled, "
-              f"{w * 1e3:.0f} ms/frame whole; ratios {pv / c:.2f}x / {pv / w:.2f}x", file=sys.stderr)
+        c, o, w, pv = (res[k]["wall_s"] / FRAMES for k in ("culled", "occlusion", "whole", "povray"))
+        print(f"{n} keys: POV-Ray {pv * 1e3:.0f} ms/frame, softex {c * 1e3:.0f} (frustum) / {o * 1e3:.0f} "
+              f"(occlusion) / {w * 1e3:.0f} (whole) ms/frame", file=sys.stderr)
     (OUT / "anim.json").write_text(json.dumps(rows, indent=1))
-    print("| scene | POV-Ray ms/frame | softex culled ms/frame | softex whole ms/frame | POV-Ray / culled | POV-Ray / whole | triangles frame 0 culled / whole | frame 0 mesh + raster + shade s, culled | the same, whole |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- | --- |")
+    print("| scene | POV-Ray ms/frame | softex ms/frame: frustum (default) / + occlusion / whole | POV-Ray / softex (default) | triangles, frame 0: frustum / + occlusion / whole | bricks | frame 0 mesh + raster + shade s: frustum / + occlusion / whole |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | --- |")
     for r in rows:
-        c, w, pv = (r[k]["wall_s"] / FRAMES * 1e3 for k in ("culled", "whole", "povray"))
-        fc, fw = r["culled"]["frame0"], r["whole"]["frame0"]
-
-        def tri(f):
-            return f.get("mesh", {}).get("triangles", f.get("triangles"))
-
-        def ph(f):
-            return " + ".join(f"{f.get(k, math.nan):.3f}" for k in ("mesh_s", "raster_s", "shade_s"))
-
-        print(f"| {r['keys']} {r['kind']} keys, R = {r['radius']} | {pv:.0f} | {c:.0f} | {w:.0f} | "
-              f"{pv / c:.2f}x | {pv / w:.2f}x | {tri(fc)} / {tri(fw)} | {ph(fc)} | {ph(fw)} |")
+        c, o, w, pv = (r[k]["wall_s"] / FRAMES * 1e3 for k in ("culled", "occlusion", "whole", "povray"))
+        f = [r[k]["frame0"]["stats"] for k in ("culled", "occlusion", "whole")]
+        tris = " / ".join(f"{x['mesh']['triangles']:,}" for x in f)
+        bricks = " / ".join(str(x["mesh"]["bricks"]) for x in f)
+        ph = " / ".join(" + ".join(f"{x[k]:.2f}" for k in ("mesh_s", "raster_s", "shade_s")) for x in f)
+        print(f"| {r['keys']} {r['kind']} keys, R = {r['radius']} | {pv:.0f} | {c:.0f} / {o:.0f} / {w:.0f} | "
+              f"{pv / c:.2f}x | {tris} | {bricks} | {ph} |")
 
 
 if __name__ == "__main__":

@@ -64,8 +64,15 @@ fn compare(name: &str, scene: &Scene, w: u32, h: u32, auto_cell: bool) -> (usize
         .with_size(w, h)
         .with_renderer(softex::RendererKind::Raster)
         .with_cell(cell);
-    let culled = render_raster(scene, &field, &req.with_visibility_culling(true), &|_| {}).unwrap();
     let whole = render_raster(scene, &field, &req.with_visibility_culling(false), &|_| {}).unwrap();
+    // The view frustum alone (the default), then with occlusion culling.
+    let frustum = render_raster(scene, &field, &req.with_visibility_culling(true), &|_| {}).unwrap();
+    if let Some(i) = same(&frustum.image, &whole.image) {
+        panic!("{name}: pixel ({}, {}) differs with frustum culling", i as u32 % w, i as u32 / w);
+    }
+    assert!(frustum.mesh.triangles.len() <= whole.mesh.triangles.len(), "{name}");
+    let req = req.with_visibility_culling(true).with_occlusion_culling(true);
+    let culled = render_raster(scene, &field, &req, &|_| {}).unwrap();
     if let Some(i) = same(&culled.image, &whole.image) {
         panic!(
             "{name}: pixel ({}, {}) differs: {:?} α {} (culled) vs {:?} α {} (whole)",
@@ -255,7 +262,7 @@ fn culled_meshes_do_not_depend_on_the_thread_count() {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let req = RenderRequest::for_scene(&s).with_size(120, 90);
+            let req = RenderRequest::for_scene(&s).with_size(120, 90).with_occlusion_culling(true);
             let out = render_raster(&s, &field, &req, &|_| {}).unwrap();
             (out.mesh.positions, out.mesh.triangles, out.image.pixels)
         })

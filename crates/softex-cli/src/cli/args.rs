@@ -43,6 +43,10 @@ pub struct ImageArgs {
     /// the same either way; this is slower, and is there to check that claim and to time it.
     #[arg(long)]
     pub no_visibility_culling: bool,
+    /// Also skip the parts of the surface hidden behind solid parts nearer the eye
+    /// (rasterizer; the image is the same; experimental: not yet faster on the benchmarks).
+    #[arg(long)]
+    pub occlusion_culling: bool,
     // The help text and the accepted names come from `RendererKind`.
     #[arg(long, value_name = "NAME", value_parser = parse_renderer, help = renderer_help())]
     pub renderer: Option<RendererKind>,
@@ -71,6 +75,7 @@ impl ImageArgs {
         o.max_triangles = self.max_triangles;
         o.max_cells = self.max_cells;
         o.visibility_culling = self.no_visibility_culling.then_some(false);
+        o.occlusion_culling = self.occlusion_culling.then_some(true);
         o.shadows = self.shadows.then_some(true);
         o.aa_threshold = self.aa_threshold;
         o

@@ -40,6 +40,11 @@ pub struct RenderRequest {
     /// counts hold only what was meshed. Default true; false meshes everything (the reference
     /// the tests compare against).
     pub visibility_culling: bool,
+    /// Rasterizer, with [`visibility_culling`](Self::visibility_culling): also skip bricks
+    /// wholly behind solid parts of the surface already meshed (bricks taken nearest first;
+    /// only with a perspective eye outside the surface's bounding box). Exact too, but not yet
+    /// faster on the benchmark scenes (BENCHMARKS.md, "Animation"), so default false.
+    pub occlusion_culling: bool,
     /// Ray tracer: hard shadows from every light. Default false.
     pub shadows: bool,
     /// Ray tracer: the adaptive antialiasing threshold (the sum of `|Δ|` over sRGB R, G, B
@@ -64,6 +69,7 @@ impl Default for RenderRequest {
             max_triangles: mesh.max_triangles,
             max_cells: mesh.max_cells,
             visibility_culling: true,
+            occlusion_culling: false,
             shadows: false,
             aa_threshold: DEFAULT_AA_THRESHOLD,
             texture_filter: TextureFilter::Box,
@@ -91,6 +97,8 @@ pub struct RenderOverrides {
     pub max_cells: Option<u64>,
     /// Visibility culling (rasterizer; [`RenderRequest::visibility_culling`]).
     pub visibility_culling: Option<bool>,
+    /// Occlusion culling (rasterizer; [`RenderRequest::occlusion_culling`]).
+    pub occlusion_culling: Option<bool>,
     /// Hard shadows (ray tracer).
     pub shadows: Option<bool>,
     /// The ray tracer's antialiasing threshold.
@@ -111,6 +119,7 @@ impl RenderOverrides {
         max_triangles: None,
         max_cells: None,
         visibility_culling: None,
+        occlusion_culling: None,
         shadows: None,
         aa_threshold: None,
         texture_filter: None,
@@ -235,6 +244,7 @@ impl RenderRequest {
         r.max_triangles = o.max_triangles.unwrap_or(r.max_triangles);
         r.max_cells = o.max_cells.unwrap_or(r.max_cells);
         r.visibility_culling = o.visibility_culling.unwrap_or(r.visibility_culling);
+        r.occlusion_culling = o.occlusion_culling.unwrap_or(r.occlusion_culling);
         r.shadows = raytrace && o.shadows.unwrap_or(scene_trace && scene.render.shadows);
         r.aa_threshold = o
             .aa_threshold
@@ -312,6 +322,14 @@ impl RenderRequest {
     #[must_use]
     pub fn with_visibility_culling(mut self, visibility_culling: bool) -> RenderRequest {
         self.visibility_culling = visibility_culling;
+        self
+    }
+
+    /// With or without occlusion culling (rasterizer; see
+    /// [`occlusion_culling`](Self::occlusion_culling)).
+    #[must_use]
+    pub fn with_occlusion_culling(mut self, occlusion_culling: bool) -> RenderRequest {
+        self.occlusion_culling = occlusion_culling;
         self
     }
 

@@ -96,7 +96,9 @@ pub(crate) fn render_raster_cancellable(
     let keeps = |b: &Aabb| frustum.keeps(b);
     // The polygonizer's clip box: the field's bounds grown by a cell.
     let clip = field.bounds().expanded(popts.cell.unwrap_or(0.0));
-    let occluder = req.visibility_culling.then(|| cull::Occluder::new(&view, opts.samples, &clip)).flatten();
+    let occluder = (req.visibility_culling && req.occlusion_culling)
+        .then(|| cull::Occluder::new(&view, opts.samples, &clip))
+        .flatten();
     if req.visibility_culling {
         popts = popts.with_visible(&keeps as &VisibleFn);
     }
