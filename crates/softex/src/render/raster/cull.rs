@@ -135,7 +135,8 @@ impl Occluder {
                 if c & 4 == 0 { b.min.z } else { b.max.z },
             );
             *o = self.view.view_from_world(p);
-            if !(o.z > 0.0) {
+            // NaN counts as not in front.
+            if o.z.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return None;
             }
         }
@@ -178,7 +179,9 @@ impl Occlusion for Occluder {
         for y in y0..y1 {
             for x in x0..x1 {
                 let i = x + self.width * y;
-                if buf.mask[i] != self.full || !(buf.far[i] < limit) {
+                if buf.mask[i] != self.full
+                    || buf.far[i].partial_cmp(&limit) != Some(std::cmp::Ordering::Less)
+                {
                     return true;
                 }
             }
