@@ -8,8 +8,9 @@
 mod polygonize;
 mod topology;
 
+pub(crate) use polygonize::Occlusion;
 pub use polygonize::{
-    polygonize, polygonize_into, ColorFn, PolygonizeError, PolygonizeOptions, PolygonizeStats,
+    polygonize, polygonize_into, ColorFn, PolygonizeError, PolygonizeOptions, PolygonizeStats, VisibleFn,
 };
 pub use topology::MeshTopology;
 

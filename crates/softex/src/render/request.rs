@@ -33,6 +33,18 @@ pub struct RenderRequest {
     pub max_triangles: u64,
     /// Rasterizer: the polygonizer's cap on sampled lattice cells. Default 50 000 000.
     pub max_cells: u64,
+    /// Rasterizer: mesh only the bricks of the surface that can reach the image (the view
+    /// frustum, with a margin), instead of the whole surface. The image, the A-buffer and its
+    /// planes are bitwise the same either way (hidden geometry cannot change a pixel); the
+    /// mesh handed back ([`RasterOutput::mesh`](crate::RasterOutput::mesh)) and the triangle
+    /// counts hold only what was meshed. Default true; false meshes everything (the reference
+    /// the tests compare against).
+    pub visibility_culling: bool,
+    /// Rasterizer, with [`visibility_culling`](Self::visibility_culling): also skip bricks
+    /// wholly behind solid parts of the surface already meshed (bricks taken nearest first;
+    /// only with a perspective eye outside the surface's bounding box). Exact too, but not yet
+    /// faster on the benchmark scenes (BENCHMARKS.md, "Animation"), so default false.
+    pub occlusion_culling: bool,
     /// Ray tracer: hard shadows from every light. Default false.
     pub shadows: bool,
     /// Ray tracer: the adaptive antialiasing threshold (the sum of `|Δ|` over sRGB R, G, B
@@ -56,6 +68,8 @@ impl Default for RenderRequest {
             cell: None,
             max_triangles: mesh.max_triangles,
             max_cells: mesh.max_cells,
+            visibility_culling: true,
+            occlusion_culling: false,
             shadows: false,
             aa_threshold: DEFAULT_AA_THRESHOLD,
             texture_filter: TextureFilter::Box,
@@ -81,6 +95,10 @@ pub struct RenderOverrides {
     pub max_triangles: Option<u64>,
     /// The polygonizer's lattice-cell cap.
     pub max_cells: Option<u64>,
+    /// Visibility culling (rasterizer; [`RenderRequest::visibility_culling`]).
+    pub visibility_culling: Option<bool>,
+    /// Occlusion culling (rasterizer; [`RenderRequest::occlusion_culling`]).
+    pub occlusion_culling: Option<bool>,
     /// Hard shadows (ray tracer).
     pub shadows: Option<bool>,
     /// The ray tracer's antialiasing threshold.
@@ -100,6 +118,8 @@ impl RenderOverrides {
         cell: None,
         max_triangles: None,
         max_cells: None,
+        visibility_culling: None,
+        occlusion_culling: None,
         shadows: None,
         aa_threshold: None,
         texture_filter: None,
@@ -227,6 +247,8 @@ impl RenderRequest {
         r.cell = o.cell.or(r.cell);
         r.max_triangles = o.max_triangles.unwrap_or(r.max_triangles);
         r.max_cells = o.max_cells.unwrap_or(r.max_cells);
+        r.visibility_culling = o.visibility_culling.unwrap_or(r.visibility_culling);
+        r.occlusion_culling = o.occlusion_culling.unwrap_or(r.occlusion_culling);
         r.shadows = raytrace && o.shadows.unwrap_or(scene_trace && scene.render.shadows);
         r.aa_threshold = o
             .aa_threshold
@@ -296,6 +318,22 @@ impl RenderRequest {
     #[must_use]
     pub fn with_max_cells(mut self, max_cells: u64) -> RenderRequest {
         self.max_cells = max_cells;
+        self
+    }
+
+    /// With or without visibility culling (rasterizer; see
+    /// [`visibility_culling`](Self::visibility_culling)).
+    #[must_use]
+    pub fn with_visibility_culling(mut self, visibility_culling: bool) -> RenderRequest {
+        self.visibility_culling = visibility_culling;
+        self
+    }
+
+    /// With or without occlusion culling (rasterizer; see
+    /// [`occlusion_culling`](Self::occlusion_culling)).
+    #[must_use]
+    pub fn with_occlusion_culling(mut self, occlusion_culling: bool) -> RenderRequest {
+        self.occlusion_culling = occlusion_culling;
         self
     }
 
