@@ -135,31 +135,37 @@ pub(crate) fn render_raster_cancellable(
     let filtered = req.texture_filter == TextureFilter::Box && surface.texture_at == TextureAt::Pixel;
     // Filtering needs, per visible triangle, its `∂<f,h,c>/∂P` and the bulge of the true
     // `<f,h,c>` over the linear interpolant: computed once per triangle (in parallel), not per
-    // fragment. Where the mesh has more triangles than the A-buffer has fragments (triangles
-    // under a pixel), each fragment computes its own instead.
-    let triangles: Vec<TriangleFilter> = if filtered
-        && mesh.triangles.len() <= gbuffer.tiles.iter().map(|t| t.fragments.len()).sum::<usize>()
-    {
-        let mut visible = vec![false; mesh.triangles.len()];
-        for f in gbuffer.fragments() {
-            visible[f.triangle as usize] = true;
-        }
-        visible
-            .par_iter()
-            .enumerate()
-            .map(
-                |(t, &v)| {
-                    if v {
-                        TriangleFilter::new(&mesh, field, t, &view)
-                    } else {
-                        TriangleFilter::default()
-                    }
-                },
-            )
-            .collect()
-    } else {
-        Vec::new()
-    };
+    // fragment. Where the visible triangles are so small that their three edge midpoints cost
+    // more than one Newton step per fragment, each fragment computes its own instead. The test
+    // counts only what the A-buffer holds, so a mesh culled to what the camera sees takes the
+    // same path, with the same bits, as the whole mesh.
+    let triangles: Vec<TriangleFilter> =
+        if filtered {
+            let mut visible = vec![false; mesh.triangles.len()];
+            let mut fragments = 0usize;
+            for f in gbuffer.fragments() {
+                visible[f.triangle as usize] = true;
+                fragments += 1;
+            }
+            let seen = visible.iter().filter(|&&v| v).count();
+            if 3 * seen <= fragments {
+                visible
+                    .par_iter()
+                    .enumerate()
+                    .map(|(t, &v)| {
+                        if v {
+                            TriangleFilter::new(&mesh, field, t, &view)
+                        } else {
+                            TriangleFilter::default()
+                        }
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            }
+        } else {
+            Vec::new()
+        };
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
         let (position, normal) = (f.position.as_dvec3(), f.normal.as_dvec3());
