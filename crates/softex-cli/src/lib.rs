@@ -2,6 +2,7 @@
 //! package, a render farm's workers), so that each writes exactly what `softex` writes:
 //!
 //! - [`load`]: reading scene files (size limit, UTF-8, located errors);
+//! - [`points`]: `softex eval`'s input lines;
 //! - [`atomic`]: outputs that appear complete or not at all, and their clean-up on interrupt;
 //! - [`renderer`]: render options over a scene's `[render]` table, in the command line's words;
 //! - [`animate`]: the animation engine (`Job` → [`animate::run`]), and [`sink`], its output
@@ -17,6 +18,7 @@ pub mod animate;
 pub mod atomic;
 pub mod error;
 pub mod load;
+pub mod points;
 pub mod renderer;
 pub mod sink;
 
