@@ -13,6 +13,8 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 # Before the Rust tests: softex animate's video tests need ffmpeg and ffprobe (and fail
 # without them; docs/testing.md).
 bash scripts/setup-test-tools.sh
+# The Rust suite includes the fuzz targets' bounded run (fuzz/tests/smoke.rs, some 40 s;
+# docs/fuzzing.md) and the fuzz findings as named tests (crates/softex/tests/fuzz_regressions.rs).
 cargo test --workspace --locked
 .venv-test/bin/pytest -q tests/python
 # softex for Blender: .venv-blender/ (bpy 5.0.1) and the extension's zip with the softex wheel
