@@ -501,11 +501,14 @@ fn the_crate_root_is_the_front_door() {
 
 #[test]
 fn front_ends_use_only_the_crate_root() {
-    // The CLI and the benchmark drivers name items as `softex::Item` (or `softex::texture::…`),
-    // never an internal path; the compiler enforces privacy, this keeps the rule visible.
+    // The CLI, the benchmark drivers and the fuzz targets name items as `softex::Item` (or
+    // `softex::texture::…`), never an internal path; the compiler enforces privacy, this keeps
+    // the rule visible.
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut offenders = Vec::new();
-    for dir in ["crates/softex-cli/src", "crates/softex-py/src", "crates/softex-wasm/src", "bench/src"] {
+    for dir in
+        ["crates/softex-cli/src", "crates/softex-py/src", "crates/softex-wasm/src", "bench/src", "fuzz/src"]
+    {
         let mut files = BTreeMap::new();
         if root.join(dir).is_dir() {
             modules(&root.join(dir), &[], &mut files);
