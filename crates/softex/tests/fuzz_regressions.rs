@@ -156,3 +156,16 @@ fn transform_whose_offset_overflows_a_scaled_node() {
     )
     .unwrap();
 }
+
+#[test]
+#[ignore = "fuzz finding (issue 18): the rasterizer's fixed-point edge functions overflow i64 on huge screen coordinates; not fixed yet"]
+fn a_huge_ellipsoid_seen_from_inside_rasterizes_without_overflow() {
+    // `attempt to multiply with overflow` in rasterize.rs's `edge` (overflow checks on, as in
+    // the test profile); the release build wraps silently. An ellipsoid 1e36 across, the
+    // camera inside it: triangles whose screen coordinates are far past the image.
+    let src = "kernel = \"povray\"\n\
+        [camera]\nposition = [7, 8, -8]\nlook_at = [2, 2, -2]\nup = [0, 0, 1]\nprojection = \"orthographic\"\nheight = 3.875\n\
+        [[key]]\nposition = [-0.5, 0.75, 1.75]\nradius = 1e6\naxes = [3.625e30, 1.9375e6, 1.5625e30]\n\
+        [render]\nwidth = 7\nheight = 3\nsamples = 4\ncell = 2e35\n";
+    let _ = render_toml(src);
+}
