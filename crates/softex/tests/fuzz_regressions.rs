@@ -18,7 +18,19 @@ const ORDINARY: [[f64; 3]; 4] = [[0.0, 0.0, 0.0], [-0.0, 1.0, -1.0], [0.25, -3.7
 /// The rule: a texture table is either refused when compiled, or every one of its textures
 /// gives a finite colour and scalar at ordinary points. `Err` names the texture and point.
 fn refused_or_finite(src: &str) -> Result<(), String> {
-    let defs = toml::from_str::<File>(src).map_err(|e| format!("not read: {e}"))?.textures;
+    // Refused while read by the numeric-range rule (docs/limits.md) counts as refused; any
+    // other reading error means the test's input is wrong.
+    let defs = match toml::from_str::<File>(src) {
+        Ok(file) => file.textures,
+        Err(e)
+            if ["outside softex's numeric range", "must be a finite number"]
+                .iter()
+                .any(|m| e.to_string().contains(m)) =>
+        {
+            return Ok(())
+        }
+        Err(e) => return Err(format!("not read: {e}")),
+    };
     let Ok(lib) = TextureLibrary::compile(&defs) else {
         return Ok(());
     };
@@ -34,26 +46,22 @@ fn refused_or_finite(src: &str) -> Result<(), String> {
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): texture parameters that check accepts give NaN colours; not fixed yet"]
 fn fbm_whose_top_octave_frequency_overflows() {
     // lacunarity³ = 1e900: the top octave reads noise at ∞ · p.
     refused_or_finite("[textures.t]\ntype = \"fbm\"\nlacunarity = 1e300\n").unwrap();
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): texture parameters that check accepts give NaN colours; not fixed yet"]
 fn turbulence_whose_top_octave_frequency_overflows() {
     refused_or_finite("[textures.t]\ntype = \"turbulence\"\nlacunarity = 1e100\noctaves = 16\n").unwrap();
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): texture parameters that check accepts give NaN colours; not fixed yet"]
 fn fbm_whose_gain_sum_overflows() {
     refused_or_finite("[textures.t]\ntype = \"fbm\"\ngain = 1e30\noctaves = 16\n").unwrap();
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): texture parameters that check accepts give NaN colours; not fixed yet"]
 fn marble_with_a_subnormal_period() {
     // 2π t / period overflows for every t ≠ 0.
     refused_or_finite("[textures.t]\ntype = \"marble\"\nperiod = 5e-324\n").unwrap();
@@ -70,7 +78,6 @@ fn rings_whose_warp_overflows() {
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): texture parameters that check accepts give NaN colours; not fixed yet"]
 fn noise_with_a_scale_that_overflows_ordinary_points() {
     refused_or_finite("[textures.t]\ntype = \"noise\"\nscale = 1e308\n").unwrap();
 }
@@ -86,7 +93,6 @@ fn cells_with_a_huge_scale() {
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): texture parameters that check accepts give NaN colours; not fixed yet"]
 fn transform_with_a_huge_scale() {
     refused_or_finite("[textures.t]\ntype = \"transform\"\ntexture = { type = \"noise\" }\nscale = 1e308\n")
         .unwrap();
@@ -106,7 +112,6 @@ fn render_toml(src: &str) -> Result<(), String> {
 }
 
 #[test]
-#[ignore = "issue 18 (camera panics at extreme values, auto-framing): fixed on the numeric-ranges branch"]
 fn a_subnormal_key_far_from_the_origin_renders_or_is_refused() {
     // The fuzzer's first find: `a valid camera` (camera.rs) from auto-framing.
     let _ = render_toml(
@@ -115,7 +120,6 @@ fn a_subnormal_key_far_from_the_origin_renders_or_is_refused() {
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): the polygonizer's bound search samples for minutes before it refuses; not fixed yet"]
 fn a_strong_negative_key_is_refused_quickly() {
     // 26 s of CPU time before `cannot polygonize: ... needs more than 50000000 lattice cells`
     // (mesh/polygonize/seed.rs: the seed search's candidate bricks are sampled before any
@@ -132,7 +136,6 @@ fn a_strong_negative_key_is_refused_quickly() {
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): the polygonizer's bound search samples for seconds before it refuses; not fixed yet"]
 fn a_camera_inside_the_surface_is_refused_quickly() {
     // An ordinary scene with the camera inside the larger key: the view-dependent cell is small,
     // and `render` takes 16 s of CPU time (640×480 or 3×5 alike) to answer `cannot polygonize:
@@ -147,7 +150,6 @@ fn a_camera_inside_the_surface_is_refused_quickly() {
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): texture parameters that check accepts give NaN colours; not fixed yet"]
 fn transform_whose_offset_overflows_a_scaled_node() {
     // offset -1e300 times the marble's scale 1e15: noise read at -∞.
     refused_or_finite(
@@ -158,7 +160,6 @@ fn transform_whose_offset_overflows_a_scaled_node() {
 }
 
 #[test]
-#[ignore = "fuzz finding (issue 18): the rasterizer's fixed-point edge functions overflow i64 on huge screen coordinates; not fixed yet"]
 fn a_huge_ellipsoid_seen_from_inside_rasterizes_without_overflow() {
     // `attempt to multiply with overflow` in rasterize.rs's `edge` (overflow checks on, as in
     // the test profile); the release build wraps silently. An ellipsoid 1e36 across, the

@@ -134,14 +134,26 @@ impl NodeDef for FractalDef {
         })
     }
     fn compile(&self, _: &mut Compiler, path: &str) -> Result<Fbm, TextureError> {
-        Ok(Fbm {
-            scale: scale(self.scale, &join(path, "scale"))?,
-            octaves: Octaves {
-                octaves: octaves(self.octaves, &join(path, "octaves"))?,
-                lacunarity: positive(self.lacunarity, &join(path, "lacunarity"))?,
-                gain: positive(self.gain, &join(path, "gain"))?,
-            },
-        })
+        let octaves = Octaves {
+            octaves: octaves(self.octaves, &join(path, "octaves"))?,
+            lacunarity: positive(self.lacunarity, &join(path, "lacunarity"))?,
+            gain: positive(self.gain, &join(path, "gain"))?,
+        };
+        // The top octave's weight and frequency stay in the numeric range too (docs/limits.md):
+        // beyond it the octave sum overflows and every colour is NaN.
+        let top = (octaves.octaves - 1) as i32;
+        for (field, v) in [("gain", octaves.gain), ("lacunarity", octaves.lacunarity)] {
+            if !(v.powi(top) <= crate::de::MAX_MAGNITUDE) {
+                return Err(invalid(
+                    &join(path, field),
+                    format!(
+                        "{field}^(octaves − 1) = {v:e}^{top} is outside softex's numeric range \
+                         (at most 1e30; see docs/limits.md): use a smaller {field} or fewer octaves"
+                    ),
+                ));
+            }
+        }
+        Ok(Fbm { scale: scale(self.scale, &join(path, "scale"))?, octaves })
     }
     fn lerp(&self, y: &Self, l: Lerp) -> Option<Self> {
         Some(FractalDef {
