@@ -95,23 +95,51 @@ impl Bvh {
         if self.nodes.is_empty() {
             return;
         }
+        let mut cursor = self.cursor(origin, dir, s_min, s_max, grow);
+        loop {
+            match self.resume(&mut cursor, &mut |i| visit(Walk::Item(i))) {
+                Leaf::Stopped => return,
+                Leaf::Met(frontier) => {
+                    if visit(Walk::Frontier(frontier)) {
+                        return;
+                    }
+                }
+                Leaf::End => break,
+            }
+        }
+        visit(Walk::Frontier(s_max));
+    }
+
+    /// A walk of [`Bvh::walk_grown`] not started yet, to be run leaf by leaf with
+    /// [`Bvh::resume`].
+    pub(super) fn cursor(&self, origin: DVec3, dir: DVec3, s_min: f64, s_max: f64, grow: f64) -> Cursor {
         // Slab test with the near plane of each axis chosen by the direction's sign, as
         // `t = plane·inv − origin·inv`. A zero component gets `inv = 1e200`: its slab distances
         // are then huge or infinite with the right signs, 0 when the origin lies on the plane
         // (never NaN, so plain comparisons do). Growing a box moves each plane by `grow`
         // outwards, i.e. the ray's origin by `grow` inwards along each axis (`o` below).
         let slabs = Slabs::new(origin, dir, s_min, s_max, grow);
-        let entry = |b: &[f64; 6]| slabs.entry(b);
-        let mut stack = [(0u32, 0.0f64); MAX_DEPTH];
-        let mut top = 0usize;
-        let root = &self.nodes[0];
-        if let Some(t) = entry(&root.bounds) {
-            stack[0] = (0, t);
-            top = 1;
+        let mut cursor = Cursor { slabs, stack: [(0, 0.0); MAX_DEPTH], top: 0 };
+        if let Some(root) = self.nodes.first() {
+            if let Some(t) = cursor.slabs.entry(&root.bounds) {
+                cursor.stack[0] = (0, t);
+                cursor.top = 1;
+            }
         }
-        while top > 0 {
-            top -= 1;
-            let (node, _) = stack[top];
+        cursor
+    }
+
+    /// Run the walk of `cursor` up to the end of the next leaf holding an item the ray meets,
+    /// passing those items to `visit` (nearest subtree first; `true` stops the walk there):
+    /// [`Leaf::Met`] with the frontier after that leaf, or [`Leaf::End`] when no such leaf is
+    /// left. The walk takes up where it stopped, so resuming until the end reports what
+    /// [`Bvh::walk_grown`] reports, in its order.
+    pub(super) fn resume(&self, cursor: &mut Cursor, visit: &mut impl FnMut(u32) -> bool) -> Leaf {
+        let Cursor { slabs, stack, top } = cursor;
+        let entry = |b: &[f64; 6]| slabs.entry(b);
+        while *top > 0 {
+            *top -= 1;
+            let (node, _) = stack[*top];
             let n = &self.nodes[node as usize];
             if n.count > 0 {
                 let start = n.index as usize;
@@ -119,16 +147,13 @@ impl Bvh {
                 for k in start..start + n.count as usize {
                     if entry(&self.boxes[k]).is_some() {
                         any = true;
-                        if visit(Walk::Item(self.items[k])) {
-                            return;
+                        if visit(self.items[k]) {
+                            return Leaf::Stopped;
                         }
                     }
                 }
                 if any {
-                    let frontier = stack[..top].iter().fold(s_max, |f, &(_, t)| f.min(t));
-                    if visit(Walk::Frontier(frontier)) {
-                        return;
-                    }
+                    return Leaf::Met(stack[..*top].iter().fold(slabs.s_max, |f, &(_, t)| f.min(t)));
                 }
                 continue;
             }
@@ -138,22 +163,22 @@ impl Bvh {
                 (Some(tl), Some(tr)) => {
                     // The nearer child on top of the stack.
                     let (near, far) = if tl <= tr { ((l, tl), (r, tr)) } else { ((r, tr), (l, tl)) };
-                    stack[top] = far;
-                    stack[top + 1] = near;
-                    top += 2;
+                    stack[*top] = far;
+                    stack[*top + 1] = near;
+                    *top += 2;
                 }
                 (Some(tl), None) => {
-                    stack[top] = (l, tl);
-                    top += 1;
+                    stack[*top] = (l, tl);
+                    *top += 1;
                 }
                 (None, Some(tr)) => {
-                    stack[top] = (r, tr);
-                    top += 1;
+                    stack[*top] = (r, tr);
+                    *top += 1;
                 }
                 (None, None) => {}
             }
         }
-        visit(Walk::Frontier(s_max));
+        Leaf::End
     }
 }
 
@@ -167,7 +192,28 @@ pub enum Walk {
     Frontier(f64),
 }
 
+/// Where [`Bvh::resume`] stopped.
+pub(super) enum Leaf {
+    /// A leaf held items the ray meets; every item not reported yet has its box entry at or
+    /// beyond this frontier.
+    Met(f64),
+    /// `visit` stopped the walk.
+    Stopped,
+    /// No item is left.
+    End,
+}
+
+/// A walk of the hierarchy in progress (see [`Bvh::cursor`]): the ray and the nodes still to
+/// visit, nearest on top.
+#[derive(Debug, Clone)]
+pub(super) struct Cursor {
+    slabs: Slabs,
+    stack: [(u32, f64); MAX_DEPTH],
+    top: usize,
+}
+
 /// A ray prepared for slab tests.
+#[derive(Debug, Clone)]
 struct Slabs {
     inv: [f64; 3],
     /// `origin·inv`, per axis, for the near planes (moved out by the growth).

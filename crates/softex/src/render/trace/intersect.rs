@@ -6,7 +6,7 @@
 
 use glam::{DMat3, DVec3};
 
-use super::bvh::{Bvh, Walk};
+use super::bvh::{Bvh, Cursor, Leaf, Walk};
 use crate::math::Aabb;
 use crate::model::{Field, Kernel, Model};
 
@@ -70,9 +70,9 @@ pub struct RayScratch {
     cur: f64,
     /// Counters and the near-miss test of the ray being traced.
     solve: SolveState,
-    /// The recorded walk of the pixels being traced (see [`Tracer::bundle`]), kept here by
-    /// the image passes so that it too is allocated once per thread.
-    pub(super) bundle: Vec<Walk>,
+    /// The walk shared by the pixels being traced (see [`Tracer::start_bundle`]), kept here
+    /// by the image passes so that it too is allocated once per thread.
+    pub(super) bundle: LazyWalk,
 }
 
 impl RayScratch {
@@ -88,10 +88,28 @@ impl RayScratch {
     }
 }
 
+/// The walk of a bundle of rays (as [`Tracer::bundle`] records it), recorded only as far as
+/// its rays have needed: a ray that reaches the end of what is recorded without a hit walks
+/// the hierarchy one more leaf on. So the keys behind the bundle's first hits (the interior
+/// of a dense object) are never visited, and each ray replays the very events a whole
+/// recording would give it, in the same order: the same hit, bit for bit.
+#[derive(Debug, Clone, Default)]
+pub(super) struct LazyWalk {
+    /// The events recorded so far (complete ones: a leaf's frontier is added only once the
+    /// next leaf, or the end, is known, as [`Tracer::bundle`] merges the last two).
+    pub(super) events: Vec<Walk>,
+    /// The walk in progress; `None` once it is over.
+    cursor: Option<Box<Cursor>>,
+    /// The frontier after the last leaf recorded, not added yet.
+    frontier: Option<f64>,
+}
+
 /// What [`Tracer::solve`] keeps across sub-intervals and rays.
 #[derive(Debug, Clone, Copy, Default)]
 struct SolveState {
     steps: u64,
+    /// Keys the walks of the key hierarchy reached (see [`RayScratch::key_visits`]).
+    key_visits: u64,
     step_limit_hits: u64,
     /// Footprint `r(s) = r0 + r1·s` of the near-miss test, if on.
     near: Option<(f64, f64)>,
@@ -104,6 +122,14 @@ impl RayScratch {
     #[must_use]
     pub fn steps(&self) -> u64 {
         self.solve.steps
+    }
+
+    /// Keys the walks of the key hierarchy reached for the rays traced with this scratch
+    /// (statistics): a ray's own walk counts the keys it met before its hit; a bundle's walk,
+    /// shared by nearby rays, counts once the keys it recorded, as far as its rays needed.
+    #[must_use]
+    pub fn key_visits(&self) -> u64 {
+        self.solve.key_visits
     }
 
     /// Sub-intervals that ran out of steps and were reported as hit (statistics; expected 0).
@@ -260,6 +286,9 @@ impl Tracer {
     fn hit_walking(&self, ray: &RayQuery, scratch: &mut RayScratch) -> Option<f64> {
         let mut hit = None;
         self.bvh.walk(ray.origin, ray.dir, ray.s_min, ray.s_max, |event| {
+            if matches!(event, Walk::Item(_)) {
+                scratch.solve.key_visits += 1;
+            }
             hit = self.on_walk(event, ray, scratch);
             hit.is_some()
         });
@@ -291,6 +320,77 @@ impl Tracer {
             }
             false
         });
+    }
+
+    /// Start in `walk` the walk that [`Tracer::bundle`] would record with these arguments, to
+    /// be recorded as [`Tracer::first_hit_lazy`] needs it.
+    pub(super) fn start_bundle(&self, origin: DVec3, dir: DVec3, grow: f64, walk: &mut LazyWalk) {
+        walk.events.clear();
+        walk.frontier = None;
+        let cursor = self.bvh.cursor(origin, dir, 0.0, f64::INFINITY, grow);
+        match &mut walk.cursor {
+            Some(c) => **c = cursor,
+            None => walk.cursor = Some(Box::new(cursor)),
+        }
+    }
+
+    /// Record one more leaf of `walk` (its items, and the frontier before them): `false` when
+    /// the walk is over.
+    pub(super) fn extend(&self, walk: &mut LazyWalk) -> bool {
+        let LazyWalk { events, cursor: Some(cursor), frontier } = walk else {
+            return false;
+        };
+        let mut before = frontier.take();
+        let leaf = self.bvh.resume(cursor, &mut |i| {
+            if let Some(f) = before.take() {
+                events.push(Walk::Frontier(f));
+            }
+            events.push(Walk::Item(i));
+            false
+        });
+        match leaf {
+            Leaf::Met(f) => {
+                *frontier = Some(f);
+                true
+            }
+            // The last frontier is the end of the span (`bundle` merges the two).
+            Leaf::End | Leaf::Stopped => {
+                if before.is_some() {
+                    events.push(Walk::Frontier(f64::INFINITY));
+                }
+                walk.cursor = None;
+                true
+            }
+        }
+    }
+
+    /// [`Tracer::first_hit`] of `ray` (its [`RayQuery::walk`] unused) along the bundle walk
+    /// `walk` started by [`Tracer::start_bundle`], recording it further where this ray needs
+    /// it: the hit of the whole recorded walk, bit for bit.
+    pub(super) fn first_hit_lazy(
+        &self,
+        ray: &RayQuery,
+        walk: &mut LazyWalk,
+        scratch: &mut RayScratch,
+    ) -> RayHit {
+        scratch.begin(ray.s_min, ray.near);
+        let mut hit = None;
+        let mut i = 0;
+        'walk: loop {
+            while let Some(&event) = walk.events.get(i) {
+                hit = self.on_walk(event, ray, scratch);
+                if hit.is_some() {
+                    break 'walk;
+                }
+                i += 1;
+            }
+            if !self.extend(walk) {
+                break;
+            }
+            let new = walk.events[i..].iter().filter(|e| matches!(e, Walk::Item(_))).count();
+            scratch.solve.key_visits += new as u64;
+        }
+        RayHit { at: hit, near_miss: hit.is_none() && ray.near.is_some() && scratch.solve.near_miss }
     }
 
     /// Whether anything blocks the segment from `origin` along unit `dir` up to `distance`.

@@ -56,6 +56,10 @@ pub struct TraceStats {
     pub supersampled_pixels: u64,
     /// Safe root-finding steps, all rays together.
     pub steps: u64,
+    /// Keys the walks of the key hierarchy reached, all rays together (a walk shared by a
+    /// block of pixels counted once, as far as its rays needed it): with the steps, what
+    /// tracing cost.
+    pub key_visits: u64,
     /// Sub-intervals reported as hit after the safety cap of 10 000 steps (expected 0).
     pub step_limit_hits: u64,
 }
@@ -67,6 +71,7 @@ impl TraceStats {
         self.shadow_rays += o.shadow_rays;
         self.supersampled_pixels += o.supersampled_pixels;
         self.steps += o.steps;
+        self.key_visits += o.key_visits;
         self.step_limit_hits += o.step_limit_hits;
     }
 }
@@ -231,7 +236,7 @@ fn refine_pass(
                                 walked = true;
                             }
                             let i = x as usize + w * y as usize;
-                            let p = ctx.refined(x, y, &centres[i], threshold, &bundle, scratch, st);
+                            let p = ctx.refined(x, y, &centres[i], threshold, &mut bundle, scratch, st);
                             st.supersampled_pixels += 1;
                             px.push((i, p));
                         }
@@ -276,10 +281,11 @@ fn counted<T>(
     scratch: &mut RayScratch,
     work: impl FnOnce(&mut RayScratch, &mut TraceStats) -> T,
 ) -> (T, TraceStats) {
-    let (steps, limit) = (scratch.steps(), scratch.step_limit_hits());
+    let (steps, keys, limit) = (scratch.steps(), scratch.key_visits(), scratch.step_limit_hits());
     let mut st = TraceStats::default();
     let out = work(scratch, &mut st);
     st.steps = scratch.steps() - steps;
+    st.key_visits = scratch.key_visits() - keys;
     st.step_limit_hits = scratch.step_limit_hits() - limit;
     (out, st)
 }

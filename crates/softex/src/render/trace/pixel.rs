@@ -6,8 +6,7 @@
 
 use glam::{DMat3, DVec3, Vec3};
 
-use super::bvh::Walk;
-use super::intersect::{RayQuery, RayScratch, Tracer};
+use super::intersect::{LazyWalk, RayQuery, RayScratch, Tracer};
 use super::sampling::{grid_side, pixel_permutations, sample_offset};
 use super::TraceStats;
 use crate::camera::View;
@@ -119,14 +118,14 @@ impl<'a> Context<'a> {
         sy: f64,
         share: f64,
         near: bool,
-        walk: &[Walk],
+        walk: &mut LazyWalk,
         scratch: &mut RayScratch,
         stats: &mut TraceStats,
     ) -> Result<(Vec3, HitAttributes), bool> {
         let (o, d) = self.view.ray(sx, sy);
         stats.primary_rays += 1;
-        let ray = RayQuery { walk: Some(walk), near: near.then_some(self.footprint), ..RayQuery::new(o, d) };
-        let hit = self.tracer.first_hit(&ray, scratch);
+        let ray = RayQuery { near: near.then_some(self.footprint), ..RayQuery::new(o, d) };
+        let hit = self.tracer.first_hit_lazy(&ray, walk, scratch);
         let s = hit.at.ok_or(hit.near_miss)?;
         stats.hits += 1;
         Ok(self.shade(o, d, s, share, scratch, stats))
@@ -202,7 +201,7 @@ impl<'a> Context<'a> {
 
     /// Record in `out` the walk shared by every camera ray through pixel `(x, y)` (see
     /// [`Context::rect_bundle`]).
-    fn pixel_bundle(&self, x: u32, y: u32, out: &mut Vec<Walk>) {
+    fn pixel_bundle(&self, x: u32, y: u32, out: &mut LazyWalk) {
         let (fx, fy) = (f64::from(x), f64::from(y));
         self.rect_bundle((fx, fy), (fx + 1.0, fy + 1.0), out);
     }
@@ -211,7 +210,7 @@ impl<'a> Context<'a> {
     /// `lo..=hi`: that of the ray through its centre against boxes grown by the farthest any
     /// ray through it strays from that one inside the keys' bounds (largest at a corner of the
     /// rectangle: the angle to the centre direction is quasi-convex over the image plane).
-    pub(super) fn rect_bundle(&self, lo: (f64, f64), hi: (f64, f64), out: &mut Vec<Walk>) {
+    pub(super) fn rect_bundle(&self, lo: (f64, f64), hi: (f64, f64), out: &mut LazyWalk) {
         let (o, d) = self.view.ray(0.5 * (lo.0 + hi.0), 0.5 * (lo.1 + hi.1));
         let (mut g0, mut g1) = (0.0f64, 0.0f64);
         for (cx, cy) in [(lo.0, lo.1), (hi.0, lo.1), (lo.0, hi.1), (hi.0, hi.1)] {
@@ -233,7 +232,7 @@ impl<'a> Context<'a> {
             + g0;
         // Slack far beyond the rounding of the slab tests.
         let grow = (g0 + g1 * far) * (1.0 + 1e-6) + 1e-9 * self.tracer.scale;
-        self.tracer.bundle(o, d, 0.0, f64::INFINITY, grow, out);
+        self.tracer.start_bundle(o, d, grow, out);
     }
 
     /// The centre samples of the `w × h` pixels from `(x0, y0)` (`CENTRE_BLOCK` at most on a
@@ -258,7 +257,8 @@ impl<'a> Context<'a> {
         for j in 0..h {
             for i in 0..w {
                 let (sx, sy) = (f64::from(x0 + i) + 0.5, f64::from(y0 + j) + 0.5);
-                out[(i + w * j) as usize] = match self.sample(sx, sy, 1.0, near, &bundle, scratch, stats) {
+                out[(i + w * j) as usize] = match self.sample(sx, sy, 1.0, near, &mut bundle, scratch, stats)
+                {
                     Ok((color, aov)) => Pixel::hit(color, Some(aov)),
                     Err(near_miss) => Pixel::miss(self.scene.background, near_miss),
                 };
@@ -282,7 +282,7 @@ impl<'a> Context<'a> {
         y: u32,
         centre: &Pixel,
         threshold: f32,
-        bundle: &[Walk],
+        bundle: &mut LazyWalk,
         scratch: &mut RayScratch,
         stats: &mut TraceStats,
     ) -> Pixel {
@@ -326,7 +326,7 @@ impl<'a> Context<'a> {
     ) -> Pixel {
         let mut bundle = std::mem::take(&mut scratch.bundle);
         self.pixel_bundle(x, y, &mut bundle);
-        let pixel = self.supersampled_with(x, y, &[], None, &bundle, None, scratch, stats);
+        let pixel = self.supersampled_with(x, y, &[], None, &mut bundle, None, scratch, stats);
         scratch.bundle = bundle;
         pixel
     }
@@ -348,7 +348,7 @@ impl<'a> Context<'a> {
         y: u32,
         known: &[TracedSample],
         centre: Option<&Pixel>,
-        bundle: &[Walk],
+        bundle: &mut LazyWalk,
         refine: Option<f32>,
         scratch: &mut RayScratch,
         stats: &mut TraceStats,
@@ -368,13 +368,15 @@ impl<'a> Context<'a> {
             let m = n / 2;
             traced[m + n * m] = Some((0.5, 0.5, c.aov.filter(|_| c.alpha == 1.0).map(|a| (c.color, a))));
         }
-        let trace = |i: usize, j: usize, scratch: &mut RayScratch, stats: &mut TraceStats| -> TracedSample {
-            let (fx, fy) = sample_offset(x, y, self.n, i as u32, j as u32, &px, &py);
-            let share = 1.0 / f64::from(self.n);
-            let r =
-                self.sample(f64::from(x) + fx, f64::from(y) + fy, share, false, bundle, scratch, stats).ok();
-            (fx, fy, r)
-        };
+        let mut trace =
+            |i: usize, j: usize, scratch: &mut RayScratch, stats: &mut TraceStats| -> TracedSample {
+                let (fx, fy) = sample_offset(x, y, self.n, i as u32, j as u32, &px, &py);
+                let share = 1.0 / f64::from(self.n);
+                let r = self
+                    .sample(f64::from(x) + fx, f64::from(y) + fy, share, false, bundle, scratch, stats)
+                    .ok();
+                (fx, fy, r)
+            };
         if let (Some(threshold), true) = (refine, n >= 3) {
             let m = n / 2;
             let lines = [0, m, n - 1];

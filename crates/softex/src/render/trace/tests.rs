@@ -3,7 +3,8 @@
 
 use glam::DVec3;
 
-use super::intersect::{RayQuery, RayScratch, Tracer};
+use super::bvh::Walk;
+use super::intersect::{LazyWalk, RayQuery, RayScratch, Tracer};
 use super::sampling::{jitter, pixel_permutations, sample_offset};
 use crate::math::hash::splitmix64 as splitmix;
 use crate::model::{Field, Kernel, Key, KeyShape, Model};
@@ -158,5 +159,52 @@ fn segment_pieces_cover_the_capsule_exactly() {
             let covered = pieces.iter().any(|p| p.s0 <= s && s <= p.s1);
             assert!(!inside || covered, "ray {r}: s = {s} in the support but in no piece");
         }
+    }
+}
+
+/// A slab of `n` keys, uniform in `1 × depth × 1`, with `R = 2.5 ×` their spacing.
+fn dense_slab(n: usize, depth: f64) -> Model {
+    let mut s = 99u64;
+    let mut r = move || {
+        s = splitmix(s);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let radius = 2.5 * (depth / n as f64).cbrt();
+    Model::new((0..n).map(|_| Key::new(DVec3::new(r(), depth * r(), r()), radius)).collect())
+}
+
+/// The bundle walk recorded as rays need it gives each ray the hit of the whole recorded walk,
+/// bit for bit, and records in the end exactly [`Tracer::bundle`]'s events; a ray that hits
+/// the top of a dense slab records only the keys near its entry, however deep the slab.
+#[test]
+fn lazy_bundle_walks_match_whole_walks_and_stop_at_the_front() {
+    let mut scratch = RayScratch::default();
+    let mut recorded = Vec::new();
+    let mut needed = Vec::new();
+    for depth in [0.3, 1.2] {
+        let tracer = Tracer::new(&dense_slab((4000.0 * depth) as usize, depth));
+        let mut most = 0usize;
+        for k in 0..40u32 {
+            let t = f64::from(k) * 0.61;
+            let o = DVec3::new(0.5 + 0.3 * t.sin(), depth + 2.0, 0.5 + 0.3 * (1.7 * t).cos());
+            let d = DVec3::new(0.1 * (0.9 * t).cos(), -1.0, 0.1 * t.sin()).normalize();
+            let grow = 0.002 * f64::from(k % 4);
+            tracer.bundle(o, d, 0.0, f64::INFINITY, grow, &mut recorded);
+            let mut lazy = LazyWalk::default();
+            tracer.start_bundle(o, d, grow, &mut lazy);
+            for (dx, dz) in [(0.0, 0.0), (grow * 0.5, 0.0), (0.0, -grow * 0.7)] {
+                let ray = RayQuery::new(o + DVec3::new(dx, 0.0, dz), d);
+                let whole = tracer.first_hit(&RayQuery { walk: Some(&recorded), ..ray }, &mut scratch);
+                assert_eq!(tracer.first_hit_lazy(&ray, &mut lazy, &mut scratch), whole, "ray {k}");
+                assert!(whole.at.is_some(), "ray {k} hits the slab");
+            }
+            needed.clone_from(&lazy.events);
+            most = most.max(needed.iter().filter(|e| matches!(e, Walk::Item(_))).count());
+            while tracer.extend(&mut lazy) {}
+            assert_eq!(lazy.events, recorded, "ray {k}: the whole lazy walk");
+        }
+        let all = recorded.iter().filter(|e| matches!(e, Walk::Item(_))).count();
+        assert!(most * 4 < all, "depth {depth}: {most} keys recorded against {all} on the whole walk");
+        assert!(most < 200, "depth {depth}: {most} keys recorded");
     }
 }
