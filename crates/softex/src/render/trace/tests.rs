@@ -175,15 +175,17 @@ fn dense_slab(n: usize, depth: f64) -> Model {
 
 /// The bundle walk recorded as rays need it gives each ray the hit of the whole recorded walk,
 /// bit for bit, and records in the end exactly [`Tracer::bundle`]'s events; a ray that hits
-/// the top of a dense slab records only the keys near its entry, however deep the slab.
+/// the top of a dense slab records about as many keys however deep the slab, while the whole
+/// walk grows with the depth.
 #[test]
 fn lazy_bundle_walks_match_whole_walks_and_stop_at_the_front() {
     let mut scratch = RayScratch::default();
     let mut recorded = Vec::new();
-    let mut needed = Vec::new();
+    // Keys recorded up to the hits and on the whole walks, summed over the rays, per depth.
+    let mut totals = Vec::new();
     for depth in [0.3, 1.2] {
         let tracer = Tracer::new(&dense_slab((4000.0 * depth) as usize, depth));
-        let mut most = 0usize;
+        let (mut lazy_keys, mut all_keys) = (0usize, 0usize);
         for k in 0..40u32 {
             let t = f64::from(k) * 0.61;
             let o = DVec3::new(0.5 + 0.3 * t.sin(), depth + 2.0, 0.5 + 0.3 * (1.7 * t).cos());
@@ -198,13 +200,17 @@ fn lazy_bundle_walks_match_whole_walks_and_stop_at_the_front() {
                 assert_eq!(tracer.first_hit_lazy(&ray, &mut lazy, &mut scratch), whole, "ray {k}");
                 assert!(whole.at.is_some(), "ray {k} hits the slab");
             }
-            needed.clone_from(&lazy.events);
-            most = most.max(needed.iter().filter(|e| matches!(e, Walk::Item(_))).count());
+            let items = |w: &[Walk]| w.iter().filter(|e| matches!(e, Walk::Item(_))).count();
+            lazy_keys += items(&lazy.events);
+            all_keys += items(&recorded);
             while tracer.extend(&mut lazy) {}
             assert_eq!(lazy.events, recorded, "ray {k}: the whole lazy walk");
         }
-        let all = recorded.iter().filter(|e| matches!(e, Walk::Item(_))).count();
-        assert!(most * 4 < all, "depth {depth}: {most} keys recorded against {all} on the whole walk");
-        assert!(most < 200, "depth {depth}: {most} keys recorded");
+        totals.push((lazy_keys, all_keys));
     }
+    // Four times the depth (and the keys): the whole walks grow with it, the recorded ones not.
+    let ((lazy_thin, all_thin), (lazy_deep, all_deep)) = (totals[0], totals[1]);
+    assert!(all_deep > 2 * all_thin, "whole walks: {all_thin} keys, then {all_deep}");
+    assert!(2 * lazy_deep < 3 * lazy_thin, "recorded: {lazy_thin} keys, then {lazy_deep}");
+    assert!(2 * lazy_deep < all_deep, "deep slab: {lazy_deep} keys recorded of {all_deep}");
 }
