@@ -4,6 +4,8 @@
 //! sub-intervals (`advance`), the bound-then-step root finder (`solve`) and the near-miss
 //! bound (`near_miss`). The method and its guarantees are in the [module docs](super).
 
+use std::collections::BinaryHeap;
+
 use glam::{DMat3, DVec3};
 
 use super::bvh::{Bvh, Cursor, Leaf, Walk};
@@ -61,9 +63,10 @@ impl Piece {
 #[derive(Debug, Clone, Default)]
 pub struct RayScratch {
     pieces: Vec<Piece>,
-    /// Pieces found: `pending[head..]` are not yet reached by the sweep.
-    pending: Vec<u32>,
-    head: usize,
+    /// Pieces found and not yet reached by the sweep, nearest start first: taking one is
+    /// `O(log n)`, so pieces the walk reports far ahead of the sweep (inside a dense object)
+    /// cost a push each, not a sort at every frontier.
+    pending: BinaryHeap<Pending>,
     /// Pieces covering the sweep's current sub-interval.
     active: Vec<u32>,
     /// Where the sweep stands.
@@ -80,7 +83,6 @@ impl RayScratch {
     fn begin(&mut self, s_min: f64, near: Option<(f64, f64)>) {
         self.pieces.clear();
         self.pending.clear();
-        self.head = 0;
         self.active.clear();
         self.cur = s_min;
         self.solve.near = near;
@@ -102,6 +104,42 @@ pub(super) struct LazyWalk {
     cursor: Option<Box<Cursor>>,
     /// The frontier after the last leaf recorded, not added yet.
     frontier: Option<f64>,
+}
+
+/// A piece waiting for the sweep, ordered for the min-heap by start, then by number (pieces
+/// that start together are taken up in the order they were found: the sweep depends on the
+/// pieces only).
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    s0: f64,
+    index: u32,
+}
+
+impl Pending {
+    fn new(s0: f64, index: u32) -> Pending {
+        Pending { s0, index }
+    }
+}
+
+impl PartialEq for Pending {
+    fn eq(&self, o: &Pending) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+
+impl Eq for Pending {}
+
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, o: &Pending) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+impl Ord for Pending {
+    /// Reversed, so that `BinaryHeap`'s maximum is the earliest start.
+    fn cmp(&self, o: &Pending) -> std::cmp::Ordering {
+        o.s0.total_cmp(&self.s0).then(o.index.cmp(&self.index))
+    }
 }
 
 /// What [`Tracer::solve`] keeps across sub-intervals and rays.
@@ -407,11 +445,12 @@ impl Tracer {
                 let before = scratch.pieces.len();
                 let key = &self.keys[k as usize];
                 self.key_pieces(key, ray.origin, ray.dir, ray.s_min, ray.s_max, &mut scratch.pieces);
-                scratch.pending.extend(before as u32..scratch.pieces.len() as u32);
+                let RayScratch { pieces, pending, .. } = scratch;
+                pending.extend((before..pieces.len()).map(|i| Pending::new(pieces[i].s0, i as u32)));
                 None
             }
             Walk::Frontier(limit) => {
-                if scratch.head == scratch.pending.len() && scratch.active.is_empty() {
+                if scratch.pending.is_empty() && scratch.active.is_empty() {
                     return None;
                 }
                 self.advance(scratch, limit)
@@ -508,20 +547,16 @@ impl Tracer {
     /// starting before `limit` is known): the first hit, or `None` with the sweep's state kept
     /// for the next call.
     fn advance(&self, scratch: &mut RayScratch, limit: f64) -> Option<f64> {
-        let RayScratch { pieces, pending, head, active, cur, solve, .. } = scratch;
-        // Pending pieces by start. They arrive nearly in order (nearest subtrees first), which
-        // the small-slice insertion sort handles in about linear time; the order depends on
-        // the pieces only, so the sweep is deterministic.
-        pending[*head..].sort_unstable_by(|&a, &b| pieces[a as usize].s0.total_cmp(&pieces[b as usize].s0));
+        let RayScratch { pieces, pending, active, cur, solve, .. } = scratch;
         loop {
-            while let Some(&i) = pending.get(*head) {
-                if pieces[i as usize].s0 > *cur {
+            while let Some(&p) = pending.peek() {
+                if p.s0 > *cur {
                     break;
                 }
-                active.push(i);
-                *head += 1;
+                active.push(p.index);
+                pending.pop();
             }
-            let next_start = pending.get(*head).map_or(f64::INFINITY, |&i| pieces[i as usize].s0);
+            let next_start = pending.peek().map_or(f64::INFINITY, |p| p.s0);
             if active.is_empty() {
                 if next_start < limit {
                     *cur = next_start;
