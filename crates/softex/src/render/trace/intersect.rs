@@ -4,9 +4,11 @@
 //! sub-intervals (`advance`), the bound-then-step root finder (`solve`) and the near-miss
 //! bound (`near_miss`). The method and its guarantees are in the [module docs](super).
 
+use std::collections::BinaryHeap;
+
 use glam::{DMat3, DVec3};
 
-use super::bvh::{Bvh, Walk};
+use super::bvh::{Bvh, Cursor, Leaf, Walk};
 use crate::math::Aabb;
 use crate::model::{Field, Kernel, Model};
 
@@ -61,18 +63,19 @@ impl Piece {
 #[derive(Debug, Clone, Default)]
 pub struct RayScratch {
     pieces: Vec<Piece>,
-    /// Pieces found: `pending[head..]` are not yet reached by the sweep.
-    pending: Vec<u32>,
-    head: usize,
+    /// Pieces found and not yet reached by the sweep, nearest start first: taking one is
+    /// `O(log n)`, so pieces the walk reports far ahead of the sweep (inside a dense object)
+    /// cost a push each, not a sort at every frontier.
+    pending: BinaryHeap<Pending>,
     /// Pieces covering the sweep's current sub-interval.
     active: Vec<u32>,
     /// Where the sweep stands.
     cur: f64,
     /// Counters and the near-miss test of the ray being traced.
     solve: SolveState,
-    /// The recorded walk of the pixels being traced (see [`Tracer::bundle`]), kept here by
-    /// the image passes so that it too is allocated once per thread.
-    pub(super) bundle: Vec<Walk>,
+    /// The walk shared by the pixels being traced (see [`Tracer::start_bundle`]), kept here
+    /// by the image passes so that it too is allocated once per thread.
+    pub(super) bundle: LazyWalk,
 }
 
 impl RayScratch {
@@ -80,7 +83,6 @@ impl RayScratch {
     fn begin(&mut self, s_min: f64, near: Option<(f64, f64)>) {
         self.pieces.clear();
         self.pending.clear();
-        self.head = 0;
         self.active.clear();
         self.cur = s_min;
         self.solve.near = near;
@@ -88,10 +90,64 @@ impl RayScratch {
     }
 }
 
+/// The walk of a bundle of rays (as [`Tracer::bundle`] records it), recorded only as far as
+/// its rays have needed: a ray that reaches the end of what is recorded without a hit walks
+/// the hierarchy one more leaf on. So the keys behind the bundle's first hits (the interior
+/// of a dense object) are never visited, and each ray replays the very events a whole
+/// recording would give it, in the same order: the same hit, bit for bit.
+#[derive(Debug, Clone, Default)]
+pub(super) struct LazyWalk {
+    /// The events recorded so far (complete ones: a leaf's frontier is added only once the
+    /// next leaf, or the end, is known, as [`Tracer::bundle`] merges the last two).
+    pub(super) events: Vec<Walk>,
+    /// The walk in progress; `None` once it is over.
+    cursor: Option<Box<Cursor>>,
+    /// The frontier after the last leaf recorded, not added yet.
+    frontier: Option<f64>,
+}
+
+/// A piece waiting for the sweep, ordered for the min-heap by start, then by number (pieces
+/// that start together are taken up in the order they were found: the sweep depends on the
+/// pieces only).
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    s0: f64,
+    index: u32,
+}
+
+impl Pending {
+    fn new(s0: f64, index: u32) -> Pending {
+        Pending { s0, index }
+    }
+}
+
+impl PartialEq for Pending {
+    fn eq(&self, o: &Pending) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+
+impl Eq for Pending {}
+
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, o: &Pending) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+impl Ord for Pending {
+    /// Reversed, so that `BinaryHeap`'s maximum is the earliest start.
+    fn cmp(&self, o: &Pending) -> std::cmp::Ordering {
+        o.s0.total_cmp(&self.s0).then(o.index.cmp(&self.index))
+    }
+}
+
 /// What [`Tracer::solve`] keeps across sub-intervals and rays.
 #[derive(Debug, Clone, Copy, Default)]
 struct SolveState {
     steps: u64,
+    /// Keys the walks of the key hierarchy reached (see [`RayScratch::key_visits`]).
+    key_visits: u64,
     step_limit_hits: u64,
     /// Footprint `r(s) = r0 + r1·s` of the near-miss test, if on.
     near: Option<(f64, f64)>,
@@ -104,6 +160,14 @@ impl RayScratch {
     #[must_use]
     pub fn steps(&self) -> u64 {
         self.solve.steps
+    }
+
+    /// Keys the walks of the key hierarchy reached for the rays traced with this scratch
+    /// (statistics): a ray's own walk counts the keys it met before its hit; a bundle's walk,
+    /// shared by nearby rays, counts once the keys it recorded, as far as its rays needed.
+    #[must_use]
+    pub fn key_visits(&self) -> u64 {
+        self.solve.key_visits
     }
 
     /// Sub-intervals that ran out of steps and were reported as hit (statistics; expected 0).
@@ -260,6 +324,9 @@ impl Tracer {
     fn hit_walking(&self, ray: &RayQuery, scratch: &mut RayScratch) -> Option<f64> {
         let mut hit = None;
         self.bvh.walk(ray.origin, ray.dir, ray.s_min, ray.s_max, |event| {
+            if matches!(event, Walk::Item(_)) {
+                scratch.solve.key_visits += 1;
+            }
             hit = self.on_walk(event, ray, scratch);
             hit.is_some()
         });
@@ -293,6 +360,77 @@ impl Tracer {
         });
     }
 
+    /// Start in `walk` the walk that [`Tracer::bundle`] would record with these arguments, to
+    /// be recorded as [`Tracer::first_hit_lazy`] needs it.
+    pub(super) fn start_bundle(&self, origin: DVec3, dir: DVec3, grow: f64, walk: &mut LazyWalk) {
+        walk.events.clear();
+        walk.frontier = None;
+        let cursor = self.bvh.cursor(origin, dir, 0.0, f64::INFINITY, grow);
+        match &mut walk.cursor {
+            Some(c) => **c = cursor,
+            None => walk.cursor = Some(Box::new(cursor)),
+        }
+    }
+
+    /// Record one more leaf of `walk` (its items, and the frontier before them): `false` when
+    /// the walk is over.
+    pub(super) fn extend(&self, walk: &mut LazyWalk) -> bool {
+        let LazyWalk { events, cursor: Some(cursor), frontier } = walk else {
+            return false;
+        };
+        let mut before = frontier.take();
+        let leaf = self.bvh.resume(cursor, &mut |i| {
+            if let Some(f) = before.take() {
+                events.push(Walk::Frontier(f));
+            }
+            events.push(Walk::Item(i));
+            false
+        });
+        match leaf {
+            Leaf::Met(f) => {
+                *frontier = Some(f);
+                true
+            }
+            // The last frontier is the end of the span (`bundle` merges the two).
+            Leaf::End | Leaf::Stopped => {
+                if before.is_some() {
+                    events.push(Walk::Frontier(f64::INFINITY));
+                }
+                walk.cursor = None;
+                true
+            }
+        }
+    }
+
+    /// [`Tracer::first_hit`] of `ray` (its [`RayQuery::walk`] unused) along the bundle walk
+    /// `walk` started by [`Tracer::start_bundle`], recording it further where this ray needs
+    /// it: the hit of the whole recorded walk, bit for bit.
+    pub(super) fn first_hit_lazy(
+        &self,
+        ray: &RayQuery,
+        walk: &mut LazyWalk,
+        scratch: &mut RayScratch,
+    ) -> RayHit {
+        scratch.begin(ray.s_min, ray.near);
+        let mut hit = None;
+        let mut i = 0;
+        'walk: loop {
+            while let Some(&event) = walk.events.get(i) {
+                hit = self.on_walk(event, ray, scratch);
+                if hit.is_some() {
+                    break 'walk;
+                }
+                i += 1;
+            }
+            if !self.extend(walk) {
+                break;
+            }
+            let new = walk.events[i..].iter().filter(|e| matches!(e, Walk::Item(_))).count();
+            scratch.solve.key_visits += new as u64;
+        }
+        RayHit { at: hit, near_miss: hit.is_none() && ray.near.is_some() && scratch.solve.near_miss }
+    }
+
     /// Whether anything blocks the segment from `origin` along unit `dir` up to `distance`.
     pub fn occluded(&self, origin: DVec3, dir: DVec3, distance: f64, scratch: &mut RayScratch) -> bool {
         let ray = RayQuery { s_max: distance, ..RayQuery::new(origin, dir) };
@@ -307,11 +445,12 @@ impl Tracer {
                 let before = scratch.pieces.len();
                 let key = &self.keys[k as usize];
                 self.key_pieces(key, ray.origin, ray.dir, ray.s_min, ray.s_max, &mut scratch.pieces);
-                scratch.pending.extend(before as u32..scratch.pieces.len() as u32);
+                let RayScratch { pieces, pending, .. } = scratch;
+                pending.extend((before..pieces.len()).map(|i| Pending::new(pieces[i].s0, i as u32)));
                 None
             }
             Walk::Frontier(limit) => {
-                if scratch.head == scratch.pending.len() && scratch.active.is_empty() {
+                if scratch.pending.is_empty() && scratch.active.is_empty() {
                     return None;
                 }
                 self.advance(scratch, limit)
@@ -408,20 +547,16 @@ impl Tracer {
     /// starting before `limit` is known): the first hit, or `None` with the sweep's state kept
     /// for the next call.
     fn advance(&self, scratch: &mut RayScratch, limit: f64) -> Option<f64> {
-        let RayScratch { pieces, pending, head, active, cur, solve, .. } = scratch;
-        // Pending pieces by start. They arrive nearly in order (nearest subtrees first), which
-        // the small-slice insertion sort handles in about linear time; the order depends on
-        // the pieces only, so the sweep is deterministic.
-        pending[*head..].sort_unstable_by(|&a, &b| pieces[a as usize].s0.total_cmp(&pieces[b as usize].s0));
+        let RayScratch { pieces, pending, active, cur, solve, .. } = scratch;
         loop {
-            while let Some(&i) = pending.get(*head) {
-                if pieces[i as usize].s0 > *cur {
+            while let Some(&p) = pending.peek() {
+                if p.s0 > *cur {
                     break;
                 }
-                active.push(i);
-                *head += 1;
+                active.push(p.index);
+                pending.pop();
             }
-            let next_start = pending.get(*head).map_or(f64::INFINITY, |&i| pieces[i as usize].s0);
+            let next_start = pending.peek().map_or(f64::INFINITY, |p| p.s0);
             if active.is_empty() {
                 if next_start < limit {
                     *cur = next_start;
