@@ -143,7 +143,7 @@ impl NodeDef for FractalDef {
         // beyond it the octave sum overflows and every colour is NaN.
         let top = (octaves.octaves - 1) as i32;
         for (field, v) in [("gain", octaves.gain), ("lacunarity", octaves.lacunarity)] {
-            if !(v.powi(top) <= crate::de::MAX_MAGNITUDE) {
+            if !v.powi(top).is_finite() || v.powi(top) > crate::de::MAX_MAGNITUDE {
                 return Err(invalid(
                     &join(path, field),
                     format!(
