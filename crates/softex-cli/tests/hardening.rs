@@ -360,3 +360,50 @@ fn long_work_prints_progress_lines_without_a_terminal() {
     assert!(!err.contains('\r') && !err.contains('\u{1b}'), "{err:?}");
     assert!(!err.lines().last().unwrap().starts_with("softex animate: frame "), "{err}");
 }
+
+/// Finding 7: a texture coordinate that is not finite (`sqrt(y)` below the key's centre) is an
+/// error naming the key, the component and its expression — the same for both renderers,
+/// `--aov`, `mesh` and (per point, the stream going on) `eval` — and no output is written.
+#[test]
+fn non_finite_texture_coordinates_name_the_key_and_expression() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("nan.toml");
+    std::fs::write(
+        &scene,
+        "[[key]]\nname = \"drop\"\nposition = [0, 0, 0]\nradius = 1\nfhc = [\"x\", \"sqrt(y)\", \"z\"]\n",
+    )
+    .unwrap();
+    let s = path_str(&scene);
+    let named = "key[0] (`drop`).fhc[1] = \"sqrt(y)\" is not finite at (";
+    let rule = "(texture coordinates must be finite; see docs/limits.md)";
+    let png = dir.path().join("x.png");
+    let ply = dir.path().join("x.ply");
+    for args in [
+        vec!["render", s, "--size", "64x48", "-o", path_str(&png)],
+        vec!["render", s, "--size", "64x48", "--aov", "-o", path_str(&png)],
+        vec!["render", s, "--size", "64x48", "--renderer", "raytrace", "-o", path_str(&png)],
+        vec!["render", s, "--size", "64x48", "--renderer", "raytrace", "--aov", "-o", path_str(&png)],
+        vec!["mesh", s, "-o", path_str(&ply)],
+    ] {
+        let o = softex(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(named) && err.contains("NaN") && err.contains(rule), "{args:?}: {err}");
+        assert!(!err.contains("cannot polygonize"), "{args:?}: {err}");
+        assert!(entries(dir.path()) == ["nan.toml"], "{args:?}: {:?}", entries(dir.path()));
+    }
+    // `eval`: the bad point's answer is an error line in its place; the others are answered.
+    let o = softex_with_input(&["eval", s], "0 0.5 0\n0 -0.5 0\n0 0.25 0\n");
+    let out = stdout(&o);
+    let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 3, "{out}");
+    assert_eq!(lines[0]["fhc"][1].as_f64(), Some(0.5f64.sqrt()), "{out}");
+    let e = lines[1]["error"].as_str().unwrap();
+    assert!(
+        e.starts_with("<stdin>:2: key[0] (`drop`).fhc[1] = \"sqrt(y)\" is not finite at (0, -0.5, 0): NaN"),
+        "{e}"
+    );
+    assert_eq!(lines[2]["fhc"][1].as_f64(), Some(0.5), "{out}");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 point had no finite texture coordinates"), "{}", stderr(&o));
+}

@@ -63,7 +63,8 @@ pub fn polygonize(py: Python<'_>, inner: &Arc<Inner>, args: MeshArgs) -> PyResul
         if let Some(n) = max_cells {
             opts = opts.with_max_cells(n);
         }
-        let (mesh, stats) = core_polygonize(frame.field(), &opts).map_err(Failure::Mesh)?;
+        let (mesh, stats) =
+            core_polygonize(frame.field(), &opts).map_err(|e| Failure::Mesh(e.named(&frame.scene.model)))?;
         Ok((mesh, stats, frame.scene.model.magic))
     };
     let (mesh, stats, magic) = interruptible(py, &cancel, quiet, work)?.map_err(|e| match e {
@@ -93,6 +94,8 @@ pub fn polygonize_error(e: &PolygonizeError) -> String {
             "cell size {cell} gives more than {limit} triangles (about {estimate}); raise \
              max_triangles or use a larger cell"
         ),
+        // Not a polygonizer limit: the message names the key and expression itself.
+        PolygonizeError::NonFiniteFhc(e) => return e.to_string(),
         other => other.to_string(),
     };
     format!("cannot polygonize: {detail}")

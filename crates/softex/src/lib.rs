@@ -88,8 +88,8 @@ pub use math::text::clip as clip_text;
 pub use math::Aabb;
 pub use model::{
     apply_groups, degrees_from_rotation, euler_xyz_degrees, particle_rotations, rest_poses, Field, GridSpec,
-    GroupConflict, Kernel, Key, KeyIndex, KeyReach, KeyShape, KeyShapeName, Model, ModelError, RestPoses,
-    RigidGroup, Sample, SegmentField, TextureFrame, BLINN_EXPONENT, DEFAULT_MAGIC,
+    GroupConflict, Kernel, Key, KeyIndex, KeyReach, KeyShape, KeyShapeName, Model, ModelError, NonFiniteFhc,
+    RestPoses, RigidGroup, Sample, SegmentField, TextureFrame, BLINN_EXPONENT, DEFAULT_MAGIC,
 };
 pub use texspace::{Affine, Expr, ExprError, FhcMap, TextureSpaceMode, MAX_EXPR_CHARS, MAX_EXPR_DEPTH};
 pub use texture::{Color, TextureDef, TextureError, TextureId, TextureLibrary, TextureRef};

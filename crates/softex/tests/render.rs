@@ -224,3 +224,52 @@ fn a_set_cancel_flag_stops_the_render_and_the_polygonizer() {
     let b = softex::render(&scene, &req, &|_| {}).unwrap();
     assert_eq!(a.image.pixels, b.image.pixels);
 }
+
+/// Issue 18, finding 7: a non-finite `<f,h,c>` is one error from both renderers and the
+/// polygonizer, naming the key (index and name), the component and its expression, at a point
+/// where the field's own `<f,h,c>` is indeed not finite.
+#[test]
+fn non_finite_texture_coordinates_name_the_key_and_expression() {
+    use softex::{polygonize, render, PolygonizeError, PolygonizeOptions, RenderError, RendererKind};
+    // Key 1 is finite everywhere; key 0's `c = ln(0)` is −∞ wherever it contributes.
+    let src = format!(
+        "{FLAT}\n[[key]]\nname = \"a\"\nposition = [0, 0, 0]\nradius = 2.0\nfhc = [\"x\", \"y\", \"ln(0)\"]\n\
+         [[key]]\nposition = [3, 0, 0]\nradius = 2.0\n"
+    );
+    let scene = Scene::from_toml_str(&src, "test.toml").unwrap();
+    let field = scene.model.try_field().unwrap();
+    let check = |e: &softex::NonFiniteFhc| {
+        assert_eq!((e.key, e.name.as_deref(), e.component), (Some(0), Some("a"), 2), "{e}");
+        assert_eq!(e.expr.as_deref(), Some("ln(0)"), "{e}");
+        assert_eq!(e.value, f64::NEG_INFINITY, "{e}");
+        let at = field.sample(glam::DVec3::from_array(e.point)).fhc.unwrap();
+        assert!(!at.is_finite(), "{e}: {at}");
+        assert!(e.to_string().starts_with("key[0] (`a`).fhc[2] = \"ln(0)\" is not finite at ("), "{e}");
+        assert!(
+            e.to_string().ends_with(": -inf (texture coordinates must be finite; see docs/limits.md)"),
+            "{e}"
+        );
+    };
+    for renderer in [RendererKind::Raster, RendererKind::Raytrace] {
+        for aov in [false, true] {
+            let mut req = RenderRequest::for_scene(&scene).with_size(48, 32).with_aov(aov);
+            req.renderer = renderer;
+            match render(&scene, &req, &|_| {}) {
+                Err(RenderError::NonFiniteFhc(e)) => check(&e),
+                other => panic!("{renderer:?} aov {aov}: {:?}", other.map(|_| ())),
+            }
+        }
+    }
+    match polygonize(&field, &PolygonizeOptions::DEFAULT) {
+        Err(e @ PolygonizeError::NonFiniteFhc(_)) => match e.named(&scene.model) {
+            PolygonizeError::NonFiniteFhc(e) => check(&e),
+            _ => unreachable!(),
+        },
+        other => panic!("{:?}", other.map(|_| ())),
+    }
+    // The finite key alone renders.
+    let finite =
+        Scene::from_toml_str(&format!("{FLAT}\n[[key]]\nposition = [3, 0, 0]\nradius = 2.0\n"), "t.toml")
+            .unwrap();
+    assert!(render(&finite, &RenderRequest::for_scene(&finite).with_size(48, 32), &|_| {}).is_ok());
+}

@@ -23,6 +23,14 @@ struct Row {
     fhc: Option<[f64; 3]>,
 }
 
+/// The answer to a point whose `<f,h,c>` is not finite: one line `{"error": "..."}` in its
+/// place, so that answers stay line for line with the points; the run goes on and exits
+/// non-zero at the end.
+#[derive(Serialize)]
+struct ErrorRow {
+    error: String,
+}
+
 /// Evaluate every line of standard input at the scene; stop at the first malformed line.
 ///
 /// Lines are answered as soon as no more input is waiting: the points read so far are evaluated
@@ -36,7 +44,9 @@ pub fn run(args: &SceneArgs) -> Result<(), CliError> {
     let mut out = BufWriter::new(std::io::stdout().lock());
     let mut line_no = 0usize;
     let mut line = Vec::new();
-    let mut points: Vec<DVec3> = Vec::with_capacity(CHUNK);
+    let mut points: Vec<(usize, DVec3)> = Vec::with_capacity(CHUNK);
+    let mut non_finite = 0usize;
+    let mut first_non_finite = None;
     loop {
         points.clear();
         let mut failure = None;
@@ -59,7 +69,7 @@ pub fn run(args: &SceneArgs) -> Result<(), CliError> {
                 .map_err(|_| "the line is not UTF-8 text".to_string())
                 .and_then(parse_point)
             {
-                Ok(Some(p)) => points.push(p),
+                Ok(Some(p)) => points.push((line_no, p)),
                 Ok(None) => {}
                 Err(msg) => {
                     failure = Some(CliError::new(format!("<stdin>:{line_no}"), msg));
@@ -70,15 +80,34 @@ pub fn run(args: &SceneArgs) -> Result<(), CliError> {
                 break;
             }
         }
-        let rows: Vec<Row> = points
+        let rows: Vec<Result<Row, (usize, String)>> = points
             .par_iter()
-            .map(|&p| {
+            .map(|&(line, p)| {
                 let s = field.sample(p);
-                Row { field: s.value, gradient: s.gradient.to_array(), fhc: s.fhc.map(|f| f.to_array()) }
+                match s.fhc {
+                    // The culprit is looked up only on this path.
+                    Some(f) if !f.is_finite() => {
+                        Err((line, field.non_finite_fhc(p).named(&scene.model).to_string()))
+                    }
+                    fhc => Ok(Row {
+                        field: s.value,
+                        gradient: s.gradient.to_array(),
+                        fhc: fhc.map(|f| f.to_array()),
+                    }),
+                }
             })
             .collect();
-        for r in &rows {
-            serde_json::to_writer(&mut out, r).map_err(|e| output(&e))?;
+        for r in rows {
+            match r {
+                Ok(r) => serde_json::to_writer(&mut out, &r),
+                Err((line, msg)) => {
+                    non_finite += 1;
+                    let error = format!("<stdin>:{line}: {msg}");
+                    first_non_finite.get_or_insert_with(|| error.clone());
+                    serde_json::to_writer(&mut out, &ErrorRow { error })
+                }
+            }
+            .map_err(|e| output(&e))?;
             out.write_all(b"\n").map_err(|e| output(&e))?;
         }
         if let Some(f) = failure {
@@ -92,7 +121,15 @@ pub fn run(args: &SceneArgs) -> Result<(), CliError> {
             out.flush().map_err(|e| output(&e))?;
         }
     }
-    out.flush().map_err(|e| output(&e))
+    out.flush().map_err(|e| output(&e))?;
+    match first_non_finite {
+        None => Ok(()),
+        Some(first) => Err(CliError::general(format!(
+            "{non_finite} point{} had no finite texture coordinates (an `{{\"error\": ...}}` line \
+             answered each); the first: {first}",
+            if non_finite == 1 { "" } else { "s" }
+        ))),
+    }
 }
 
 /// The next line of `input` (without its `\n` or `\r\n`) into `line`; `false` at the end of the

@@ -117,7 +117,7 @@ pub fn run(args: &MeshArgs) -> Result<(), CliError> {
         opts = opts.with_max_cells(n);
     }
     let meshing = Instant::now();
-    let (mesh, stats) = polygonize(&field, &opts).map_err(|e| polygonize_error(&e))?;
+    let (mesh, stats) = polygonize(&field, &opts).map_err(|e| polygonize_error(&e.named(&scene.model)))?;
     let mesh_s = meshing.elapsed().as_secs_f64();
     let empty = mesh.triangle_count() == 0;
     if empty {
@@ -168,6 +168,10 @@ pub fn run(args: &MeshArgs) -> Result<(), CliError> {
 
 /// The polygonizer's error, with the caps named as this command's options.
 fn polygonize_error(e: &PolygonizeError) -> CliError {
+    // Not a polygonizer limit: the message names the key and expression itself.
+    if let PolygonizeError::NonFiniteFhc(e) = e {
+        return CliError::general(e.to_string());
+    }
     CliError::general(format!("cannot polygonize: {}", softex_cli::renderer::polygonize_problem(e)))
 }
 

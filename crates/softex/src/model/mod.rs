@@ -10,7 +10,7 @@ mod key;
 mod particles;
 mod rigid;
 
-pub use field::{Field, GridSpec, KeyReach, Sample, SegmentField};
+pub use field::{Field, GridSpec, KeyReach, NonFiniteFhc, Sample, SegmentField};
 pub use index::KeyIndex;
 pub(crate) use kernel::with_kernel;
 pub use kernel::{Kernel, BLINN_EXPONENT};

@@ -26,7 +26,7 @@ pub use trace::{jitter, render_trace, RayHit, RayQuery, RayScratch, TraceOutput,
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use crate::mesh::PolygonizeStats;
+use crate::mesh::{PolygonizeError, PolygonizeStats};
 use crate::scene::{RendererKind, Scene};
 
 /// A finished render: the image, its AOV planes when asked for, and what it took.
@@ -114,7 +114,16 @@ pub fn render_cancellable(
     };
     match request.renderer {
         RendererKind::Raster => {
-            let r = raster::render_raster_cancellable(scene, &field, request, progress, cancel)?;
+            let r =
+                raster::render_raster_cancellable(scene, &field, request, progress, cancel).map_err(|e| {
+                    match e {
+                        // The same error as the ray tracer's, not a polygonizer's refusal.
+                        RenderError::Mesh(PolygonizeError::NonFiniteFhc(e)) => {
+                            RenderError::NonFiniteFhc(Box::new((*e).named(&scene.model)))
+                        }
+                        e => e,
+                    }
+                })?;
             stats.mesh = Some(r.mesh_stats);
             (stats.mesh_time, stats.raster_time, stats.shade_time) =
                 (r.mesh_time, r.raster_time, r.shade_time);

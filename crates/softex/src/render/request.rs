@@ -170,6 +170,10 @@ pub enum RenderError {
     /// The model cannot be compiled (a value out of range).
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// A texture coordinate is not finite at a surface point (both renderers; the rasterizer
+    /// finds it at a mesh vertex).
+    #[error(transparent)]
+    NonFiniteFhc(Box<crate::model::NonFiniteFhc>),
     /// The polygonizer refused (e.g. the cell size would exceed a cap).
     #[error(transparent)]
     Mesh(#[from] PolygonizeError),

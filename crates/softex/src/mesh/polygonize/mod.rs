@@ -176,6 +176,18 @@ impl std::fmt::Debug for PolygonizeOptions<'_> {
     }
 }
 
+impl PolygonizeError {
+    /// The error with a [`NonFiniteFhc`](crate::model::NonFiniteFhc)'s key name and expression
+    /// filled in from `model` (the model the field was compiled from); others unchanged.
+    #[must_use]
+    pub fn named(self, model: &crate::model::Model) -> PolygonizeError {
+        match self {
+            PolygonizeError::NonFiniteFhc(e) => PolygonizeError::NonFiniteFhc(Box::new((*e).named(model))),
+            e => e,
+        }
+    }
+}
+
 impl PolygonizeOptions<'_> {
     /// The default cell size for `field`: `min over keys of R·min(axes) / 8` (`None` without keys).
     #[must_use]
@@ -214,6 +226,9 @@ pub struct PolygonizeStats {
 /// Why [`polygonize`] failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PolygonizeError {
+    /// A vertex's `<f,h,c>` is not finite (a key's expression left its domain there).
+    #[error(transparent)]
+    NonFiniteFhc(Box<crate::model::NonFiniteFhc>),
     /// The cell size is not a finite number > 0.
     #[error("cell size must be a finite number > 0, got {cell}")]
     InvalidCell {
@@ -444,5 +459,10 @@ pub fn polygonize_into(
     ctx.interior = ctx.interior_bricks();
     let bricks = ctx.run(&mut stats)?;
     ctx.assemble(&bricks, out, &mut stats)?;
+    // One pass over the vertices; the culprit key is looked up only when one is not finite.
+    if let Some(i) = out.fhc.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
+        let p = DVec3::from_array(out.origin) + DVec3::from_array(out.positions[i].map(f64::from));
+        return Err(PolygonizeError::NonFiniteFhc(Box::new(field.non_finite_fhc(p))));
+    }
     Ok(stats)
 }

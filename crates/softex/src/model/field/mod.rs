@@ -36,6 +36,62 @@ pub struct Sample {
     pub fhc: Option<DVec3>,
 }
 
+/// A texture coordinate `<f,h,c>` that is not a finite number (NaN or ±∞) at a surface
+/// point: an expression such as `sqrt(y)`, `y/0`, `ln(0)` or `asin(2*y)` left its domain there.
+/// `check` cannot know this in advance (it depends on where the surface lies), so rendering,
+/// meshing and `eval` refuse at the first such point, naming the key and the expression.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{} is not finite at ({}, {}, {}): {value} (texture coordinates must be finite; see docs/limits.md)",
+    self.culprit(),
+    point[0],
+    point[1],
+    point[2]
+)]
+pub struct NonFiniteFhc {
+    /// The key whose map went non-finite (its index in the model), when one alone did; `None`
+    /// when each key's coordinates are finite and only their blend overflowed.
+    pub key: Option<usize>,
+    /// The key's name, when it has one and the caller knew it ([`NonFiniteFhc::named`]).
+    pub name: Option<String>,
+    /// 0 for f, 1 for h, 2 for c.
+    pub component: usize,
+    /// The component's expression, when known.
+    pub expr: Option<String>,
+    /// The world point.
+    pub point: [f64; 3],
+    /// The value there (NaN or ±∞).
+    pub value: f64,
+}
+
+impl NonFiniteFhc {
+    fn culprit(&self) -> String {
+        let c = self.component;
+        let mut s = match (self.key, &self.name) {
+            (Some(i), Some(n)) => format!("key[{i}] (`{n}`).fhc[{c}]"),
+            (Some(i), None) => format!("key[{i}].fhc[{c}]"),
+            (None, _) => format!("the blended fhc[{c}]"),
+        };
+        if let Some(e) = &self.expr {
+            s += &format!(" = {e:?}");
+        }
+        s
+    }
+
+    /// Fill in the key's name and expression from `model` (the model the field was compiled
+    /// from), for the message.
+    #[must_use]
+    pub fn named(mut self, model: &Model) -> NonFiniteFhc {
+        if let Some(k) = self.key.and_then(|i| model.keys.get(i)) {
+            self.name.clone_from(&k.name);
+            if self.expr.is_none() {
+                self.expr = Some(k.fhc.exprs()[self.component].source().to_string());
+            }
+        }
+        self
+    }
+}
+
 /// A compiled key's frame ([`Field::key_frames`]): its support is `u < 1` for
 /// `u = |q less the clamped segment part along x|²`, `q = m·(P − center)`.
 #[derive(Debug, Clone, Copy)]
@@ -170,6 +226,31 @@ impl Field {
     #[must_use]
     pub fn fhc(&self, p: DVec3) -> Option<DVec3> {
         self.sample(p).fhc
+    }
+
+    /// Why `<f,h,c>` is not finite at `p` (the caller found it so): the first key contributing
+    /// positively there whose own map is not finite, or the blend itself. Only on the error
+    /// path, so the hot queries stay free of checks.
+    #[must_use]
+    pub fn non_finite_fhc(&self, p: DVec3) -> NonFiniteFhc {
+        let first_bad = |v: DVec3| v.to_array().into_iter().enumerate().find(|(_, x)| !x.is_finite());
+        for &i in self.index.candidates(p) {
+            let k = &self.keys[i as usize];
+            let (u, _) = k.locate(p);
+            if u < 1.0 && k.strength * k.kernel.value_deriv_sq(u).0 > 0.0 {
+                if let Some((component, value)) = first_bad(k.fhc(p)) {
+                    let expr = match &k.fhc {
+                        KeyFhc::Local(map, _) => Some(map.exprs()[component].source().to_string()),
+                        _ => None,
+                    };
+                    let key = Some(i as usize);
+                    return NonFiniteFhc { key, name: None, component, expr, point: p.to_array(), value };
+                }
+            }
+        }
+        let v = self.sample(p).fhc.unwrap_or(DVec3::ZERO);
+        let (component, value) = first_bad(v).unwrap_or((0, v.x));
+        NonFiniteFhc { key: None, name: None, component, expr: None, point: p.to_array(), value }
     }
 
     /// Value, gradient and `<f,h,c>` in one pass over the keys.

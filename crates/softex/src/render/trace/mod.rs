@@ -93,30 +93,34 @@ pub struct TraceOutput {
 /// first pass. Each pixel depends only on the scene, the options and its position, never on
 /// threads or the order of tiles.
 ///
-/// `None` when `cancel` was set before the image was finished (read at every tile).
-#[must_use]
+/// [`RenderError::Cancelled`] when `cancel` was set before the image was finished (read at
+/// every tile); [`RenderError::NonFiniteFhc`] at a hit whose `<f,h,c>` is not finite.
 pub fn trace_image(
     scene: &Scene,
     field: &Field,
     opts: &RenderRequest,
     cancel: &AtomicBool,
-) -> Option<TraceOutput> {
+) -> Result<TraceOutput, RenderError> {
     let started = Instant::now();
     let tracer = Tracer::from_field(field);
     let ctx = Context::new(scene, field, &tracer, opts);
     let size = (opts.width, opts.height);
-    let cancelled = || cancel.load(Ordering::Relaxed);
+    // A non-finite `<f,h,c>` stops the image as a cancel does.
+    let cancelled = || cancel.load(Ordering::Relaxed) || ctx.non_finite.get().is_some();
     // With a zero threshold every pixel gets its full pattern in the first pass.
     let all = ctx.n > 1 && opts.aa_threshold == 0.0;
     let (mut pixels, mut stats) = centre_pass(&ctx, size, all, &cancelled);
     if ctx.n > 1 && !all && !cancelled() {
         stats.add(&refine_pass(&ctx, size, opts.aa_threshold, &mut pixels, &cancelled));
     }
+    if let Some(&p) = ctx.non_finite.get() {
+        return Err(RenderError::NonFiniteFhc(Box::new(field.non_finite_fhc(p).named(&scene.model))));
+    }
     if cancelled() {
-        return None;
+        return Err(RenderError::Cancelled);
     }
     let (image, aov) = planes(&pixels, size, scene.background);
-    Some(TraceOutput { image, aov, stats, trace_time: started.elapsed() })
+    Ok(TraceOutput { image, aov, stats, trace_time: started.elapsed() })
 }
 
 /// Pass 1: the centre sample of every pixel, in blocks sharing one walk of the hierarchy
@@ -409,5 +413,5 @@ pub(crate) fn render_trace_cancellable(
     req.validate()?;
     scene.camera_for(req.width, req.height).try_view(req.width, req.height).map_err(RenderError::Camera)?;
     progress(Stage::Trace);
-    trace_image(scene, field, &req, cancel).ok_or(RenderError::Cancelled)
+    trace_image(scene, field, &req, cancel)
 }

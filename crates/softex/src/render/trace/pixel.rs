@@ -74,6 +74,9 @@ pub(super) struct Context<'a> {
     shadow_offset: f64,
     /// A pixel's spacing at distance `s` along a camera ray: `r0 + r1·s` (world units).
     footprint: (f64, f64),
+    /// The first hit point found whose `<f,h,c>` is not finite: the image is refused
+    /// ([`NonFiniteFhc`](crate::model::NonFiniteFhc)) and tracing stops early.
+    pub(super) non_finite: std::sync::OnceLock<DVec3>,
 }
 
 impl<'a> Context<'a> {
@@ -100,6 +103,7 @@ impl<'a> Context<'a> {
                     (0.0, spacing)
                 }
             },
+            non_finite: std::sync::OnceLock::new(),
         }
     }
 
@@ -150,6 +154,9 @@ impl<'a> Context<'a> {
         let sample = field.sample(p);
         let normal = (-sample.gradient).try_normalize().unwrap_or(-d);
         let fhc = sample.fhc.unwrap_or(DVec3::ZERO);
+        if !fhc.is_finite() {
+            let _ = self.non_finite.set(p);
+        }
         let jacobian = if self.bump || self.filtered { self.jacobian(p, normal, fhc) } else { DMat3::ZERO };
         let footprint = self.filtered.then(|| {
             let (dx, dy) = self.view.pixel_axes(p, normal);
