@@ -151,7 +151,7 @@ impl Session {
                 self.stats = Some(stats);
                 Ok(serde_json::to_string(&stats).expect("stats serialize"))
             }
-            Err(e) => Err(plain_error(&e.to_string())),
+            Err(e) => Err(plain_error(&e.named(&scene.model).to_string())),
         }
     }
 
