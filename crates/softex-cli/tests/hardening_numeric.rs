@@ -197,3 +197,26 @@ fn eval_is_exact_at_the_largest_radius_allowed() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("numeric range"), "{}", stderr(&o));
 }
+
+/// Finding 5 with filtered textures (on by default): striped keys far from the origin, whose
+/// meshes are stored relative to a local origin, show the stripes they show at the origin.
+#[test]
+fn filtered_textures_far_from_the_origin_match_the_origin() {
+    let dir = tempfile::tempdir().unwrap();
+    let stripes = "[textures.s]\ntype = \"stripes\"\naxis = \"h\"\nperiod = 0.13\n\
+                   colors = [\"#d9482b\", \"#f2e3c6\", \"#3a6ea5\"]\n[surface]\ncolor = \"s\"\n";
+    let render = |name: &str, x: &str| {
+        let path = one_key(dir.path(), name, &format!("{x}, 0, 0"), "1", stripes);
+        let png = dir.path().join(format!("{name}.png"));
+        let o =
+            softex(&["render", path_str(&path), "-o", path_str(&png), "--size", "320x240", "--cell", "0.05"]);
+        assert!(o.status.success(), "x = {x}: {}", stderr(&o));
+        pixels(&png)
+    };
+    let near = render("near", "0");
+    for x in ["1e6", "1e9"] {
+        let far = render(&format!("x{x}"), x);
+        let differ = near.iter().zip(&far).filter(|(p, q)| p.abs_diff(**q) > 24).count();
+        assert!(differ * 100 < near.len(), "x = {x}: {differ} of {} bytes differ", near.len());
+    }
+}

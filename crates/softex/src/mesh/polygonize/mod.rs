@@ -507,8 +507,7 @@ pub fn polygonize_into(
     ctx.assemble(&bricks, out, &mut stats)?;
     // One pass over the vertices; the culprit key is looked up only when one is not finite.
     if let Some(i) = out.fhc.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
-        let p = DVec3::from_array(out.origin) + DVec3::from_array(out.positions[i].map(f64::from));
-        return Err(PolygonizeError::NonFiniteFhc(Box::new(field.non_finite_fhc(p))));
+        return Err(PolygonizeError::NonFiniteFhc(Box::new(field.non_finite_fhc(out.world_position(i)))));
     }
     Ok(stats)
 }
