@@ -93,12 +93,16 @@ pub fn run(args: &MeshArgs) -> Result<(), CliError> {
     let ply_encoding = if args.ascii { PlyEncoding::Ascii } else { PlyEncoding::BinaryLittleEndian };
     atomic::check_destination(out)?;
     load::refuse_overwriting_scene(args.scene.scene.as_deref(), out)?;
-    let (scene_name, scene) = load::load_scene(args.scene.scene.as_deref(), args.scene.time)?;
+    let (scene_name, mut scene) = load::load_scene(args.scene.scene.as_deref(), args.scene.time)?;
 
     interrupt::remove_on_interrupt()?;
     let mut file = AtomicFile::create(out)?;
 
     let field = scene.model.field();
+    // The field holds the keys in its own form: a million particle keys need not stay beside
+    // it (a third of a kilobyte each). Only an error message names a key; it reads the scene
+    // again for that.
+    scene.model.keys = Vec::new();
     let surface = &scene.surface;
     let vertex_color = |fhc: glam::DVec3, _p: glam::DVec3| -> [u8; 3] {
         surface.textures.color(surface.color, fhc).to_array().map(softex::linear_to_srgb8)
@@ -117,7 +121,15 @@ pub fn run(args: &MeshArgs) -> Result<(), CliError> {
         opts = opts.with_max_cells(n);
     }
     let meshing = Instant::now();
-    let (mesh, stats) = polygonize(&field, &opts).map_err(|e| polygonize_error(&e.named(&scene.model)))?;
+    let (mesh, stats) = polygonize(&field, &opts).map_err(|e| {
+        let again = matches!(e, PolygonizeError::NonFiniteFhc(_))
+            .then(|| load::load_scene(args.scene.scene.as_deref(), args.scene.time).ok())
+            .flatten();
+        match again {
+            Some((_, s)) => polygonize_error(&e.named(&s.model)),
+            None => polygonize_error(&e),
+        }
+    })?;
     let mesh_s = meshing.elapsed().as_secs_f64();
     let empty = mesh.triangle_count() == 0;
     if empty {

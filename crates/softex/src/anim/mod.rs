@@ -23,7 +23,7 @@ use serde_json::Value;
 
 use crate::math::suggest::did_you_mean;
 use crate::math::Aabb;
-use crate::model::{rest_poses, RestPoses};
+use crate::model::{rest_poses, Kernel, Key, RestPoses};
 use crate::scene::Scene;
 use crate::spec::anim::TrackValue;
 use crate::spec::file::SceneFile;
@@ -175,9 +175,9 @@ impl Animation {
         let rest_time = file.rest_time.map_or(0.0, |r| r.0);
         if !animated {
             let duration = file.duration.map_or(0.0, |d| d.0);
-            let mut file = file;
-            append_particles(&mut file, &particles, 0, &at)?;
-            let still = spec::build(file, &at, None)?;
+            let still = spec::build(file, &at, None, &|specs, kernel, keys| {
+                append_particles(specs, kernel, &particles, 0, keys, &at)
+            })?;
             return Ok(Animation {
                 source,
                 particles,
@@ -388,26 +388,29 @@ impl Animation {
         file.keys = Keys(keys);
         // Frame k of a particle sequence shows from k/fps until (k + 1)/fps.
         let frame = (t * self.timing.fps + 1e-9).floor().max(0.0) as usize;
-        append_particles(&mut file, &self.particles, frame, &at)?;
         for (i, m) in file.texture_morphs.iter().enumerate() {
             let s = m.easing.progress(t, m.start.0, m.end.0);
             morph::morph_texture(&mut file.textures, m, s)
                 .map_err(|e| at(&format!("texture_morph[{i}]"), format!("{}: {}", e.path, e.message)))?;
         }
-        spec::build(file, &at, rest)
+        spec::build(file, &at, rest, &|specs, kernel, keys| {
+            append_particles(specs, kernel, &self.particles, frame, keys, &at)
+        })
     }
 }
 
-/// Append the keys of frame `frame` of every `[[particles]]` section to the file's keys.
+/// Append the keys of frame `frame` of every `[[particles]]` section (`specs`, read as
+/// `sources`) to `keys`; `kernel` is the scene's.
 fn append_particles(
-    file: &mut SceneFile,
+    specs: &[ParticlesSpec],
+    kernel: Kernel,
     sources: &[ParticleSource],
     frame: usize,
+    keys: &mut Vec<Key>,
     at: &dyn Fn(&str, String) -> SceneError,
 ) -> Result<(), SceneError> {
-    let specs: &[ParticlesSpec] = &file.particles;
     for (i, (spec, src)) in specs.iter().zip(sources).enumerate() {
-        src.append_keys(spec, frame, &mut file.keys.0).map_err(|m| at(&format!("particles[{i}].file"), m))?;
+        src.append_keys(spec, frame, kernel, keys).map_err(|m| at(&format!("particles[{i}].file"), m))?;
     }
     Ok(())
 }

@@ -26,8 +26,14 @@ impl KeyIndex {
     /// Build from the support boxes, one per key (index = key number).
     #[must_use]
     pub fn new(boxes: &[Aabb]) -> KeyIndex {
-        let bounds = boxes.iter().fold(Aabb::EMPTY, |b, k| b.union(k));
-        if boxes.is_empty() || bounds.is_empty() {
+        KeyIndex::from_boxes(boxes.len(), |i| boxes[i])
+    }
+
+    /// [`KeyIndex::new`] over `count` boxes given by `bx(key)`, without a slice of them.
+    pub(crate) fn from_boxes(count: usize, bx: impl Fn(usize) -> Aabb) -> KeyIndex {
+        let boxes = (0..count).map(&bx);
+        let bounds = boxes.clone().fold(Aabb::EMPTY, |b, k| b.union(&k));
+        if count == 0 || bounds.is_empty() {
             return KeyIndex {
                 origin: DVec3::ZERO,
                 inv_cell: 1.0,
@@ -38,10 +44,10 @@ impl KeyIndex {
         }
         // A third of the median support diameter: a query then tests only a few keys more
         // than actually contain it, while each key is listed in about 3³–4³ cells.
-        let mut diam: Vec<f64> = boxes.iter().map(|b| b.size().max_element()).collect();
+        let mut diam: Vec<f64> = boxes.clone().map(|b| b.size().max_element()).collect();
         diam.sort_by(f64::total_cmp);
         let mut cell = (diam[diam.len() / 2] / 3.0).max(bounds.size().max_element() * 1e-6);
-        let limit = (32 * boxes.len() + 4096).min(MAX_CELLS);
+        let limit = (32 * count + 4096).min(MAX_CELLS);
         let dims_for = |cell: f64| -> [usize; 3] {
             let s = bounds.size() / cell;
             [0, 1, 2].map(|a| (s[a].ceil() as usize).max(1))
@@ -62,8 +68,8 @@ impl KeyIndex {
         };
         let ncells = dims.iter().product::<usize>();
         let mut counts = vec![0u32; ncells + 1];
-        for b in boxes {
-            let [rx, ry, rz] = range(b);
+        for b in boxes.clone() {
+            let [rx, ry, rz] = range(&b);
             for k in rz {
                 for j in ry.clone() {
                     for i in rx.clone() {
@@ -81,8 +87,8 @@ impl KeyIndex {
         starts.push(total);
         let mut fill = starts.clone();
         let mut items = vec![0u32; total as usize];
-        for (key, b) in boxes.iter().enumerate() {
-            let [rx, ry, rz] = range(b);
+        for (key, b) in boxes.enumerate() {
+            let [rx, ry, rz] = range(&b);
             for k in rz {
                 for j in ry.clone() {
                     for i in rx.clone() {

@@ -6,9 +6,10 @@ use std::collections::BTreeMap;
 
 use super::anim::GroupSpec;
 use super::file::SceneFile;
+use super::particles::ParticlesSpec;
 use super::view::{self, SurfaceSpec};
 use super::{SceneError, DEFAULT_BACKGROUND, DEFAULT_SURFACE_COLOR};
-use crate::model::{apply_groups, Model, RestPoses, RigidGroup};
+use crate::model::{apply_groups, Kernel, Key, Model, RestPoses, RigidGroup};
 use crate::scene::{RenderSettings, RendererKind, Scene, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
 use crate::shading::{BlendMode, Bump, Finish, Surface};
 use crate::texspace::FhcMap;
@@ -18,10 +19,15 @@ use crate::texture::{Color, TextureDef, TextureError, TextureLibrary, TextureRef
 ///
 /// `rest` holds the keys' poses at the rest time for `fhc = "rest"` maps; `None` means
 /// this is the rest time (each such key's own pose is its rest pose).
+///
+/// `particles` appends the keys of the `[[particles]]` sections (given them and the scene's
+/// kernel) after the written keys, straight into the model's list: a million particle keys
+/// are never held twice, nor as [`KeyDef`](super::key::KeyDef)s.
 pub(crate) fn build(
     file: SceneFile,
     at: &dyn Fn(&str, String) -> SceneError,
     rest: Option<&RestPoses>,
+    particles: &dyn Fn(&[ParticlesSpec], Kernel, &mut Vec<Key>) -> Result<(), SceneError>,
 ) -> Result<Scene, SceneError> {
     let kernel = file.kernel;
     let mut keys = Vec::with_capacity(file.keys.0.len());
@@ -36,6 +42,9 @@ pub(crate) fn build(
         keys.push(k);
         key_textures.push(d.texture);
     }
+    particles(&file.particles, kernel, &mut keys)?;
+    // Particles have no texture of their own: they take the surface colour.
+    let particle_keys = keys.len() - key_textures.len();
     let groups: Vec<RigidGroup> = file.groups.iter().map(GroupSpec::to_rigid).collect();
     apply_groups(&mut keys, &groups).map_err(|e| at(&format!("group[{}].keys", e.group), e.to_string()))?;
     // The numeric-range rule on what each number alone cannot show: extents R·axis, and the
@@ -79,7 +88,7 @@ pub(crate) fn build(
         .unwrap_or_else(|| Color::from_hex(DEFAULT_BACKGROUND).expect("valid"))
         .to_dvec3()
         .as_vec3();
-    let surface = compile_surface(&file.textures, &file.surface, &key_textures, at)?;
+    let surface = compile_surface(&file.textures, &file.surface, &key_textures, particle_keys, at)?;
     let texture_defs = file.textures;
     let r = &file.render;
     let mut render = RenderSettings::default();
@@ -170,6 +179,7 @@ fn compile_surface(
     defs: &BTreeMap<String, TextureDef>,
     spec: &SurfaceSpec,
     key_textures: &[Option<TextureRef>],
+    particle_keys: usize,
     at: &dyn Fn(&str, String) -> SceneError,
 ) -> Result<Surface, SceneError> {
     let texture_error = |prefix: &str, e: TextureError| at(&format!("{prefix}{}", e.path), e.message);
@@ -180,7 +190,7 @@ fn compile_surface(
     );
     let color_ref = spec.color.as_ref().unwrap_or(&default_color);
     let color = lib.compile_inline(color_ref, "surface.color").map_err(|e| texture_error("", e))?;
-    let mut key_colors = Vec::with_capacity(key_textures.len());
+    let mut key_colors = Vec::with_capacity(key_textures.len() + particle_keys);
     for (i, t) in key_textures.iter().enumerate() {
         key_colors.push(match t {
             Some(t) => {
@@ -197,6 +207,7 @@ fn compile_surface(
             None => color,
         });
     }
+    key_colors.resize(key_textures.len() + particle_keys, color);
     let bump = match &spec.bump {
         None => Bump::None,
         Some(b) => match (&b.texture, &b.alpha, &b.beta) {

@@ -2,7 +2,6 @@
 //! margins, key reaches), the coarse key bins, and the one test of which keys may matter in a box.
 
 use glam::DVec3;
-use rayon::prelude::*;
 
 use super::budget::Budget;
 use super::{PolygonizeError, PolygonizeOptions, B};
@@ -243,15 +242,19 @@ impl KeyBins {
                 (lo.clamp(0.0, top) as usize, hi.clamp(0.0, top) as usize)
             })
         };
-        let ranges: Vec<[(usize, usize); 3]> = reaches.iter().map(brick_range).collect();
+        // Brick ranges as `u32` (bricks per axis stay below 2²¹, see `brick_id`): half the
+        // bytes, and these are per key.
+        let ranges: Vec<[[u32; 2]; 3]> =
+            reaches.iter().map(|r| brick_range(r).map(|(lo, hi)| [lo as u32, hi as u32])).collect();
         // Coarsen until the (bin, key) pairs stay proportional to the key count.
         let budget = (64 * reaches.len()).max(1 << 16) as u64;
+        let bins_of = |r: &[[u32; 2]; 3], shift: u32| r.map(|[lo, hi]| (lo >> shift)..=(hi >> shift));
         let mut shift = 0u32;
         loop {
             let pairs: u64 = ranges
                 .iter()
                 .map(|r| {
-                    r.iter().map(|&(lo, hi)| ((hi >> shift) - (lo >> shift) + 1) as u64).product::<u64>()
+                    bins_of(r, shift).iter().map(|b| u64::from(b.end() - b.start() + 1)).product::<u64>()
                 })
                 .sum();
             if pairs <= budget || shift >= 20 {
@@ -259,29 +262,42 @@ impl KeyBins {
             }
             shift += 1;
         }
-        let mut pairs: Vec<(u64, u32)> = Vec::new();
-        for (k, r) in ranges.iter().enumerate() {
-            for z in (r[2].0 >> shift)..=(r[2].1 >> shift) {
-                for y in (r[1].0 >> shift)..=(r[1].1 >> shift) {
-                    for x in (r[0].0 >> shift)..=(r[0].1 >> shift) {
-                        pairs.push((brick_id([x, y, z]), k as u32));
+        // A counting sort, by bin and within a bin by key: each bin's keys in ascending order,
+        // the bins laid out in ascending id, as a sort of the (bin, key) pairs would give, but
+        // without holding the pairs (16 bytes each, several per key).
+        let each_bin = |r: &[[u32; 2]; 3], f: &mut dyn FnMut(u64)| {
+            let [bx, by, bz] = bins_of(r, shift);
+            for z in bz {
+                for y in by.clone() {
+                    for x in bx.clone() {
+                        f(brick_id([x, y, z].map(|v| v as usize)));
                     }
                 }
             }
+        };
+        let mut count: FxMap<u64, (u32, u32)> = FxMap::default();
+        for r in &ranges {
+            each_bin(r, &mut |id| count.entry(id).or_insert((0, 0)).1 += 1);
         }
-        // Ties cannot occur (each (bin, key) pair once), so a parallel sort is deterministic.
-        pairs.par_sort_unstable();
-        let mut map = FxMap::default();
-        let mut i = 0;
-        while i < pairs.len() {
-            let mut j = i;
-            while j < pairs.len() && pairs[j].0 == pairs[i].0 {
-                j += 1;
-            }
-            map.insert(pairs[i].0, (i as u32, j as u32));
-            i = j;
+        let mut ids: Vec<u64> = count.keys().copied().collect();
+        ids.sort_unstable();
+        let mut total = 0u32;
+        for id in &ids {
+            let c = count.get_mut(id).expect("counted");
+            let n = c.1;
+            *c = (total, total);
+            total += n;
         }
-        KeyBins { shift, ranges: map, keys: pairs.into_iter().map(|p| p.1).collect() }
+        drop(ids);
+        let mut keys = vec![0u32; total as usize];
+        for (k, r) in ranges.iter().enumerate() {
+            each_bin(r, &mut |id| {
+                let c = count.get_mut(&id).expect("counted");
+                keys[c.1 as usize] = k as u32;
+                c.1 += 1;
+            });
+        }
+        KeyBins { shift, ranges: count, keys }
     }
 }
 

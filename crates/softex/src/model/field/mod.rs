@@ -115,10 +115,14 @@ pub(crate) struct KeyFrame {
 ///
 /// Guarantees: every query touches only the keys whose support box contains the point (through
 /// [`KeyIndex`]); contributions are summed in key order, so results do not depend on threads.
+///
+/// The index is built on the first point query ([`Field::index`]): the polygonizer and the ray
+/// tracer find their keys by their own bins and never ask, so meshing a million particles
+/// neither spends the time nor holds the memory (a quarter of a kilobyte per key) for it.
 #[derive(Debug, Clone)]
 pub struct Field {
     keys: Vec<CompiledKey>,
-    index: KeyIndex,
+    index: std::sync::OnceLock<KeyIndex>,
     magic: f64,
     mode: TextureSpaceMode,
     centroid: DVec3,
@@ -130,10 +134,9 @@ impl Field {
     #[must_use]
     pub fn new(model: &Model) -> Field {
         let keys: Vec<CompiledKey> = model.keys.iter().map(CompiledKey::new).collect();
-        let boxes: Vec<Aabb> = keys.iter().map(|k| k.bounds).collect();
         Field {
-            index: KeyIndex::new(&boxes),
-            bounds: boxes.iter().fold(Aabb::EMPTY, |b, k| b.union(k)),
+            index: std::sync::OnceLock::new(),
+            bounds: keys.iter().fold(Aabb::EMPTY, |b, k| b.union(&k.bounds)),
             keys,
             magic: model.magic,
             mode: model.texture_space,
@@ -168,7 +171,7 @@ impl Field {
     /// The spatial index.
     #[must_use]
     pub fn index(&self) -> &KeyIndex {
-        &self.index
+        self.index.get_or_init(|| KeyIndex::from_boxes(self.keys.len(), |i| self.keys[i].bounds))
     }
 
     /// Each key's frame as compiled here, in key order: for the ray tracer, whose sweeps
@@ -191,7 +194,7 @@ impl Field {
     #[must_use]
     pub fn value(&self, p: DVec3) -> f64 {
         let mut sum = 0.0;
-        for &i in self.index.candidates(p) {
+        for &i in self.index().candidates(p) {
             let k = &self.keys[i as usize];
             let (u, _) = k.locate(p);
             if u < 1.0 {
@@ -207,7 +210,7 @@ impl Field {
     pub fn value_gradient(&self, p: DVec3) -> (f64, DVec3) {
         let mut sum = 0.0;
         let mut grad = DVec3::ZERO;
-        for &i in self.index.candidates(p) {
+        for &i in self.index().candidates(p) {
             let k = &self.keys[i as usize];
             let (u, qc) = k.locate(p);
             if u < 1.0 {
@@ -239,7 +242,7 @@ impl Field {
     #[must_use]
     pub fn non_finite_fhc(&self, p: DVec3) -> NonFiniteFhc {
         let first_bad = |v: DVec3| v.to_array().into_iter().enumerate().find(|(_, x)| !x.is_finite());
-        for &i in self.index.candidates(p) {
+        for &i in self.index().candidates(p) {
             let k = &self.keys[i as usize];
             let (u, _) = k.locate(p);
             if u < 1.0 && k.strength * k.kernel.value_deriv_sq(u).0 > 0.0 {
@@ -268,7 +271,7 @@ impl Field {
         let mut contributors = 0u32;
         let mut single = DVec3::ZERO;
         let keys_mode = self.mode == TextureSpaceMode::Keys;
-        for &i in self.index.candidates(p) {
+        for &i in self.index().candidates(p) {
             let k = &self.keys[i as usize];
             let (u, qc) = k.locate(p);
             if u < 1.0 {

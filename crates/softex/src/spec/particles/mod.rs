@@ -22,7 +22,6 @@ use serde::Deserialize;
 
 pub use read::{read_particles, ParticleData, ParticleFormat};
 
-use super::key::KeyDef;
 use super::SceneError;
 use crate::de::{Finite, Positive};
 use crate::math::hash::FxMap;
@@ -194,12 +193,14 @@ impl ParticleSource {
         read_particles(&bytes, format).map_err(|m| format!("`{name}`: {m}"))
     }
 
-    /// The keys of frame `k` (clamped to the sequence), appended to `keys`.
+    /// The keys of frame `k` (clamped to the sequence), appended to `keys`; `kernel` is the
+    /// scene's (the section's own wins).
     pub(crate) fn append_keys(
         &self,
         spec: &ParticlesSpec,
         k: usize,
-        keys: &mut Vec<KeyDef>,
+        kernel: Kernel,
+        keys: &mut Vec<Key>,
     ) -> Result<(), String> {
         let k = k.min(self.names.len() - 1);
         let loaded;
@@ -210,36 +211,39 @@ impl ParticleSource {
                 &loaded
             }
         };
-        let rest: Vec<DVec3> = match (&d.rest, &self.rest) {
-            (Some(r), _) => r.clone(),
-            (None, Some(map)) => (0..d.positions.len())
-                .map(|i| map.get(&particle_id(d, i)).copied().unwrap_or(d.positions[i]))
-                .collect(),
-            (None, None) => d.positions.clone(),
+        let matched: Vec<DVec3>;
+        let rest: &[DVec3] = match (&d.rest, &self.rest) {
+            (Some(r), _) => r,
+            (None, Some(map)) => {
+                matched = (0..d.positions.len())
+                    .map(|i| map.get(&particle_id(d, i)).copied().unwrap_or(d.positions[i]))
+                    .collect();
+                &matched
+            }
+            (None, None) => &d.positions,
         };
         let radius = |i: usize| spec.radius.map_or_else(|| d.radius.as_ref().map_or(1.0, |r| r[i]), |r| r.0);
-        let rotations = particle_rotations(&d.positions, &rest, &radius);
+        // At rest every rotation is the identity (`particle_rotations` would say so): no
+        // 72 bytes per particle for it.
+        let rotations =
+            (rest != d.positions.as_slice()).then(|| particle_rotations(&d.positions, rest, &radius));
+        let kernel = spec.kernel.unwrap_or(kernel);
         keys.reserve(d.positions.len());
         for (i, &p) in d.positions.iter().enumerate() {
             let strength = spec.strength.map_or_else(|| d.strength.as_ref().map_or(1.0, |s| s[i]), |s| s.0);
-            keys.push(KeyDef {
-                key: Key {
-                    name: None,
-                    position: p,
-                    radius: radius(i),
-                    strength,
-                    rotation: DVec3::ZERO,
-                    axes: DVec3::ONE,
-                    shape: KeyShape::Point,
-                    kernel: Kernel::default(),
-                    fhc: FhcMap::from_affine(rotations[i].transpose(), rest[i]),
-                    body: DMat3::IDENTITY,
-                    texture_frame: TextureFrame::Key,
-                },
-                kernel: spec.kernel,
-                texture: None,
-                rest: false,
-                uses_time: false,
+            let rotation = rotations.as_ref().map_or(DMat3::IDENTITY, |r| r[i]);
+            keys.push(Key {
+                name: None,
+                position: p,
+                radius: radius(i),
+                strength,
+                rotation: DVec3::ZERO,
+                axes: DVec3::ONE,
+                shape: KeyShape::Point,
+                kernel,
+                fhc: FhcMap::from_affine(rotation.transpose(), rest[i]),
+                body: DMat3::IDENTITY,
+                texture_frame: TextureFrame::Key,
             });
         }
         Ok(())
