@@ -158,6 +158,14 @@ impl Model {
         Field::new(self)
     }
 
+    /// [`Model::field`], consuming the model: each key's memory is given back as it is
+    /// compiled (from the last key to the first, the list shrunk as it goes), so that a model
+    /// of a million particle keys is not held beside its compiled form. The same field.
+    #[must_use]
+    pub fn into_field(self) -> Field {
+        Field::from_model(self)
+    }
+
     /// Validate, then compile.
     pub fn try_field(&self) -> Result<Field, ModelError> {
         self.validate()?;

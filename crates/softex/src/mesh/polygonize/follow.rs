@@ -31,9 +31,9 @@ impl Ctx<'_> {
         // interior bricks unsampled), as the guarantee on reachable components needs.
         let mut walked: FxMap<u64, ()> = FxMap::default();
         let mut rest: Vec<usize> = (0..self.reaches.len())
-            .filter(|&k| self.reaches[k].strength > 0.0)
+            .filter(|&k| self.reaches.get(k).strength > 0.0)
             .filter(|&k| {
-                let start = self.walk_start(self.reaches[k].center).1;
+                let start = self.walk_start(self.reaches.get(k).center).1;
                 let id = brick_id(start);
                 // A start brick the visibility filter rules out is not walked (with the search
                 // on, the seeds do not decide the mesh).
@@ -47,7 +47,7 @@ impl Ctx<'_> {
             // Nearest keys first, so that the surface in front is meshed (and occludes) first.
             self.add_interior_occluders();
             let depth: Vec<f64> =
-                rest.iter().map(|&k| self.order(self.walk_start(self.reaches[k].center).1)).collect();
+                rest.iter().map(|&k| self.order(self.walk_start(self.reaches.get(k).center).1)).collect();
             let mut idx: Vec<usize> = (0..rest.len()).collect();
             idx.sort_by(|&a, &b| depth[a].total_cmp(&depth[b]).then(rest[a].cmp(&rest[b])));
             rest = idx.into_iter().map(|i| rest[i]).collect();
@@ -56,14 +56,14 @@ impl Ctx<'_> {
         while !rest.is_empty() {
             self.check_cancel()?;
             if self.opts.occlusion.is_some() {
-                rest.retain(|&k| self.may_process(self.walk_start(self.reaches[k].center).1, 1));
+                rest.retain(|&k| self.may_process(self.walk_start(self.reaches.get(k).center).1, 1));
             }
             let take: Vec<usize> = rest.drain(..round.min(rest.len())).collect();
             let seeds = self.centre_seeds(&take, &done, stats);
             stats.seeds += seeds.len();
             self.follow(seeds, &mut done, &mut bricks, stats)?;
             rest.retain(|&k| {
-                let b = self.walk_start(self.reaches[k].center).1;
+                let b = self.walk_start(self.reaches.get(k).center).1;
                 done.get(&brick_id(b)).is_none_or(|&i| bricks[i].cells.is_empty())
             });
             round *= 2;

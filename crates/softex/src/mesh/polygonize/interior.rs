@@ -30,8 +30,8 @@ impl Ctx<'_> {
     /// inside (by brick id): the bricks of a dense key set's interior.
     pub(super) fn interior_bricks(&self) -> FxMap<u64, ()> {
         let mut starts: Vec<u64> = (0..self.reaches.len())
-            .filter(|&k| self.reaches[k].strength > 0.0)
-            .map(|k| brick_id(self.walk_start(self.reaches[k].center).1))
+            .filter(|&k| self.reaches.get(k).strength > 0.0)
+            .map(|k| brick_id(self.walk_start(self.reaches.get(k).center).1))
             .collect();
         starts.sort_unstable();
         starts.dedup();
@@ -58,7 +58,7 @@ impl Ctx<'_> {
         self.brick_keys(b, start, hi, &mut s.keys);
         let mut total = self.magic.abs();
         for &k in &s.keys {
-            let st = self.reaches[k as usize].strength;
+            let st = self.reaches.get(k as usize).strength;
             if st < 0.0 {
                 return false;
             }
@@ -74,7 +74,7 @@ impl Ctx<'_> {
         s.starts.clear();
         s.starts.resize(HALO * HALO * HALO + 1, 0);
         for &k in &s.keys {
-            let c = self.reaches[k as usize].center;
+            let c = self.reaches.get(k as usize).center;
             let mut slot = 0usize;
             let mut ok = true;
             for a in (0..3).rev() {
@@ -129,7 +129,7 @@ impl Ctx<'_> {
                 let row = l[0] + HALO * ((l[1] + dy) + HALO * (l[2] + dz));
                 let (r0, r1) = (s.starts[row] as usize, s.starts[row + 3] as usize);
                 for &k in &s.sorted[r0..r1] {
-                    let r = &self.reaches[k as usize];
+                    let r = self.reaches.get(k as usize);
                     let t = box_distances(&bx, r.center).1 / r.min_scale;
                     lb += r.strength * r.kernel.value_sq(t * t);
                     if lb > need {

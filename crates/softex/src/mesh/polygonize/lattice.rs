@@ -35,12 +35,30 @@ pub(super) struct Ctx<'a> {
     pub(super) delta: f64,
     /// Slack for box tests against key supports (covers `f32` rounding of positions).
     margin: f64,
-    pub(super) reaches: Vec<KeyReach>,
+    pub(super) reaches: Reaches<'a>,
     bins: KeyBins,
     /// Bricks whose every corner bounds prove inside (`interior.rs`), by brick id.
     pub(super) interior: FxMap<u64, ()>,
     /// The caps on cells and triangles, and the errors past them.
     pub(super) budget: Budget,
+}
+
+/// The keys' conservative reaches ([`Field::key_reach`]), read from the compiled keys when
+/// asked rather than held (120 bytes a key: a million particles' worth is 120 MB).
+#[derive(Clone, Copy)]
+pub(super) struct Reaches<'a>(&'a Field);
+
+impl Reaches<'_> {
+    /// Key `k`'s reach.
+    #[inline]
+    pub(super) fn get(&self, k: usize) -> KeyReach {
+        self.0.key_reach(k)
+    }
+
+    /// Number of keys.
+    pub(super) fn len(&self) -> usize {
+        self.0.key_count()
+    }
 }
 
 /// Keys listed by coarse bins of `2^shift` bricks per axis.
@@ -95,9 +113,9 @@ impl<'a> Ctx<'a> {
             return Err(PolygonizeError::BelowPrecision { cell: h, coordinate: far });
         }
         let nb = n.map(|c| (c - 1).div_ceil(B));
-        let reaches: Vec<KeyReach> = (0..field.key_count()).map(|i| field.key_reach(i)).collect();
+        let reaches = Reaches(field);
         let margin = 4.0 * ulp32(far) + 1e-9 * h;
-        let bins = KeyBins::new(&reaches, &grid, nb, h, margin);
+        let bins = KeyBins::new(reaches, &grid, nb, h, margin);
         Ok(Ctx {
             field,
             opts,
@@ -199,7 +217,7 @@ impl<'a> Ctx<'a> {
         let Some(&(s, e)) = self.bins.ranges.get(&brick_id(bin)) else { return };
         let bx = self.corner_box(lo, hi).expanded(self.margin);
         for &k in &self.bins.keys[s as usize..e as usize] {
-            if boxes_meet(&self.reaches[k as usize].support, &bx) {
+            if boxes_meet(&self.reaches.get(k as usize).support, &bx) {
                 out.push(k);
             }
         }
@@ -212,7 +230,7 @@ impl<'a> Ctx<'a> {
         out.clear();
         let bx = self.corner_box(lo, hi).expanded(self.margin);
         for &k in from {
-            let r = &self.reaches[k as usize];
+            let r = self.reaches.get(k as usize);
             if boxes_meet(&r.support, &bx) && box_distances(&bx, r.center).0 < r.outer + self.margin {
                 out.push(k);
             }
@@ -232,7 +250,7 @@ pub(super) fn box_distances(b: &Aabb, p: DVec3) -> (f64, f64) {
 }
 
 impl KeyBins {
-    fn new(reaches: &[KeyReach], grid: &GridSpec, nb: [usize; 3], h: f64, margin: f64) -> KeyBins {
+    fn new(reaches: Reaches<'_>, grid: &GridSpec, nb: [usize; 3], h: f64, margin: f64) -> KeyBins {
         let bh = h * B as f64;
         let brick_range = |r: &KeyReach| -> [(usize, usize); 3] {
             [0, 1, 2].map(|a| {
@@ -244,8 +262,9 @@ impl KeyBins {
         };
         // Brick ranges as `u32` (bricks per axis stay below 2²¹, see `brick_id`): half the
         // bytes, and these are per key.
-        let ranges: Vec<[[u32; 2]; 3]> =
-            reaches.iter().map(|r| brick_range(r).map(|(lo, hi)| [lo as u32, hi as u32])).collect();
+        let ranges: Vec<[[u32; 2]; 3]> = (0..reaches.len())
+            .map(|k| brick_range(&reaches.get(k)).map(|(lo, hi)| [lo as u32, hi as u32]))
+            .collect();
         // Coarsen until the (bin, key) pairs stay proportional to the key count.
         let budget = (64 * reaches.len()).max(1 << 16) as u64;
         let bins_of = |r: &[[u32; 2]; 3], shift: u32| r.map(|[lo, hi]| (lo >> shift)..=(hi >> shift));

@@ -38,7 +38,7 @@ impl Ctx<'_> {
             .par_iter()
             .map_init(
                 || (Vec::new(), Vec::new()),
-                |(list, vals), &k| self.walk(self.reaches[k].center, stop, list, vals),
+                |(list, vals), &k| self.walk(self.reaches.get(k).center, stop, list, vals),
             )
             .collect();
         let mut seeds: Vec<[usize; 3]> = Vec::new();
@@ -122,7 +122,7 @@ impl Ctx<'_> {
     fn bounds(&self, keys: &[u32], bx: &Aabb) -> (f64, f64, f64) {
         let (mut lb, mut ub, mut total) = (0.0, 0.0, 0.0);
         for &k in keys {
-            let r = &self.reaches[k as usize];
+            let r = self.reaches.get(k as usize);
             let (near, far) = box_distances(bx, r.center);
             if near >= r.outer {
                 continue;
@@ -160,8 +160,9 @@ impl Ctx<'_> {
         stats: &mut PolygonizeStats,
     ) -> Vec<[usize; 3]> {
         // Descend over bricks.
-        let all: Vec<u32> =
-            (0..self.reaches.len() as u32).filter(|&k| self.reaches[k as usize].strength != 0.0).collect();
+        let all: Vec<u32> = (0..self.reaches.len() as u32)
+            .filter(|&k| self.reaches.get(k as usize).strength != 0.0)
+            .collect();
         let mut candidates: Vec<([usize; 3], Vec<u32>)> = Vec::new();
         let top = self.nb.iter().copied().max().unwrap_or(1).next_power_of_two();
         self.descend_bricks([0; 3], top, &all, done, &mut candidates);
@@ -209,7 +210,9 @@ impl Ctx<'_> {
             }
             let hi = [0, 1, 2].map(|a| (lo[a] + half).min(self.n[a] - 1));
             self.keys_near(keys, lo, hi, near);
-            if !near.iter().any(|&k| self.reaches[k as usize].strength > 0.0) || self.decided(near, lo, hi) {
+            if !near.iter().any(|&k| self.reaches.get(k as usize).strength > 0.0)
+                || self.decided(near, lo, hi)
+            {
                 return false;
             }
         }
@@ -289,7 +292,8 @@ impl Ctx<'_> {
         } else {
             self.keys_near(parent, clo, chi, &mut keys);
         }
-        if !keys.iter().any(|&k| self.reaches[k as usize].strength > 0.0) || self.decided(&keys, clo, chi) {
+        if !keys.iter().any(|&k| self.reaches.get(k as usize).strength > 0.0) || self.decided(&keys, clo, chi)
+        {
             return;
         }
         if size == 1 {
@@ -327,7 +331,7 @@ impl Ctx<'_> {
         let mut keys = std::mem::take(&mut bufs[depth]);
         self.keys_near(parent, lo, hi, &mut keys);
         let mut found = false;
-        if keys.iter().any(|&k| self.reaches[k as usize].strength > 0.0) && !self.decided(&keys, lo, hi) {
+        if keys.iter().any(|&k| self.reaches.get(k as usize).strength > 0.0) && !self.decided(&keys, lo, hi) {
             if size <= LEAF {
                 let dims = [0, 1, 2].map(|a| hi[a] - lo[a] + 1);
                 vals.resize(dims.iter().product(), 0.0);

@@ -144,6 +144,31 @@ impl Field {
         }
     }
 
+    /// [`Field::new`], consuming `model` (see [`Model::into_field`]).
+    pub(crate) fn from_model(mut model: Model) -> Field {
+        /// Keys compiled between two shrinks of the key list.
+        const STEP: usize = 1 << 14;
+        let centroid = model.centroid();
+        let mut keys = std::mem::take(&mut model.keys);
+        let mut compiled = Vec::with_capacity(keys.len());
+        while let Some(k) = keys.pop() {
+            compiled.push(CompiledKey::new(&k));
+            if keys.len() % STEP == 0 {
+                // A large list is its own mapping, which the allocator shrinks in place.
+                keys.shrink_to_fit();
+            }
+        }
+        compiled.reverse();
+        Field {
+            index: std::sync::OnceLock::new(),
+            bounds: compiled.iter().fold(Aabb::EMPTY, |b, k| b.union(&k.bounds)),
+            keys: compiled,
+            magic: model.magic,
+            mode: model.texture_space,
+            centroid,
+        }
+    }
+
     /// The iso-value.
     #[must_use]
     pub fn magic(&self) -> f64 {

@@ -38,6 +38,7 @@ impl Field {
     /// # Panics
     /// If `i >= key_count()`.
     #[must_use]
+    #[inline]
     pub fn key_reach(&self, i: usize) -> KeyReach {
         let k = &self.keys[i];
         let half_length = k.half * k.scale.x;
