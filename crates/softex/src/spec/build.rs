@@ -15,6 +15,10 @@ use crate::shading::{BlendMode, Bump, Finish, Surface};
 use crate::texspace::FhcMap;
 use crate::texture::{Color, TextureDef, TextureError, TextureLibrary, TextureRef};
 
+/// Appends the keys of a scene's `[[particles]]` sections, given them and the scene's kernel.
+pub(crate) type AppendParticles<'a> =
+    dyn Fn(&[ParticlesSpec], Kernel, &mut Vec<Key>) -> Result<(), SceneError> + 'a;
+
 /// Build the scene from its serde form; `at` turns a field path and message into an error.
 ///
 /// `rest` holds the keys' poses at the rest time for `fhc = "rest"` maps; `None` means
@@ -27,7 +31,7 @@ pub(crate) fn build(
     file: SceneFile,
     at: &dyn Fn(&str, String) -> SceneError,
     rest: Option<&RestPoses>,
-    particles: &dyn Fn(&[ParticlesSpec], Kernel, &mut Vec<Key>) -> Result<(), SceneError>,
+    particles: &AppendParticles<'_>,
 ) -> Result<Scene, SceneError> {
     let kernel = file.kernel;
     let mut keys = Vec::with_capacity(file.keys.0.len());
