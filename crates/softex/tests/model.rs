@@ -65,6 +65,25 @@ proptest! {
         }
     }
 
+    /// `Model::into_field` (which consumes the model, compiling from the last key to the first)
+    /// is the field `Model::field` compiles: bitwise the same samples, reaches and bounds.
+    #[test]
+    fn a_consumed_model_compiles_to_the_same_field(m in model(1..40), pts in prop::collection::vec(vec3(-2.5..2.5), 32)) {
+        let a = m.field();
+        let b = m.clone().into_field();
+        prop_assert_eq!(a.key_count(), b.key_count());
+        prop_assert_eq!(a.bounds(), b.bounds());
+        for i in 0..a.key_count() {
+            prop_assert_eq!(a.key_reach(i), b.key_reach(i));
+        }
+        for p in pts {
+            let (sa, sb) = (a.sample(p), b.sample(p));
+            prop_assert_eq!(sa.value.to_bits(), sb.value.to_bits());
+            prop_assert_eq!(sa.gradient.to_array().map(f64::to_bits), sb.gradient.to_array().map(f64::to_bits));
+            prop_assert_eq!(sa.fhc.map(|v| v.to_array().map(f64::to_bits)), sb.fhc.map(|v| v.to_array().map(f64::to_bits)));
+        }
+    }
+
     #[test]
     fn index_agrees_with_brute_force(m in model(1..40), pts in prop::collection::vec(vec3(-2.5..2.5), 64)) {
         let f = m.field();

@@ -116,9 +116,9 @@ pub(crate) struct KeyFrame {
 /// Guarantees: every query touches only the keys whose support box contains the point (through
 /// [`KeyIndex`]); contributions are summed in key order, so results do not depend on threads.
 ///
-/// The index is built on the first point query ([`Field::index`]): the polygonizer and the ray
-/// tracer find their keys by their own bins and never ask, so meshing a million particles
-/// neither spends the time nor holds the memory (a quarter of a kilobyte per key) for it.
+/// The index is built on the first point query ([`Field::index`]): the polygonizer finds its
+/// keys by its own bins and never asks, so meshing a million particles neither spends the time
+/// nor holds the memory (a quarter of a kilobyte per key) for it.
 #[derive(Debug, Clone)]
 pub struct Field {
     keys: Vec<CompiledKey>,
