@@ -214,9 +214,17 @@ fn filtered_textures_far_from_the_origin_match_the_origin() {
         pixels(&png)
     };
     let near = render("near", "0");
-    for x in ["1e6", "1e9"] {
+    // Only the lattice's alignment differs: at x = 1e9 about 0.1 % of the bytes by more than
+    // 4 (the raster's own error against a ray trace, which is the same there as here, moves
+    // with it), mean 0.02; before the filter worked in the mesh's local frame, the far mesh
+    // fell back to linear <f,h,c> (0.5 %, mean 0.09), and took f32 world positions at x = 1e9
+    // (64 apart) for its fragments.
+    for (x, most) in [("1e6", 0.0015), ("1e9", 0.0015)] {
         let far = render(&format!("x{x}"), x);
-        let differ = near.iter().zip(&far).filter(|(p, q)| p.abs_diff(**q) > 24).count();
-        assert!(differ * 100 < near.len(), "x = {x}: {differ} of {} bytes differ", near.len());
+        let d: Vec<u8> = near.iter().zip(&far).map(|(p, q)| p.abs_diff(*q)).collect();
+        let off = d.iter().filter(|&&v| v > 4).count();
+        let mean = d.iter().map(|&v| f64::from(v)).sum::<f64>() / d.len() as f64;
+        assert!((off as f64) < most * d.len() as f64, "x = {x}: {off} of {} bytes differ by > 4", d.len());
+        assert!(mean < 0.03, "x = {x}: mean |Δ| {mean:.3}");
     }
 }

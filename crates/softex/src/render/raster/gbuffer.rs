@@ -26,7 +26,9 @@ pub struct Fragment {
     pub mask: u64,
     /// View depth (distance along the viewing direction).
     pub depth: f32,
-    /// World position, interpolated.
+    /// Position, interpolated, relative to the mesh's [`Mesh::origin`] (world space when that
+    /// is zero, as for every mesh near the world's origin; [`ShadePoint::position`] adds it
+    /// back in `f64`).
     pub position: Vec3,
     /// Normal, interpolated and normalised.
     pub normal: Vec3,
@@ -108,6 +110,14 @@ pub struct ShadePoint<'a> {
 }
 
 impl ShadePoint<'_> {
+    /// The fragment's world position, in `f64`: its [`Fragment::position`] plus the mesh's
+    /// origin.
+    #[must_use]
+    #[inline]
+    pub fn position(&self) -> DVec3 {
+        world(self.mesh, self.fragment.position.as_dvec3())
+    }
+
     /// `∂<f,h,c>/∂P` along the surface (the tangential part; zero along the normal), from the
     /// fragment's triangle. Bump mapping pulls texture gradients back to world space with it;
     /// computed on request, as only bumps need it.
@@ -129,17 +139,42 @@ impl<F: Fn(&ShadePoint<'_>) -> Vec3 + Sync> Shader for F {
     }
 }
 
+/// `origin + p` for a position `p` relative to `mesh`'s origin (`p` itself when that is zero,
+/// bit for bit).
+#[inline]
+pub(super) fn world(mesh: &Mesh, p: DVec3) -> DVec3 {
+    if mesh.has_origin() {
+        DVec3::from_array(mesh.origin) + p
+    } else {
+        p
+    }
+}
+
 /// The tangential Jacobian `∂fhc/∂P` of a linearly interpolated triangle: `J·e₁ = Δfhc₁`,
 /// `J·e₂ = Δfhc₂`, `J·n = 0`. Zero for a degenerate triangle.
 #[must_use]
 pub fn triangle_jacobian(p: [DVec3; 3], t: [DVec3; 3]) -> DMat3 {
+    edge_frame_inverse(p).map_or(DMat3::ZERO, |inv| jacobian_in_frame(inv, t))
+}
+
+/// The inverse of the triangle's edge frame `[p₁ − p₀, p₂ − p₀, n̂]` (`n̂` the unit normal),
+/// which maps a point's offset from `p₀` to its barycentric `(λ₁, λ₂)` and its height above
+/// the plane; `None` for a degenerate triangle.
+#[must_use]
+pub(super) fn edge_frame_inverse(p: [DVec3; 3]) -> Option<DMat3> {
     let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
     let n = e1.cross(e2);
     let m = DMat3::from_cols(e1, e2, n.normalize_or_zero());
     if m.determinant().abs() < 1e-300 {
-        return DMat3::ZERO;
+        return None;
     }
-    DMat3::from_cols(t[1] - t[0], t[2] - t[0], DVec3::ZERO) * m.inverse()
+    Some(m.inverse())
+}
+
+/// [`triangle_jacobian`] from the triangle's [`edge_frame_inverse`].
+#[must_use]
+pub(super) fn jacobian_in_frame(inv: DMat3, t: [DVec3; 3]) -> DMat3 {
+    DMat3::from_cols(t[1] - t[0], t[2] - t[0], DVec3::ZERO) * inv
 }
 
 fn mesh_triangle(mesh: &Mesh, tri: u32) -> DMat3 {
@@ -171,7 +206,7 @@ pub fn shade_gbuffer(
             let mut c = Vec3::ZERO;
             let mut covered = 0.0f32;
             for f in frags {
-                let p = f.position.as_dvec3();
+                let p = world(mesh, f.position.as_dvec3());
                 let to_eye = if view.ortho { -view.forward } else { (view.eye - p).normalize_or_zero() };
                 let sp = ShadePoint { fragment: f, to_eye, mesh };
                 c += shader.shade(&sp) * f.coverage;

@@ -9,6 +9,8 @@ mod gbuffer;
 mod rasterize;
 
 pub use gbuffer::{shade_gbuffer, triangle_jacobian, Fragment, GBuffer, ShadePoint, Shader};
+
+use gbuffer::{edge_frame_inverse, jacobian_in_frame, world};
 pub use rasterize::{rasterize, RasterOptions};
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -148,13 +150,18 @@ pub(crate) fn render_raster_cancellable(
                 fragments += 1;
             }
             let seen = visible.iter().filter(|&&v| v).count();
-            if 3 * seen <= fragments {
+            // A mesh in a local frame (far from the world's origin) always takes the table:
+            // its vertices' `f32` `<f,h,c>` are too coarse there (the default is the world
+            // position), so the table holds the true ones, in `f64`.
+            let far = mesh.has_origin();
+            if 3 * seen <= fragments || far {
+                let fhc = far.then(|| true_vertex_fhc(&mesh, field, &visible));
                 visible
                     .par_iter()
                     .enumerate()
                     .map(|(t, &v)| {
                         if v {
-                            TriangleFilter::new(&mesh, field, t, &view)
+                            TriangleFilter::new(&mesh, field, t, &view, fhc.as_deref())
                         } else {
                             TriangleFilter::default()
                         }
@@ -168,7 +175,8 @@ pub(crate) fn render_raster_cancellable(
         };
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
-        let (position, normal) = (f.position.as_dvec3(), f.normal.as_dvec3());
+        // World position (f64), and the mesh-relative one the triangle table works in.
+        let (position, local, normal) = (sp.position(), f.position.as_dvec3(), f.normal.as_dvec3());
         let triangle = triangles.get(f.triangle as usize);
         let jacobian = match triangle {
             Some(t) => t.jacobian,
@@ -189,7 +197,7 @@ pub(crate) fn render_raster_cancellable(
         // its edges' midpoints (2.78 → 1.47 on tests/texture_filter.rs; one Newton step per
         // fragment gave 1.46 at twice to three times the cost).
         let fhc = match triangle {
-            Some(t) => Some(f.fhc.as_dvec3() + t.bulge_at(position)),
+            Some(t) => Some(t.fhc_at(f.fhc, local)),
             None if filtered => on_surface(field, &view, position),
             None => None,
         };
@@ -234,6 +242,7 @@ pub fn auto_cell(scene: &Scene, field: &Field, view: &View) -> Option<f64> {
 }
 
 /// What filtering needs of one triangle of the mesh, computed once for all its fragments.
+/// Positions are relative to the mesh's origin ([`Mesh::origin`]), as the fragments' are.
 #[derive(Debug, Clone, Copy, Default)]
 struct TriangleFilter {
     /// `∂<f,h,c>/∂P` of the linear interpolation (tangential).
@@ -245,30 +254,49 @@ struct TriangleFilter {
     /// The true `<f,h,c>` above the midpoint of the edge opposite vertex `i` (on the surface,
     /// along the eye ray), less the mean of the edge's two vertices' (zero where undefined).
     bulge: [DVec3; 3],
+    /// For a mesh in a local frame: the first vertex's true `<f,h,c>` in `f64`, from which the
+    /// linear part is `fhc0 + jacobian·(p − origin)` (the fragment's `f32` one is too coarse).
+    fhc0: Option<DVec3>,
 }
 
 impl TriangleFilter {
-    fn new(mesh: &Mesh, field: &Field, t: usize, view: &View) -> TriangleFilter {
+    /// The table for triangle `t`; `fhc` holds the vertices' true `<f,h,c>` (in `f64`) for a
+    /// mesh in a local frame, `None` to take the mesh's own.
+    fn new(mesh: &Mesh, field: &Field, t: usize, view: &View, fhc: Option<&[DVec3]>) -> TriangleFilter {
         let v = mesh.triangles[t].map(|i| i as usize);
         let p = v.map(|i| DVec3::from_array(mesh.positions[i].map(f64::from)));
-        let c = v.map(|i| DVec3::from_array(mesh.fhc[i].map(f64::from)));
-        let jacobian = triangle_jacobian(p, c);
-        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
-        let n = e1.cross(e2).normalize_or_zero();
-        let m = DMat3::from_cols(e1, e2, n);
-        if jacobian == DMat3::ZERO || m.determinant().abs() < 1e-300 {
-            return TriangleFilter { jacobian, ..TriangleFilter::default() };
+        let c = match fhc {
+            Some(fhc) => v.map(|i| fhc[i]),
+            None => v.map(|i| DVec3::from_array(mesh.fhc[i].map(f64::from))),
+        };
+        let fhc0 = fhc.map(|_| c[0]);
+        let Some(inv) = edge_frame_inverse(p) else {
+            return TriangleFilter { fhc0, ..TriangleFilter::default() };
+        };
+        let jacobian = jacobian_in_frame(inv, c);
+        if jacobian == DMat3::ZERO {
+            return TriangleFilter { jacobian, origin: p[0], fhc0, ..TriangleFilter::default() };
         }
-        let inv = m.inverse().transpose();
+        let inv = inv.transpose();
         let bulge = |a: usize, b: usize| {
             let mid = 0.5 * (c[a] + c[b]);
-            on_surface(field, view, 0.5 * (p[a] + p[b])).map_or(DVec3::ZERO, |t| t - mid)
+            on_surface(field, view, world(mesh, 0.5 * (p[a] + p[b]))).map_or(DVec3::ZERO, |t| t - mid)
         };
         TriangleFilter {
             jacobian,
             origin: p[0],
             to_bary: [inv.x_axis, inv.y_axis],
             bulge: [bulge(1, 2), bulge(2, 0), bulge(0, 1)],
+            fhc0,
+        }
+    }
+
+    /// `<f,h,c>` at `p` (relative to the mesh's origin) on the triangle, for a fragment there
+    /// whose linearly interpolated one is `linear`: quadratic through the true values.
+    fn fhc_at(&self, linear: Vec3, p: DVec3) -> DVec3 {
+        match self.fhc0 {
+            None => linear.as_dvec3() + self.bulge_at(p),
+            Some(c0) => c0 + self.jacobian * (p - self.origin) + self.bulge_at(p),
         }
     }
 
@@ -281,6 +309,29 @@ impl TriangleFilter {
         let l0 = 1.0 - l1 - l2;
         4.0 * (l1 * l2 * self.bulge[0] + l2 * l0 * self.bulge[1] + l0 * l1 * self.bulge[2])
     }
+}
+
+/// The true `<f,h,c>` (in `f64`) at the vertices of the `visible` triangles of a mesh in a
+/// local frame (the mesh's own, rounded to `f32`, elsewhere and where it is undefined).
+fn true_vertex_fhc(mesh: &Mesh, field: &Field, visible: &[bool]) -> Vec<DVec3> {
+    let mut wanted = vec![false; mesh.positions.len()];
+    for (t, _) in visible.iter().enumerate().filter(|(_, &v)| v) {
+        for i in mesh.triangles[t] {
+            wanted[i as usize] = true;
+        }
+    }
+    wanted
+        .par_iter()
+        .enumerate()
+        .map(|(i, &w)| {
+            let own = DVec3::from_array(mesh.fhc[i].map(f64::from));
+            if w {
+                field.fhc(mesh.world_position(i)).unwrap_or(own)
+            } else {
+                own
+            }
+        })
+        .collect()
 }
 
 /// `<f,h,c>` where the eye ray through `p` meets the iso-surface, after one Newton step from

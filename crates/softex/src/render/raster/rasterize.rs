@@ -683,13 +683,21 @@ fn interpolate(
         (l0, l1, l2)
     };
     let [pa, pb, pc] = t.v.map(|i| verts.attributes(i));
-    let mix = |k: usize| (pa[k] * w0 + pb[k] * w1 + pc[k] * w2).as_vec3();
+    let mix64 = |k: usize| pa[k] * w0 + pb[k] * w1 + pc[k] * w2;
+    let mix = |k: usize| mix64(k).as_vec3();
+    // Relative to the mesh's origin: f32 world positions far from the world's origin are too
+    // coarse for shading (a model at x = 1e9 has them 64 apart).
+    let position = if verts.mesh.has_origin() {
+        (mix64(0) - DVec3::from_array(verts.mesh.origin)).as_vec3()
+    } else {
+        mix(0)
+    };
     Fragment {
         triangle: t.source,
         coverage,
         mask,
         depth: (a.z * w0 + b.z * w1 + c.z * w2) as f32,
-        position: mix(0),
+        position,
         normal: mix(1).normalize_or_zero(),
         fhc: mix(2),
         color: has_color.then(|| mix(3)),
