@@ -58,21 +58,6 @@ fn grad(hash: usize, x: f64, y: f64, z: f64) -> f64 {
     (if h & 1 == 0 { u } else { -u }) + (if h & 2 == 0 { v } else { -v })
 }
 
-/// The gradient vector that [`grad`] takes the dot product with.
-#[inline]
-fn grad_vector(hash: usize) -> DVec3 {
-    let h = hash & 15;
-    let u = if h < 8 { DVec3::X } else { DVec3::Y };
-    let v = if h < 4 {
-        DVec3::Y
-    } else if h == 12 || h == 14 {
-        DVec3::X
-    } else {
-        DVec3::Z
-    };
-    (if h & 1 == 0 { u } else { -u }) + (if h & 2 == 0 { v } else { -v })
-}
-
 /// Java's `(int) Math.floor(v) & 255`: Rust's `as i32` saturates like Java's cast (NaN → 0).
 #[inline]
 fn cell(v: f64) -> usize {
@@ -122,52 +107,70 @@ struct Dual {
     d: DVec3,
 }
 
-#[inline]
-fn dlerp(t: Dual, a: Dual, b: Dual) -> Dual {
-    // The value is computed exactly as `lerp`, so it matches `noise3` bit for bit.
-    Dual { v: a.v + t.v * (b.v - a.v), d: a.d + t.d * (b.v - a.v) + t.v * (b.d - a.d) }
-}
-
-#[inline]
-fn dgrad(hash: usize, x: f64, y: f64, z: f64) -> Dual {
-    Dual { v: grad(hash, x, y, z), d: grad_vector(hash) }
-}
-
 /// Improved noise and its analytic gradient. The value is bit-identical to [`noise`].
+///
+/// Forward-mode derivatives through the reference code's lerps, written out per axis: each
+/// level of lerps has a weight that depends on one coordinate only, so the other two
+/// components skip its (zero) derivative term (the same bits as the full dual arithmetic,
+/// up to the sign of a zero), and the corners' gradient vectors come from a table.
 #[must_use]
 pub fn noise_gradient(p: DVec3) -> (f64, DVec3) {
     let (xi, yi, zi) = (cell(p.x), cell(p.y), cell(p.z));
     let x = p.x - p.x.floor();
     let y = p.y - p.y.floor();
     let z = p.z - p.z.floor();
-    let u = Dual { v: fade(x), d: DVec3::new(fade_deriv(x), 0.0, 0.0) };
-    let v = Dual { v: fade(y), d: DVec3::new(0.0, fade_deriv(y), 0.0) };
-    let w = Dual { v: fade(z), d: DVec3::new(0.0, 0.0, fade_deriv(z)) };
+    let (u, v, w) = (fade(x), fade(y), fade(z));
+    let (du, dv, dw) = (fade_deriv(x), fade_deriv(y), fade_deriv(z));
     let a = perm(xi) + yi;
     let aa = perm(a) + zi;
     let ab = perm(a + 1) + zi;
     let b = perm(xi + 1) + yi;
     let ba = perm(b) + zi;
     let bb = perm(b + 1) + zi;
-    let r = dlerp(
-        w,
-        dlerp(
-            v,
-            dlerp(u, dgrad(perm(aa), x, y, z), dgrad(perm(ba), x - 1.0, y, z)),
-            dlerp(u, dgrad(perm(ab), x, y - 1.0, z), dgrad(perm(bb), x - 1.0, y - 1.0, z)),
+    let corner = |h: usize, x: f64, y: f64, z: f64| Dual { v: grad(h, x, y, z), d: GRAD_VECTORS[h & 15] };
+    // `dlerp` with the weight's derivative along axis `K` only.
+    #[inline(always)]
+    fn along<const K: usize>(t: f64, dt: f64, a: Dual, b: Dual) -> Dual {
+        let s = b.v - a.v;
+        let (ad, bd) = (a.d.to_array(), b.d.to_array());
+        let c = |k: usize| if k == K { ad[k] + dt * s + t * (bd[k] - ad[k]) } else { ad[k] + t * (bd[k] - ad[k]) };
+        Dual { v: a.v + t * s, d: DVec3::new(c(0), c(1), c(2)) }
+    }
+    let lx = |a: Dual, b: Dual| along::<0>(u, du, a, b);
+    let ly = |a: Dual, b: Dual| along::<1>(v, dv, a, b);
+    let lz = |a: Dual, b: Dual| along::<2>(w, dw, a, b);
+    let r = lz(
+        ly(
+            lx(corner(perm(aa), x, y, z), corner(perm(ba), x - 1.0, y, z)),
+            lx(corner(perm(ab), x, y - 1.0, z), corner(perm(bb), x - 1.0, y - 1.0, z)),
         ),
-        dlerp(
-            v,
-            dlerp(u, dgrad(perm(aa + 1), x, y, z - 1.0), dgrad(perm(ba + 1), x - 1.0, y, z - 1.0)),
-            dlerp(
-                u,
-                dgrad(perm(ab + 1), x, y - 1.0, z - 1.0),
-                dgrad(perm(bb + 1), x - 1.0, y - 1.0, z - 1.0),
-            ),
+        ly(
+            lx(corner(perm(aa + 1), x, y, z - 1.0), corner(perm(ba + 1), x - 1.0, y, z - 1.0)),
+            lx(corner(perm(ab + 1), x, y - 1.0, z - 1.0), corner(perm(bb + 1), x - 1.0, y - 1.0, z - 1.0)),
         ),
     );
     (r.v, r.d)
 }
+
+/// The gradient vector that [`grad`] takes the dot product with, for every `hash & 15`.
+const GRAD_VECTORS: [DVec3; 16] = {
+    let mut t = [DVec3::ZERO; 16];
+    let mut h = 0;
+    while h < 16 {
+        let (mut u, mut v) = ([0.0f64; 3], [0.0f64; 3]);
+        u[if h < 8 { 0 } else { 1 }] = if h & 1 == 0 { 1.0 } else { -1.0 };
+        v[if h < 4 {
+            1
+        } else if h == 12 || h == 14 {
+            0
+        } else {
+            2
+        }] = if h & 2 == 0 { 1.0 } else { -1.0 };
+        t[h] = DVec3::new(u[0] + v[0], u[1] + v[1], u[2] + v[2]);
+        h += 1;
+    }
+    t
+};
 
 /// Parameters of a fractal sum.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -308,6 +311,72 @@ pub fn worley(p: DVec3, jitter: f64, seed: u32) -> Worley {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The full dual-number version that `noise_gradient` writes out per axis (and a
+    /// branching `grad_vector`): the reference it must match.
+    fn reference_gradient(p: DVec3) -> (f64, DVec3) {
+        fn grad_vector(hash: usize) -> DVec3 {
+            let h = hash & 15;
+            let u = if h < 8 { DVec3::X } else { DVec3::Y };
+            let v = if h < 4 {
+                DVec3::Y
+            } else if h == 12 || h == 14 {
+                DVec3::X
+            } else {
+                DVec3::Z
+            };
+            (if h & 1 == 0 { u } else { -u }) + (if h & 2 == 0 { v } else { -v })
+        }
+        fn dlerp(t: Dual, a: Dual, b: Dual) -> Dual {
+            Dual { v: a.v + t.v * (b.v - a.v), d: a.d + t.d * (b.v - a.v) + t.v * (b.d - a.d) }
+        }
+        let dgrad = |h: usize, x: f64, y: f64, z: f64| Dual { v: grad(h, x, y, z), d: grad_vector(h) };
+        let (xi, yi, zi) = (cell(p.x), cell(p.y), cell(p.z));
+        let (x, y, z) = (p.x - p.x.floor(), p.y - p.y.floor(), p.z - p.z.floor());
+        let u = Dual { v: fade(x), d: DVec3::new(fade_deriv(x), 0.0, 0.0) };
+        let v = Dual { v: fade(y), d: DVec3::new(0.0, fade_deriv(y), 0.0) };
+        let w = Dual { v: fade(z), d: DVec3::new(0.0, 0.0, fade_deriv(z)) };
+        let a = perm(xi) + yi;
+        let (aa, ab) = (perm(a) + zi, perm(a + 1) + zi);
+        let b = perm(xi + 1) + yi;
+        let (ba, bb) = (perm(b) + zi, perm(b + 1) + zi);
+        let r = dlerp(
+            w,
+            dlerp(
+                v,
+                dlerp(u, dgrad(perm(aa), x, y, z), dgrad(perm(ba), x - 1.0, y, z)),
+                dlerp(u, dgrad(perm(ab), x, y - 1.0, z), dgrad(perm(bb), x - 1.0, y - 1.0, z)),
+            ),
+            dlerp(
+                v,
+                dlerp(u, dgrad(perm(aa + 1), x, y, z - 1.0), dgrad(perm(ba + 1), x - 1.0, y, z - 1.0)),
+                dlerp(u, dgrad(perm(ab + 1), x, y - 1.0, z - 1.0), dgrad(perm(bb + 1), x - 1.0, y - 1.0, z - 1.0)),
+            ),
+        );
+        (r.v, r.d)
+    }
+
+    #[test]
+    fn noise_gradient_is_the_dual_numbers_bit_for_bit() {
+        // Up to the sign of a zero (`==` on f64 ignores it).
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 600.0 - 300.0
+        };
+        for _ in 0..20_000 {
+            let p = DVec3::new(next(), next(), next());
+            let (v, g) = noise_gradient(p);
+            let (rv, rg) = reference_gradient(p);
+            assert!(v.to_bits() == rv.to_bits() && v == noise(p), "{p}: {v} vs {rv}");
+            assert!(g == rg, "{p}: {g} vs {rg}");
+        }
+        for p in [DVec3::ZERO, DVec3::splat(0.5), DVec3::new(1.0, -2.0, 3.0), DVec3::new(255.999, 0.001, -0.5)] {
+            assert_eq!(noise_gradient(p).1, reference_gradient(p).1, "{p}");
+        }
+    }
 
     #[test]
     fn permutation_is_a_permutation() {
