@@ -16,6 +16,7 @@
 //!
 //! A footprint of zero gives back the unfiltered value bit for bit.
 
+use crate::math::floor;
 use glam::{DMat3, DVec3};
 
 use super::noise::{self, Octaves};
@@ -192,7 +193,7 @@ where
 #[must_use]
 pub fn inside_cell(t: f64, period: f64, (a, b): (f64, f64), blend: f64) -> bool {
     let r = 0.5 * (combined(blend, a) + b);
-    let x = t - (t / period).floor() * period;
+    let x = t - floor(t / period) * period;
     x > r && period - x > r
 }
 
@@ -209,11 +210,11 @@ pub fn bands_box(t: f64, period: f64, colors: &[DVec3], w: f64) -> DVec3 {
     }
     let a = t - 0.5 * w;
     // Both ends relative to the cycle containing `a`, so the integral stays small.
-    let s = (a / cycle).floor() * cycle;
+    let s = floor(a / cycle) * cycle;
     let integral = |x: f64| -> DVec3 {
-        let m = (x / cycle).floor();
+        let m = floor(x / cycle);
         let r = x - m * cycle;
-        let k = ((r / period).floor() as usize).min(n - 1);
+        let k = (floor(r / period) as usize).min(n - 1);
         let full: DVec3 = colors[..k].iter().sum();
         m * period * n as f64 * mean + period * full + (r - k as f64 * period) * colors[k]
     };

@@ -2,6 +2,7 @@
 //! analytic gradient, fractal sums, and Worley cellular noise. `docs/textures.md` gives each
 //! algorithm precisely enough to port bit for bit.
 
+use crate::math::floor;
 use glam::DVec3;
 
 /// The permutation table of Perlin's reference implementation (a permutation of 0..=255; the
@@ -61,7 +62,7 @@ fn grad(hash: usize, x: f64, y: f64, z: f64) -> f64 {
 /// Java's `(int) Math.floor(v) & 255`: Rust's `as i32` saturates like Java's cast (NaN → 0).
 #[inline]
 fn cell(v: f64) -> usize {
-    (v.floor() as i32 & 255) as usize
+    (floor(v) as i32 & 255) as usize
 }
 
 /// Perlin's improved noise at `(x, y, z)`, bit for bit as his 2002 Java reference code. Zero at
@@ -69,9 +70,9 @@ fn cell(v: f64) -> usize {
 #[must_use]
 pub fn noise3(x: f64, y: f64, z: f64) -> f64 {
     let (xi, yi, zi) = (cell(x), cell(y), cell(z));
-    let x = x - x.floor();
-    let y = y - y.floor();
-    let z = z - z.floor();
+    let x = x - floor(x);
+    let y = y - floor(y);
+    let z = z - floor(z);
     let (u, v, w) = (fade(x), fade(y), fade(z));
     let a = perm(xi) + yi;
     let aa = perm(a) + zi;
@@ -116,9 +117,9 @@ struct Dual {
 #[must_use]
 pub fn noise_gradient(p: DVec3) -> (f64, DVec3) {
     let (xi, yi, zi) = (cell(p.x), cell(p.y), cell(p.z));
-    let x = p.x - p.x.floor();
-    let y = p.y - p.y.floor();
-    let z = p.z - p.z.floor();
+    let x = p.x - floor(p.x);
+    let y = p.y - floor(p.y);
+    let z = p.z - floor(p.z);
     let (u, v, w) = (fade(x), fade(y), fade(z));
     let (du, dv, dw) = (fade_deriv(x), fade_deriv(y), fade_deriv(z));
     let a = perm(xi) + yi;
@@ -133,7 +134,13 @@ pub fn noise_gradient(p: DVec3) -> (f64, DVec3) {
     fn along<const K: usize>(t: f64, dt: f64, a: Dual, b: Dual) -> Dual {
         let s = b.v - a.v;
         let (ad, bd) = (a.d.to_array(), b.d.to_array());
-        let c = |k: usize| if k == K { ad[k] + dt * s + t * (bd[k] - ad[k]) } else { ad[k] + t * (bd[k] - ad[k]) };
+        let c = |k: usize| {
+            if k == K {
+                ad[k] + dt * s + t * (bd[k] - ad[k])
+            } else {
+                ad[k] + t * (bd[k] - ad[k])
+            }
+        };
         Dual { v: a.v + t * s, d: DVec3::new(c(0), c(1), c(2)) }
     }
     let lx = |a: Dual, b: Dual| along::<0>(u, du, a, b);
@@ -280,7 +287,7 @@ pub struct Worley {
 /// configurations when `jitter` is near 1.
 #[must_use]
 pub fn worley(p: DVec3, jitter: f64, seed: u32) -> Worley {
-    let base = p.floor();
+    let base = DVec3::new(floor(p.x), floor(p.y), floor(p.z));
     let (bx, by, bz) = (base.x as i32, base.y as i32, base.z as i32);
     let (mut d1, mut d2, mut id) = (f64::INFINITY, f64::INFINITY, 0u32);
     for dz in -1..=1 {
@@ -350,7 +357,11 @@ mod tests {
             dlerp(
                 v,
                 dlerp(u, dgrad(perm(aa + 1), x, y, z - 1.0), dgrad(perm(ba + 1), x - 1.0, y, z - 1.0)),
-                dlerp(u, dgrad(perm(ab + 1), x, y - 1.0, z - 1.0), dgrad(perm(bb + 1), x - 1.0, y - 1.0, z - 1.0)),
+                dlerp(
+                    u,
+                    dgrad(perm(ab + 1), x, y - 1.0, z - 1.0),
+                    dgrad(perm(bb + 1), x - 1.0, y - 1.0, z - 1.0),
+                ),
             ),
         );
         (r.v, r.d)
@@ -373,7 +384,9 @@ mod tests {
             assert!(v.to_bits() == rv.to_bits() && v == noise(p), "{p}: {v} vs {rv}");
             assert!(g == rg, "{p}: {g} vs {rg}");
         }
-        for p in [DVec3::ZERO, DVec3::splat(0.5), DVec3::new(1.0, -2.0, 3.0), DVec3::new(255.999, 0.001, -0.5)] {
+        for p in
+            [DVec3::ZERO, DVec3::splat(0.5), DVec3::new(1.0, -2.0, 3.0), DVec3::new(255.999, 0.001, -0.5)]
+        {
             assert_eq!(noise_gradient(p).1, reference_gradient(p).1, "{p}");
         }
     }

@@ -141,38 +141,37 @@ pub(crate) fn render_raster_cancellable(
     // more than one Newton step per fragment, each fragment computes its own instead. The test
     // counts only what the A-buffer holds, so a mesh culled to what the camera sees takes the
     // same path, with the same bits, as the whole mesh.
-    let triangles: Vec<TriangleFilter> =
-        if filtered {
-            let mut visible = vec![false; mesh.triangles.len()];
-            let mut fragments = 0usize;
-            for f in gbuffer.fragments() {
-                visible[f.triangle as usize] = true;
-                fragments += 1;
-            }
-            let seen = visible.iter().filter(|&&v| v).count();
-            // A mesh in a local frame (far from the world's origin) always takes the table:
-            // its vertices' `f32` `<f,h,c>` are too coarse there (the default is the world
-            // position), so the table holds the true ones, in `f64`.
-            let far = mesh.has_origin();
-            if 3 * seen <= fragments || far {
-                let fhc = far.then(|| true_vertex_fhc(&mesh, field, &visible));
-                visible
-                    .par_iter()
-                    .enumerate()
-                    .map(|(t, &v)| {
-                        if v {
-                            TriangleFilter::new(&mesh, field, t, &view, fhc.as_deref())
-                        } else {
-                            TriangleFilter::default()
-                        }
-                    })
-                    .collect()
-            } else {
-                Vec::new()
-            }
+    let triangles: Vec<TriangleFilter> = if filtered {
+        let mut visible = vec![false; mesh.triangles.len()];
+        let mut fragments = 0usize;
+        for f in gbuffer.fragments() {
+            visible[f.triangle as usize] = true;
+            fragments += 1;
+        }
+        let seen = visible.iter().filter(|&&v| v).count();
+        // A mesh in a local frame (far from the world's origin) always takes the table:
+        // its vertices' `f32` `<f,h,c>` are too coarse there (the default is the world
+        // position), so the table holds the true ones, in `f64`.
+        let far = mesh.has_origin();
+        if 3 * seen <= fragments || far {
+            let fhc = far.then(|| true_vertex_fhc(&mesh, field, &visible));
+            visible
+                .par_iter()
+                .enumerate()
+                .map(|(t, &v)| {
+                    if v {
+                        TriangleFilter::new(&mesh, field, t, &view, fhc.as_deref())
+                    } else {
+                        TriangleFilter::default()
+                    }
+                })
+                .collect()
         } else {
             Vec::new()
-        };
+        }
+    } else {
+        Vec::new()
+    };
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
         // World position (f64), and the mesh-relative one the triangle table works in.

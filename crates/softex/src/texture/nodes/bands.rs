@@ -1,6 +1,7 @@
 //! Bands of one coordinate: `stripes` (slabs), `rings` (cylinders) and `onion` (spheres), all
 //! compiled to [`Bands`].
 
+use crate::math::floor;
 use glam::DVec3;
 use schemars::JsonSchema;
 use serde::de;
@@ -308,7 +309,7 @@ impl Eval for Bands {
 /// `width / 2` of a boundary the two bands' colours blend linearly (half and half on it).
 fn bands(t: f64, period: f64, colors: &[DVec3], width: f64) -> DVec3 {
     let u = t / period;
-    let k = u.floor();
+    let k = floor(u);
     let x = (u - k) * period;
     let n = colors.len() as i64;
     let pick = |k: f64| colors[(k as i64).rem_euclid(n) as usize];

@@ -1,6 +1,7 @@
 //! Perlin noise and what is built from it: `noise`, `fbm`, `turbulence`, `marble`, `granite`,
 //! and the turbulent [`Warp`] of `rings` and `marble`.
 
+use crate::math::floor;
 use glam::DVec3;
 use schemars::JsonSchema;
 use serde::de;
@@ -473,7 +474,7 @@ fn palette(colors: &[DVec3], v: f64) -> DVec3 {
         return colors[0];
     }
     let x = v.clamp(0.0, 1.0) * (colors.len() - 1) as f64;
-    let i = (x.floor() as usize).min(colors.len() - 2);
+    let i = (floor(x) as usize).min(colors.len() - 2);
     colors[i].lerp(colors[i + 1], x - i as f64)
 }
 

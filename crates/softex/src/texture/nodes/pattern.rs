@@ -3,6 +3,7 @@
 use std::borrow::Cow;
 use std::fmt;
 
+use crate::math::floor;
 use glam::DVec3;
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
@@ -192,7 +193,7 @@ impl Eval for Checks {
 /// on each step.
 fn square(x: f64, size: f64, width: f64) -> f64 {
     let u = x / size;
-    let k = u.floor();
+    let k = floor(u);
     let sign = if (k as i64).rem_euclid(2) == 0 { 1.0 } else { -1.0 };
     if width > 0.0 {
         let r = (u - k) * size;
