@@ -112,6 +112,17 @@ impl Surface {
         }
     }
 
+    /// Whether the surface looks the same at every `<f,h,c>`: one `solid` (or `constant`)
+    /// colour, every key's too in [`BlendMode::Colours`], and no bumps. Texture filtering then
+    /// changes nothing, and the rasterizer skips its footprints.
+    #[must_use]
+    pub(crate) fn is_uniform(&self) -> bool {
+        let t = &self.textures;
+        self.bump == Bump::None
+            && t.is_uniform(self.color)
+            && (self.blend == BlendMode::Coordinates || self.key_colors.iter().all(|&k| t.is_uniform(k)))
+    }
+
     /// The albedo (linear RGB) at `p`. `per_key` yields `(key, weight, key's own <f,h,c>)` for
     /// the keys contributing positively at the point (only called in `colours` mode).
     pub fn albedo(&self, p: &SurfacePoint, per_key: impl FnOnce(&mut dyn FnMut(usize, f64, DVec3))) -> Vec3 {

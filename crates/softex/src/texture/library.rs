@@ -190,6 +190,16 @@ impl TextureLibrary {
         self.nodes[i].gradient_filtered(self, p, fp)
     }
 
+    /// Whether texture `id` is the same everywhere (a `solid` or a `constant`): filtering it
+    /// changes nothing, so a renderer may skip its footprint.
+    ///
+    /// # Panics
+    /// If `id` is not from this library.
+    #[must_use]
+    pub(crate) fn is_uniform(&self, id: TextureId) -> bool {
+        matches!(self.nodes[id.index()], Node::Solid(_) | Node::Constant(_))
+    }
+
     /// Whether node `i` is referenced more than once (its evaluations are memoised).
     #[inline]
     fn shared(&self, i: usize) -> bool {

@@ -134,7 +134,10 @@ pub(crate) fn render_raster_cancellable(
     let bumps = surface.bump != Bump::None;
     // Vertex colours are looked up at the vertices: nothing to filter per fragment.
     let side = (1..=8u32).find(|n| n * n >= opts.samples).unwrap_or(8);
-    let filtered = req.texture_filter == TextureFilter::Box && surface.texture_at == TextureAt::Pixel;
+    // A uniform surface (one solid colour, no bumps) is the same filtered or not: no footprint.
+    let filtered = req.texture_filter == TextureFilter::Box
+        && surface.texture_at == TextureAt::Pixel
+        && !surface.is_uniform();
     // Filtering needs, per visible triangle, its `∂<f,h,c>/∂P` and the bulge of the true
     // `<f,h,c>` over the linear interpolant: computed once per triangle (in parallel), not per
     // fragment. Where the visible triangles are so small that their three edge midpoints cost
@@ -349,7 +352,8 @@ fn on_surface(field: &Field, view: &View, p: DVec3) -> Option<DVec3> {
 /// The bounding box of the sub-samples set in `mask` (an `n × n` grid, bit `i + n·j`), as
 /// fractions `(width, height)` of the pixel.
 fn mask_extent(mask: u64, n: u32) -> (f64, f64) {
-    if mask == 0 || n <= 1 {
+    // No mask, one sample, or every sample (most fragments): the whole pixel.
+    if mask == 0 || n <= 1 || (n < 8 && mask == (1u64 << (n * n)) - 1) || (n == 8 && mask == u64::MAX) {
         return (1.0, 1.0);
     }
     let (mut cols, mut rows) = (0u32, 0u32);
