@@ -1,6 +1,6 @@
 //! Temporal stability of filtered textures (issue 22): a slow camera dolly (48 frames, the eye
 //! 7.0 → 6.53 units from the origin, about 0.15 % of the image scale a frame) over a striped
-//! and an fBm surface, rasterized at 160×120 with and without `texture_filter`. The figure is
+//! and an fBm surface (and a solid one bumped by fine fBm), rasterized at 160×120 with and without `texture_filter`. The figure is
 //! the mean frame-to-frame change (`|ΔsRGB|`, 8-bit, averaged over R, G, B) on texture-edge
 //! pixels: fully covered with their eight neighbours in both frames, where the unfiltered
 //! frame's 3×3 neighbourhood spans at least 16 / 255 in some channel (a texture edge or fine
@@ -23,20 +23,24 @@ const FBM: &str = r##"type = "ramp"
 input = { type = "fbm", scale = 24, octaves = 6 }
 stops = [[-0.4, [0.1, 0.1, 0.12]], [0.4, [0.95, 0.92, 0.85]]]"##;
 
-fn scene(texture: &str, z: f64) -> Scene {
+/// A solid colour bumped by fine fBm heights (Blinn): unfiltered, the bumps sparkle.
+const BUMPED: &str = "color = { type = \"solid\", color = \"#c9b89a\" }\n\
+                      bump = { texture = \"t\", strength = 0.05 }\nspecular = 0.5\nshininess = 60";
+
+fn scene(texture: &str, surface: &str, z: f64) -> Scene {
     let src = format!(
         "magic = 0.5\n[camera]\nposition = [0.0, 0.0, {z}]\nfov = 30\n[textures.t]\n{texture}\n\
-         [surface]\ncolor = \"t\"\n[[key]]\nposition = [0.0, 0.8, 0.0]\nradius = 1.5\n\
+         [surface]\n{surface}\n[[key]]\nposition = [0.0, 0.8, 0.0]\nradius = 1.5\n\
          [[key]]\nposition = [0.0, -0.8, 0.0]\nradius = 1.5\n"
     );
     Scene::from_toml_str(&src, "dolly.toml").unwrap()
 }
 
-fn frames(texture: &str, filter: TextureFilter) -> Vec<Image> {
+fn frames((texture, surface): (&str, &str), filter: TextureFilter) -> Vec<Image> {
     (0..FRAMES)
         .map(|k| {
             let req = RenderRequest::default().with_size(SIZE.0, SIZE.1).with_texture_filter(filter);
-            render(&scene(texture, 7.0 - STEP * k as f64), &req, &|_| {}).unwrap().image
+            render(&scene(texture, surface, 7.0 - STEP * k as f64), &req, &|_| {}).unwrap().image
         })
         .collect()
 }
@@ -91,14 +95,19 @@ fn flicker(plain: &[Image], filtered: &[Image]) -> (f64, f64, usize) {
 
 #[test]
 fn filtered_textures_flicker_less_under_a_slow_dolly() {
-    for (name, texture) in [("stripes", STRIPES), ("fbm", FBM)] {
+    // Bumps read the filtered heights too: the bumpy surface sparkles less.
+    let bumps = "type = \"fbm\"\nscale = 24\noctaves = 6";
+    let colour = "color = \"t\"";
+    for (name, texture, most) in
+        [("stripes", (STRIPES, colour), 2000), ("fbm", (FBM, colour), 2000), ("bumps", (bumps, BUMPED), 500)]
+    {
         let plain = frames(texture, TextureFilter::None);
         let filtered = frames(texture, TextureFilter::Box);
         let (none, boxed, n) = flicker(&plain, &filtered);
         eprintln!(
             "{name:>8}: mean frame-to-frame |ΔsRGB| on {n} texture-edge pixel-pairs: none {none:.2}, box {boxed:.2} / 255"
         );
-        assert!(n > 2000, "{name}: only {n} pixel-pairs");
+        assert!(n > most, "{name}: only {n} pixel-pairs");
         assert!(boxed < none, "{name}: filtered {boxed} vs unfiltered {none}");
     }
 }
