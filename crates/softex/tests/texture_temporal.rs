@@ -1,9 +1,9 @@
 //! Temporal stability of filtered textures (issue 22): a slow camera dolly (48 frames, the eye
 //! 7.0 → 6.53 units from the origin, about 0.15 % of the image scale a frame) over a striped
-//! and an fBm surface (and a solid one bumped by fine fBm), rasterized at 160×120 with and without `texture_filter`. The figure is
-//! the mean frame-to-frame change (`|ΔsRGB|`, 8-bit, averaged over R, G, B) on texture-edge
-//! pixels: fully covered with their eight neighbours in both frames, where the unfiltered
-//! frame's 3×3 neighbourhood spans at least 16 / 255 in some channel (a texture edge or fine
+//! and an fBm surface, and a solid one bumped by fine fBm, rasterized at 160×120 with and
+//! without `texture_filter`. The figure is the mean frame-to-frame change (`|ΔsRGB|`, 8-bit,
+//! averaged over R, G, B) on texture-edge pixels: fully covered with their eight neighbours in
+//! both frames, where the unfiltered frame's 3×3 neighbourhood spans at least 16 / 255 in some channel (a texture edge or fine
 //! detail, not the smooth shading). The same pixels are scored for both filters.
 //!
 //! `cargo test -p softex --test texture_temporal -- --nocapture` prints the figures that
