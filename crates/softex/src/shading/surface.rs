@@ -112,6 +112,17 @@ impl Surface {
         }
     }
 
+    /// Whether no texture of the surface reads `<f,h,c>`: every colour texture it can use is
+    /// constant and there are no bumps. Its shading then depends on neither `<f,h,c>`, its
+    /// Jacobian nor a filter footprint, so a renderer may skip computing them (same pixels).
+    #[must_use]
+    pub fn ignores_fhc(&self) -> bool {
+        let constant = |id: TextureId| self.textures.is_constant(id);
+        self.bump == Bump::None
+            && constant(self.color)
+            && (self.blend == BlendMode::Coordinates || self.key_colors.iter().all(|&id| constant(id)))
+    }
+
     /// The albedo (linear RGB) at `p`. `per_key` yields `(key, weight, key's own <f,h,c>)` for
     /// the keys contributing positively at the point (only called in `colours` mode).
     pub fn albedo(&self, p: &SurfacePoint, per_key: impl FnOnce(&mut dyn FnMut(usize, f64, DVec3))) -> Vec3 {

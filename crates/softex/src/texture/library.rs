@@ -190,6 +190,13 @@ impl TextureLibrary {
         self.nodes[i].gradient_filtered(self, p, fp)
     }
 
+    /// Whether texture `id` is the same everywhere (a `solid` or `constant` node): neither
+    /// `<f,h,c>` nor a filter footprint changes what it gives, filtered or not.
+    #[must_use]
+    pub fn is_constant(&self, id: TextureId) -> bool {
+        matches!(self.nodes.get(id.index()), Some(Node::Solid(_) | Node::Constant(_)))
+    }
+
     /// Whether node `i` is referenced more than once (its evaluations are memoised).
     #[inline]
     fn shared(&self, i: usize) -> bool {
