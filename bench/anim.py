@@ -17,10 +17,13 @@ raster settings (16 samples) with RAYON_NUM_THREADS=2.
 softex runs three ways: the default (frustum culling), `--occlusion-culling`, and
 `--no-visibility-culling` (everything meshed: before issue 24).
 
+POV-Ray renders all 24 frames, except on the dense 20 000-key set (about a minute of CPU per
+frame there): its first 4 (`+SF0 +EF3`), per frame = wall / 4.
+
 Timings: wall time around each command (one run of each, a warm-up run of softex first at 20
 and 200 keys), divided by 24. Triangles, bricks and phase times: `softex render --summary json`
-of frame 0 each way. (The triangles that own a fragment of the A-buffer, "visible", are not
-reported by the CLI, so not here either.)
+of frame 0 each way, with the whole mesh's triangles that own a fragment of the A-buffer
+("visible", the summary's `visible_triangles`; the same set each way, as the images are).
 
 Check (the script fails otherwise): every frame of the three ways is the same bytes.
 """
@@ -29,6 +32,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import sys
 
@@ -44,6 +48,10 @@ THREADS = 2
 AA = ["+A0.3", "+AM2", "+R3", "-J"]
 SMOKE = env.smoke_subset([0, 1, 2, 3], keep=1)
 SETS = [(20, 0.2, "random"), (200, 0.1, "random"), (2000, 0.05, "random"), (20000, 0.05, "dense")]
+# POV-Ray frames per set: all 24, except on the dense set, where POV-Ray takes about a minute of
+# CPU per frame: its first 4 frames there (the same clock values), per frame = wall / 4 (its
+# parse and start-up, paid once, are then a larger share: in POV-Ray's favour).
+POV_FRAMES = {"dense": 4}
 
 
 def positions(n: int) -> np.ndarray:
@@ -80,6 +88,7 @@ def main() -> None:
     runners.require_softex()
     runners.require_povray("bench/run-anim.sh")
     OUT.mkdir(parents=True, exist_ok=True)
+    load_start = os.getloadavg()
     rows = []
     for idx in SMOKE:
         n, radius, kind = SETS[idx]
@@ -90,7 +99,7 @@ def main() -> None:
         pov = OUT / f"{stem}.pov"
         toml.write_text(softex_scene(p, radius, note))
         pov.write_text(pov_scene(p, radius, note))
-        envs = dict(__import__("os").environ, RAYON_NUM_THREADS=str(THREADS))
+        envs = dict(os.environ, RAYON_NUM_THREADS=str(THREADS))
         res = {}
         for label, extra in [("culled", []), ("occlusion", ["--occlusion-culling"]), ("whole", ["--no-visibility-culling"])]:
             d = OUT / f"{stem}-{label}"
@@ -113,31 +122,38 @@ def main() -> None:
             differ = [f.name for f, g in zip(frames_c, frames_w) if f.read_bytes() != g.read_bytes()]
             if len(frames_c) != FRAMES or differ:
                 sys.exit(f"{stem}: {len(frames_c)} {label} frames, differing: {differ[:3]}")
+        pov_frames = POV_FRAMES.get(kind, FRAMES)
         cmd = [
             "povray", f"+I{pov.name}", f"+O{stem}-pov.png", f"+W{V.WIDTH}", f"+H{V.HEIGHT}", *AA,
             "+UA", "+FN8", "File_Gamma=sRGB", "-D", f"+WT{THREADS}",
             "+KFI0", f"+KFF{FRAMES - 1}", "+KI0", f"+KF{(FRAMES - 1) / FRAMES!r}",
+            "+SF0", f"+EF{pov_frames - 1}",
         ]
         r, wall, cpu = run_child(cmd, cwd=OUT)
         if r.returncode != 0:
             sys.exit(f"POV-Ray failed: {r.stderr[-2000:]}")
-        res["povray"] = {"wall_s": wall, "cpu_s": cpu}
+        res["povray"] = {"wall_s": wall * FRAMES / pov_frames, "cpu_s": cpu * FRAMES / pov_frames, "frames": pov_frames}
         row = {"keys": n, "kind": kind, "radius": radius, **res}
         rows.append(row)
         c, o, w, pv = (res[k]["wall_s"] / FRAMES for k in ("culled", "occlusion", "whole", "povray"))
         print(f"{n} keys: POV-Ray {pv * 1e3:.0f} ms/frame, softex {c * 1e3:.0f} (frustum) / {o * 1e3:.0f} "
               f"(occlusion) / {w * 1e3:.0f} (whole) ms/frame", file=sys.stderr)
-    (OUT / "anim.json").write_text(json.dumps(rows, indent=1))
-    print("| scene | POV-Ray ms/frame | softex ms/frame: frustum (default) / + occlusion / whole | POV-Ray / softex (default) | triangles, frame 0: frustum / + occlusion / whole | bricks | frame 0 mesh + raster + shade s: frustum / + occlusion / whole |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | --- |")
+    load_end = os.getloadavg()
+    print(f"load average (1, 5, 15 min): start {load_start}, end {load_end}", file=sys.stderr)
+    (OUT / "anim.json").write_text(json.dumps({"load_start": load_start, "load_end": load_end, "rows": rows}, indent=1))
+    print("| scene | POV-Ray ms/frame | softex ms/frame: frustum (default) / + occlusion / whole | POV-Ray / softex (default) | CPU ms/frame: POV-Ray / softex (default) | triangles, frame 0: frustum / + occlusion / whole | bricks | frame 0 mesh + raster + shade s: frustum / + occlusion / whole |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     for r in rows:
         c, o, w, pv = (r[k]["wall_s"] / FRAMES * 1e3 for k in ("culled", "occlusion", "whole", "povray"))
         f = [r[k]["frame0"]["stats"] for k in ("culled", "occlusion", "whole")]
         tris = " / ".join(f"{x['mesh']['triangles']:,}" for x in f)
+        if f[2].get("visible_triangles") is not None:
+            tris += f" (visible {f[2]['visible_triangles']:,})"
         bricks = " / ".join(str(x["mesh"]["bricks"]) for x in f)
         ph = " / ".join(" + ".join(f"{x[k]:.2f}" for k in ("mesh_s", "raster_s", "shade_s")) for x in f)
         print(f"| {r['keys']} {r['kind']} keys, R = {r['radius']} | {pv:.0f} | {c:.0f} / {o:.0f} / {w:.0f} | "
-              f"{pv / c:.2f}x | {tris} | {bricks} | {ph} |")
+              f"{pv / c:.2f}x | {r['povray']['cpu_s'] / FRAMES * 1e3:.0f} / {r['culled']['cpu_s'] / FRAMES * 1e3:.0f} | "
+              f"{tris} | {bricks} | {ph} |")
 
 
 if __name__ == "__main__":

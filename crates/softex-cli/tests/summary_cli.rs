@@ -125,7 +125,16 @@ fn render_json_matches_the_files() {
         has_keys(
             st,
             &[
-                "renderer", "width", "height", "samples", "mesh", "trace", "mesh_s", "raster_s", "shade_s",
+                "renderer",
+                "width",
+                "height",
+                "samples",
+                "mesh",
+                "trace",
+                "visible_triangles",
+                "mesh_s",
+                "raster_s",
+                "shade_s",
                 "trace_s"
             ]
         ),
@@ -135,6 +144,8 @@ fn render_json_matches_the_files() {
     assert_eq!((uint(st, "width") as u32, uint(st, "height") as u32), png_size(&out));
     assert_eq!(uint(st, "samples"), 4);
     assert!(uint(&st["mesh"], "triangles") > 0, "{st}");
+    let visible = uint(st, "visible_triangles");
+    assert!(visible > 0 && visible <= uint(&st["mesh"], "triangles"), "{st}");
     assert!(st["trace"].is_null());
     let stages = seconds(st, "mesh_s") + seconds(st, "raster_s") + seconds(st, "shade_s");
     assert!(seconds(&v, "total_s") >= stages, "{v}");
@@ -145,6 +156,7 @@ fn render_json_matches_the_files() {
     let st = &rt["stats"];
     assert!(rt["aov"].is_null());
     assert_eq!((st["renderer"].as_str(), st["mesh"].is_null()), (Some("raytrace"), true));
+    assert!(st["visible_triangles"].is_null());
     assert!(uint(&st["trace"], "primary_rays") >= 32 * 24, "{st}");
     assert!(uint(&st["trace"], "shadow_rays") > 0, "{st}");
     assert!(seconds(&rt, "total_s") >= seconds(st, "trace_s"));

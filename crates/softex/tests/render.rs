@@ -273,3 +273,56 @@ fn non_finite_texture_coordinates_name_the_key_and_expression() {
             .unwrap();
     assert!(render(&finite, &RenderRequest::for_scene(&finite).with_size(48, 32), &|_| {}).is_ok());
 }
+
+/// A surface whose textures are all constant skips texture filtering (`Surface::ignores_fhc`):
+/// its image is the same bytes as the filtered path's, which a `transform` of the same solid
+/// colour (not a constant node) still takes, in both blend modes.
+#[test]
+fn constant_surfaces_skip_filtering_with_the_same_pixels() {
+    let src = |blend: &str, color: &str| {
+        format!(
+            r##"
+magic = 0.5
+[camera]
+position = [0.4, 0.6, 7.0]
+fov = 30
+[textures.paint]
+type = "solid"
+color = "#d9c7ab"
+[textures.moved]
+type = "transform"
+texture = "paint"
+scale = 2.0
+rotation = [10, 20, 30]
+[surface]
+blend = "{blend}"
+color = "{color}"
+specular = 0.3
+[[key]]
+position = [0.0, 0.7, 0.0]
+radius = 1.5
+[[key]]
+position = [0.3, -0.8, 0.2]
+radius = 1.4
+fhc = ["x", "y + 0.8*x", "z"]
+"##
+        )
+    };
+    let bits = |img: &Image| -> Vec<u32> {
+        img.pixels
+            .iter()
+            .flat_map(|p| p.to_array())
+            .chain(img.alpha.iter().copied())
+            .map(f32::to_bits)
+            .collect()
+    };
+    for blend in ["coordinates", "colours"] {
+        let constant = Scene::from_toml_str(&src(blend, "paint"), "test.toml").unwrap();
+        assert!(constant.surface.ignores_fhc(), "{blend}");
+        let filtered = Scene::from_toml_str(&src(blend, "moved"), "test.toml").unwrap();
+        assert!(!filtered.surface.ignores_fhc(), "{blend}");
+        let (a, b) = (render(&src(blend, "paint"), 160, 120), render(&src(blend, "moved"), 160, 120));
+        assert!(a.alpha.iter().filter(|&&x| x > 0.0).count() > 2000, "{blend}: the blob is in view");
+        assert!(bits(&a) == bits(&b), "{blend}: a constant surface renders as the filtered path");
+    }
+}

@@ -40,7 +40,8 @@ pub struct RenderArgs {
     /// output instead: {"command": "render", "scene", "time", "output", "aov" (the EXR's
     /// path, or null), "png16", "alpha", "total_s", "stats": {"renderer", "width", "height",
     /// "samples", "mesh" (the polygonizer's counts; null for the ray tracer), "trace" (ray
-    /// counts; null for the rasterizer), "mesh_s", "raster_s", "shade_s", "trace_s"}}.
+    /// counts; null for the rasterizer), "visible_triangles" (the mesh's triangles that show in
+    /// the image; null for the ray tracer), "mesh_s", "raster_s", "shade_s", "trace_s"}}.
     #[arg(long, value_enum, value_name = "FORMAT", default_value_t)]
     pub summary: SummaryFormat,
 }

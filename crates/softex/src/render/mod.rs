@@ -58,6 +58,9 @@ pub struct RenderStats {
     pub mesh: Option<PolygonizeStats>,
     /// The ray tracer's counts (ray tracer only).
     pub trace: Option<TraceStats>,
+    /// Mesh triangles that own a fragment of the A-buffer, i.e. show in the image (rasterizer
+    /// only): against `mesh.triangles`, how much of what was meshed is seen.
+    pub visible_triangles: Option<u64>,
     /// Polygonizing (rasterizer).
     #[serde(rename = "mesh_s", serialize_with = "seconds")]
     pub mesh_time: Duration,
@@ -107,6 +110,7 @@ pub fn render_cancellable(
         samples: request.samples,
         mesh: None,
         trace: None,
+        visible_triangles: None,
         mesh_time: Duration::ZERO,
         raster_time: Duration::ZERO,
         shade_time: Duration::ZERO,
@@ -125,6 +129,7 @@ pub fn render_cancellable(
                     }
                 })?;
             stats.mesh = Some(r.mesh_stats);
+            stats.visible_triangles = Some(r.gbuffer.visible_triangles(r.mesh.triangles.len()) as u64);
             (stats.mesh_time, stats.raster_time, stats.shade_time) =
                 (r.mesh_time, r.raster_time, r.shade_time);
             let aov = request.aov.then(|| AovPlanes::from_gbuffer(&r.gbuffer, scene.background));

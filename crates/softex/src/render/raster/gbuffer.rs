@@ -89,6 +89,20 @@ impl GBuffer {
         self.tiles.iter().flat_map(|t| t.fragments.iter())
     }
 
+    /// How many distinct triangles own a fragment, of a mesh of `triangles` triangles: the
+    /// triangles the image shows.
+    #[must_use]
+    pub fn visible_triangles(&self, triangles: usize) -> usize {
+        let mut seen = vec![0u64; triangles.div_ceil(64)];
+        for f in self.fragments() {
+            let t = f.triangle as usize;
+            if let Some(w) = seen.get_mut(t / 64) {
+                *w |= 1 << (t % 64);
+            }
+        }
+        seen.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
     /// Fraction of pixel `(x, y)` covered by the surface.
     #[must_use]
     pub fn coverage(&self, x: u32, y: u32) -> f32 {
