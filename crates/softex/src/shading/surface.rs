@@ -112,15 +112,15 @@ impl Surface {
         }
     }
 
-    /// Whether the surface looks the same at every `<f,h,c>`: one `solid` (or `constant`)
-    /// colour, every key's too in [`BlendMode::Colours`], and no bumps. Texture filtering then
-    /// changes nothing, and the rasterizer skips its footprints.
+    /// Whether no texture of the surface reads `<f,h,c>`: every colour texture it can use is
+    /// constant and there are no bumps. Its shading then depends on neither `<f,h,c>`, its
+    /// Jacobian nor a filter footprint, so a renderer may skip computing them (same pixels).
     #[must_use]
-    pub(crate) fn is_uniform(&self) -> bool {
-        let t = &self.textures;
+    pub fn ignores_fhc(&self) -> bool {
+        let constant = |id: TextureId| self.textures.is_constant(id);
         self.bump == Bump::None
-            && t.is_uniform(self.color)
-            && (self.blend == BlendMode::Coordinates || self.key_colors.iter().all(|&k| t.is_uniform(k)))
+            && constant(self.color)
+            && (self.blend == BlendMode::Coordinates || self.key_colors.iter().all(|&id| constant(id)))
     }
 
     /// The albedo (linear RGB) at `p`. `per_key` yields `(key, weight, key's own <f,h,c>)` for
