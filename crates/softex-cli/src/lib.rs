@@ -7,6 +7,7 @@
 //! - [`renderer`]: render options over a scene's `[render]` table, in the command line's words;
 //! - [`animate`]: the animation engine (`Job` → [`animate::run`]), and [`sink`], its output
 //!   formats (one file each);
+//! - [`fluid`]: the generated fluid sequence of `examples/particles/` (for `softex gallery`);
 //! - [`CliError`]: the one error type, `SUBJECT: error: MESSAGE`.
 //!
 //! No argument parsing, terminal or signal handler here: the `softex` binary (`src/main.rs`
@@ -17,6 +18,7 @@
 pub mod animate;
 pub mod atomic;
 pub mod error;
+pub mod fluid;
 pub mod load;
 pub mod points;
 pub mod renderer;

@@ -49,6 +49,7 @@ const ENTRIES: &[(&str, &str, &[&str], u32, bool)] = &[
         false,
     ),
     ("ellipsoids", "Ellipsoidal keys", &["ellipsoids.toml"], 1, false),
+    ("particles", "A marble that flows with the fluid", &["particles/swirl.toml"], 3, true),
 ];
 
 /// `--quick` stage size.
@@ -120,7 +121,7 @@ fn quick_gallery_renders_every_entry() {
     let out = dir.path().join("gallery");
     let err = ok(Command::new(SOFTEX).args(["gallery", "--quick", "-o", path_str(&out)]));
     let summary = err.lines().last().unwrap();
-    assert!(summary.contains("index.html: 12 entries, 34 stage images, "), "{summary}");
+    assert!(summary.contains("index.html: 13 entries, 37 stage images, "), "{summary}");
     assert!(summary.contains("stages 160×120, 4 samples/pixel"), "{summary}");
 
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
@@ -259,7 +260,9 @@ fn unknown_ids_and_bad_outputs_are_errors() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("unknown gallery entry `fig10`"), "{err}");
     assert!(
-        err.contains("fig1, fig2, fig3, fig4, fig5, fig6, fig7, fig8, fig9, concrete, blend, ellipsoids"),
+        err.contains(
+            "fig1, fig2, fig3, fig4, fig5, fig6, fig7, fig8, fig9, concrete, blend, ellipsoids, particles"
+        ),
         "{err}"
     );
     assert!(!out.exists(), "nothing written");

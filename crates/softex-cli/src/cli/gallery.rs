@@ -11,12 +11,15 @@ use std::fmt::Write as _;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
-use softex::{srgb_to_linear, write_png, Animation, Image, PngDepth, RenderOverrides, SceneSyntax};
+use softex::{
+    srgb_to_linear, write_png, Animation, Image, PngDepth, RenderOverrides, SceneFiles, SceneSyntax,
+};
 use softex_cli::animate::{self, AnimateProgress, Job, Output};
 use softex_cli::atomic::AtomicFile;
 use softex_cli::renderer::Renderer;
@@ -61,6 +64,8 @@ pub(crate) struct Entry {
     pub show: Show,
     /// What it shows, in a sentence or two; `code` between backticks.
     pub caption: &'static str,
+    /// The files its scenes name (particle frames), generated in memory; `None`: it names none.
+    pub files: Option<fn() -> Arc<dyn SceneFiles>>,
 }
 
 /// The gallery, in page order.
@@ -73,6 +78,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         caption: "The texture coordinates are world coordinates (`texture_space = \"world\"`): the \
                   droplet moves, the stripes do not, and it slides through them like a ghost through a \
                   wall — the failure the paper starts from.",
+        files: None,
     },
     Entry {
         id: "fig2",
@@ -82,6 +88,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         caption: "Texture space follows the centre of gravity of the keys (`\"centroid\"`). As the \
                   droplet splits, the centre stays between the halves, so each droplet slides through \
                   its slices: the texture belongs to \"the object\", not to the parts that carry it.",
+        files: None,
     },
     Entry {
         id: "fig3",
@@ -91,6 +98,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         caption: "Each key carries its own texture space (F, H, C = x, y, z of the key), so the slices \
                   ride with each droplet. Where they merge, the field-weighted blend of the two keys' \
                   coordinates squeezes the slices together, continuously.",
+        files: None,
     },
     Entry {
         id: "fig4",
@@ -100,6 +108,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         caption: "As Figure 3, but the lower key's texture space is shifted by its radius. Once the keys \
                   are R apart both give the same H, and the slices run straight through the neck: far \
                   less distortion.",
+        files: None,
     },
     Entry {
         id: "fig5",
@@ -108,6 +117,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         show: Show::Stages(&[0.0, 1.0, 2.0]),
         caption: "Marble, wood, granite and slices, each looked up in its own key's texture space; where \
                   droplets merge, the colours blend by the keys' field weights.",
+        files: None,
     },
     Entry {
         id: "fig6",
@@ -116,6 +126,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         show: Show::Stills,
         caption: "The shading normal is perturbed by the gradient of a scalar texture of <f,h,c> (Blinn), \
                   so the bumps stay on the droplets like the colour does.",
+        files: None,
     },
     Entry {
         id: "fig7",
@@ -124,6 +135,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         show: Show::Stills,
         caption: "Concrete: Worley-cell stones coloured from a palette and raised above the mortar by a \
                   bump map from the same cells, so relief and colour always agree.",
+        files: None,
     },
     Entry {
         id: "fig8",
@@ -133,6 +145,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         caption: "Twelve weak keys gathered at the centre spread onto a ring; the surface opens a hole \
                   exactly once. Meanwhile the texture's features are in-betweened, \
                   v = ((n − i)·v₁ + i·v₂)/n: the stripes turn, narrow and change colour.",
+        files: None,
     },
     Entry {
         id: "fig9",
@@ -142,6 +155,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         caption: "Left, the texture space does not rotate (`texture = \"stays\"`): the stripes stay level \
                   while the ellipsoid turns under them. Right, it rotates with the key (`\"follows\"`): \
                   a rigid, painted object.",
+        files: None,
     },
     Entry {
         id: "concrete",
@@ -151,6 +165,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
         caption: "The paper's motivating example: lumps of concrete fall and merge with the slab. Each \
                   lump's stones live in its own texture space, so they ride down with it and stay put \
                   once it has landed.",
+        files: None,
     },
     Entry {
         id: "blend",
@@ -161,6 +176,7 @@ pub(crate) const ENTRIES: &[Entry] = &[
                   up once, so the stripes bend smoothly from one key's direction into the other's. \
                   Right, POV-Ray's way (`\"colours\"`): each key's texture in its own space, colours \
                   blended by weight, so the two patterns cross-fade (ghosting).",
+        files: None,
     },
     Entry {
         id: "ellipsoids",
@@ -169,6 +185,19 @@ pub(crate) const ENTRIES: &[Entry] = &[
         show: Show::Stills,
         caption: "Ellipsoidal keys and a capsule (segment key), each with a texture space that turns with \
                   it, so the wood grain follows each limb; a negative key dents the body.",
+        files: None,
+    },
+    Entry {
+        id: "particles",
+        heading: "A marble that flows with the fluid",
+        examples: &[example!("particles/swirl.toml")],
+        show: Show::Stages(&[0.0, 1.0, 1.9]),
+        caption: "3000 particles of a generated fluid sequence (`[[particles]]`, one PLY file per \
+                  frame, matched by `id`) swirl, the middle faster than the rim. Each particle's \
+                  texture space is its rest position, so the marble's veins are carried and sheared by \
+                  the flow instead of staying put in space. (The gallery makes the frames in memory; \
+                  `python3 examples/particles/make-fluid.py` writes them for `softex animate`.)",
+        files: Some(|| Arc::new(softex_cli::fluid::FluidFiles)),
     },
 ];
 
@@ -208,8 +237,8 @@ pub struct GalleryArgs {
     /// Render the strips only, no videos (and no need for ffmpeg).
     #[arg(long)]
     pub no_video: bool,
-    /// Render only these entries (comma-separated ids: fig1 … fig9, concrete, blend, ellipsoids);
-    /// the page then shows just them.
+    /// Render only these entries (comma-separated ids: fig1 … fig9, concrete, blend, ellipsoids,
+    /// particles); the page then shows just them.
     #[arg(long, value_name = "ID,...", value_delimiter = ',', value_parser = parse_id)]
     pub only: Vec<String>,
 }
@@ -374,7 +403,10 @@ fn plan(entry: &'static Entry, mode: Mode, no_video: bool) -> Result<Plan, CliEr
         .examples
         .iter()
         .zip(&names)
-        .map(|(x, name)| Animation::parse(x.text, name, SceneSyntax::from_name(x.file)))
+        .map(|(x, name)| match entry.files {
+            None => Animation::parse(x.text, name, SceneSyntax::from_name(x.file)),
+            Some(files) => Animation::parse_with(x.text, name, SceneSyntax::from_name(x.file), files()),
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let (panels, video) = match entry.show {
         Show::Stages(times) => {
@@ -756,9 +788,9 @@ mod tests {
         assert_eq!(parse_id(" fig3 "), Ok("fig3".to_string()));
         let e = parse_id("fig10").unwrap_err();
         assert!(e.contains("unknown gallery entry `fig10`"), "{e}");
-        assert!(
-            e.contains("fig1, fig2, fig3, fig4, fig5, fig6, fig7, fig8, fig9, concrete, blend, ellipsoids")
-        );
+        assert!(e.contains(
+            "fig1, fig2, fig3, fig4, fig5, fig6, fig7, fig8, fig9, concrete, blend, ellipsoids, particles"
+        ));
     }
 
     #[test]

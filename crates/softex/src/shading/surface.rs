@@ -112,6 +112,17 @@ impl Surface {
         }
     }
 
+    /// Whether the surface looks the same at every `<f,h,c>` and footprint: no bumps, and every
+    /// colour it can read is [uniform](TextureLibrary::is_uniform). Shading it then needs
+    /// neither the true `<f,h,c>` nor a footprint (a renderer skips filtering, same pixels).
+    #[must_use]
+    pub fn is_uniform(&self) -> bool {
+        let t = &self.textures;
+        self.bump == Bump::None
+            && t.is_uniform(self.color)
+            && (self.blend == BlendMode::Coordinates || self.key_colors.iter().all(|&c| t.is_uniform(c)))
+    }
+
     /// The albedo (linear RGB) at `p`. `per_key` yields `(key, weight, key's own <f,h,c>)` for
     /// the keys contributing positively at the point (only called in `colours` mode).
     pub fn albedo(&self, p: &SurfacePoint, per_key: impl FnOnce(&mut dyn FnMut(usize, f64, DVec3))) -> Vec3 {

@@ -83,6 +83,16 @@ impl TextureLibrary {
         self.nodes.is_empty()
     }
 
+    /// Whether texture `id` is one colour everywhere (a `solid`): its value, filtered or not,
+    /// needs no `<f,h,c>` and no footprint, so a renderer may skip computing them.
+    ///
+    /// # Panics
+    /// If `id` is not from this library.
+    #[must_use]
+    pub fn is_uniform(&self, id: TextureId) -> bool {
+        matches!(self.nodes[id.index()], Node::Solid(_))
+    }
+
     /// Linear RGB colour of texture `id` at `fhc`.
     ///
     /// # Panics

@@ -132,7 +132,11 @@ pub(crate) fn render_raster_cancellable(
     let bumps = surface.bump != Bump::None;
     // Vertex colours are looked up at the vertices: nothing to filter per fragment.
     let side = (1..=8u32).find(|n| n * n >= opts.samples).unwrap_or(8);
-    let filtered = req.texture_filter == TextureFilter::Box && surface.texture_at == TextureAt::Pixel;
+    // A uniform surface (one solid colour, no bumps) shades the same unfiltered: skip the
+    // filter's true `<f,h,c>` and footprints, most of the shading time of a dense particle frame.
+    let filtered = req.texture_filter == TextureFilter::Box
+        && surface.texture_at == TextureAt::Pixel
+        && !surface.is_uniform();
     // Filtering needs, per visible triangle, its `∂<f,h,c>/∂P` and the bulge of the true
     // `<f,h,c>` over the linear interpolant: computed once per triangle (in parallel), not per
     // fragment. Where the visible triangles are so small that their three edge midpoints cost
