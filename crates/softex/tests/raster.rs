@@ -344,3 +344,35 @@ fn hidden_layers_stay_hidden_whatever_the_triangle_order() {
     }
     assert!(near > 300, "{near} pixels of the near layer: a poor test");
 }
+
+/// A uniform surface (one `solid` colour, no bumps) skips the texture filter's set-up: the
+/// same pixels, bit for bit, as the same colour behind a `transform` (which the renderer
+/// cannot tell is uniform, so it filters), and as no filtering at all.
+#[test]
+fn a_uniform_surface_renders_the_same_with_and_without_the_filter() {
+    let mut keys = String::new();
+    for i in 0..40 {
+        let t = f64::from(i);
+        let p = [(t * 0.61).sin() * 0.6, (t * 0.37).cos() * 0.3, (t * 0.83).sin() * 0.5];
+        keys += &format!("[[key]]\nposition = [{}, {}, {}]\nradius = 0.35\n", p[0], p[1], p[2]);
+    }
+    let scene = |color: &str| {
+        let src = format!("[surface]\ncolor = {color}\nspecular = 0.4\n{keys}");
+        softex::Scene::from_toml_str(&src, "uniform.toml").unwrap()
+    };
+    let solid = r##"{ type = "solid", color = "#c08a5a" }"##;
+    let wrapped = r##"{ type = "transform", scale = 3, rotation = [10, 20, 30], texture = { type = "solid", color = "#c08a5a" } }"##;
+    let image = |s: &softex::Scene, filter| {
+        let req = softex::RenderRequest::default().with_size(120, 90).with_samples(16).with_texture_filter(filter);
+        softex::render(s, &req, &|_| {}).unwrap().image
+    };
+    let bits = |i: &softex::Image| {
+        let p: Vec<[u32; 3]> = i.pixels.iter().map(|c| c.to_array().map(f32::to_bits)).collect();
+        (p, i.alpha.iter().map(|a| a.to_bits()).collect::<Vec<_>>())
+    };
+    let (a, b) = (scene(solid), scene(wrapped));
+    let fast = bits(&image(&a, softex::TextureFilter::Box));
+    assert!(fast.1.iter().any(|&a| a == 1f32.to_bits()), "the keys are in view");
+    assert!(fast == bits(&image(&b, softex::TextureFilter::Box)), "differs from the filtered path");
+    assert!(fast == bits(&image(&a, softex::TextureFilter::None)), "differs from no filter");
+}
