@@ -363,7 +363,8 @@ fn a_uniform_surface_renders_the_same_with_and_without_the_filter() {
     let solid = r##"{ type = "solid", color = "#c08a5a" }"##;
     let wrapped = r##"{ type = "transform", scale = 3, rotation = [10, 20, 30], texture = { type = "solid", color = "#c08a5a" } }"##;
     let image = |s: &softex::Scene, filter| {
-        let req = softex::RenderRequest::default().with_size(120, 90).with_samples(16).with_texture_filter(filter);
+        let req =
+            softex::RenderRequest::default().with_size(120, 90).with_samples(16).with_texture_filter(filter);
         softex::render(s, &req, &|_| {}).unwrap().image
     };
     let bits = |i: &softex::Image| {
