@@ -345,7 +345,8 @@ fn hidden_layers_stay_hidden_whatever_the_triangle_order() {
     assert!(near > 300, "{near} pixels of the near layer: a poor test");
 }
 
-/// A uniform surface (one `solid` colour, no bumps) skips the texture filter's set-up: the
+/// A uniform surface (one `solid` colour, no bumps) skips the texture filter's set-up, in both
+/// renderers: the
 /// same pixels, bit for bit, as the same colour behind a `transform` (which the renderer
 /// cannot tell is uniform, so it filters), and as no filtering at all.
 #[test]
@@ -362,9 +363,12 @@ fn a_uniform_surface_renders_the_same_with_and_without_the_filter() {
     };
     let solid = r##"{ type = "solid", color = "#c08a5a" }"##;
     let wrapped = r##"{ type = "transform", scale = 3, rotation = [10, 20, 30], texture = { type = "solid", color = "#c08a5a" } }"##;
-    let image = |s: &softex::Scene, filter| {
-        let req =
-            softex::RenderRequest::default().with_size(120, 90).with_samples(16).with_texture_filter(filter);
+    let image = |s: &softex::Scene, filter, renderer| {
+        let req = softex::RenderRequest::default()
+            .with_size(120, 90)
+            .with_samples(16)
+            .with_texture_filter(filter)
+            .with_renderer(renderer);
         softex::render(s, &req, &|_| {}).unwrap().image
     };
     let bits = |i: &softex::Image| {
@@ -372,8 +376,13 @@ fn a_uniform_surface_renders_the_same_with_and_without_the_filter() {
         (p, i.alpha.iter().map(|a| a.to_bits()).collect::<Vec<_>>())
     };
     let (a, b) = (scene(solid), scene(wrapped));
-    let fast = bits(&image(&a, softex::TextureFilter::Box));
-    assert!(fast.1.iter().any(|&a| a == 1f32.to_bits()), "the keys are in view");
-    assert!(fast == bits(&image(&b, softex::TextureFilter::Box)), "differs from the filtered path");
-    assert!(fast == bits(&image(&a, softex::TextureFilter::None)), "differs from no filter");
+    for r in [softex::RendererKind::Raster, softex::RendererKind::Raytrace] {
+        let fast = bits(&image(&a, softex::TextureFilter::Box, r));
+        assert!(fast.1.iter().any(|&a| a == 1f32.to_bits()), "{r:?}: the keys are in view");
+        assert!(
+            fast == bits(&image(&b, softex::TextureFilter::Box, r)),
+            "{r:?}: differs from the filtered path"
+        );
+        assert!(fast == bits(&image(&a, softex::TextureFilter::None, r)), "{r:?}: differs from no filter");
+    }
 }

@@ -91,7 +91,9 @@ impl<'a> Context<'a> {
             n: grid_side(opts.samples),
             shadows: opts.shadows && !scene.lighting.lights.is_empty(),
             bump: scene.surface.bump != Bump::None,
-            filtered: opts.texture_filter == TextureFilter::Box,
+            // A uniform surface looks the same unfiltered: no Jacobian (four `<f,h,c>` lookups
+            // per hit) and no footprint for it.
+            filtered: opts.texture_filter == TextureFilter::Box && !scene.surface.is_uniform(),
             jac_eps: 1e-5 * tracer.min_extent,
             shadow_offset: 1e-6 * tracer.min_extent,
             footprint: {
