@@ -758,7 +758,14 @@ mod tests {
             let anims: Vec<Animation> = e
                 .examples
                 .iter()
-                .map(|x| Animation::parse(x.text, x.file, SceneSyntax::from_name(x.file)).unwrap())
+                .map(|x| {
+                    let syntax = SceneSyntax::from_name(x.file);
+                    match e.files {
+                        None => Animation::parse(x.text, x.file, syntax),
+                        Some(files) => Animation::parse_with(x.text, x.file, syntax, files()),
+                    }
+                    .unwrap()
+                })
                 .collect();
             match e.show {
                 Show::Stages(times) => {
