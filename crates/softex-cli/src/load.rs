@@ -63,27 +63,16 @@ impl SceneFiles for FsFiles {
     fn read(&self, name: &str) -> Result<Vec<u8>, String> {
         let path = self.dir.join(name);
         let shown = path.display();
-        let unreadable = |e: std::io::Error| format!("cannot read `{shown}`: {e}");
-        let meta = std::fs::metadata(&path).map_err(unreadable)?;
-        if meta.is_dir() {
-            return Err(format!("`{shown}` is a directory, expected a particle file"));
-        }
-        if meta.len() > MAX_PARTICLE_BYTES {
-            return Err(format!(
-                "`{shown}` is {} bytes; particle files are limited to {MAX_PARTICLE_BYTES} bytes",
-                meta.len()
-            ));
-        }
-        let mut bytes = Vec::with_capacity(meta.len() as usize);
-        let file = std::fs::File::open(&path).map_err(unreadable)?;
-        std::io::Read::read_to_end(&mut std::io::Read::take(file, MAX_PARTICLE_BYTES + 1), &mut bytes)
-            .map_err(unreadable)?;
-        if bytes.len() as u64 > MAX_PARTICLE_BYTES {
-            return Err(format!(
-                "`{shown}` is over {MAX_PARTICLE_BYTES} bytes, the limit for particle files"
-            ));
-        }
-        Ok(bytes)
+        read_capped(&path, MAX_PARTICLE_BYTES).map_err(|e| match e {
+            CappedRead::Io(e) => format!("cannot read `{shown}`: {e}"),
+            CappedRead::Directory => format!("`{shown}` is a directory, expected a particle file"),
+            CappedRead::TooLarge(Some(len)) => {
+                format!("`{shown}` is {len} bytes; particle files are limited to {MAX_PARTICLE_BYTES} bytes")
+            }
+            CappedRead::TooLarge(None) => {
+                format!("`{shown}` is over {MAX_PARTICLE_BYTES} bytes, the limit for particle files")
+            }
+        })
     }
 
     fn exists(&self, name: &str) -> bool {
@@ -101,34 +90,58 @@ pub fn default_animation() -> (String, Animation) {
 /// UTF-8.
 pub fn read_scene_text(path: &Path) -> Result<String, CliError> {
     let name = path.display().to_string();
-    let unreadable = |e: std::io::Error| CliError::new(&name, format!("cannot read the scene file: {e}"));
-    let meta = std::fs::metadata(path).map_err(unreadable)?;
-    if meta.is_dir() {
-        return Err(CliError::new(&name, "is a directory, expected a scene file (.toml or .json)"));
-    }
-    if meta.len() > MAX_SCENE_BYTES {
-        return Err(CliError::new(
+    let bytes = read_capped(path, MAX_SCENE_BYTES).map_err(|e| match e {
+        CappedRead::Io(e) => CliError::new(&name, format!("cannot read the scene file: {e}")),
+        CappedRead::Directory => CliError::new(&name, "is a directory, expected a scene file (.toml or .json)"),
+        CappedRead::TooLarge(Some(len)) => CliError::new(
             &name,
-            format!("the file is {} bytes; scene files are limited to {MAX_SCENE_BYTES} bytes", meta.len()),
-        ));
-    }
-    // Read through the limit, not after it: /dev/zero, a pipe or a growing file report no size.
-    let mut bytes = Vec::new();
-    let file = std::fs::File::open(path).map_err(unreadable)?;
-    std::io::Read::read_to_end(&mut std::io::Read::take(file, MAX_SCENE_BYTES + 1), &mut bytes)
-        .map_err(unreadable)?;
-    if bytes.len() as u64 > MAX_SCENE_BYTES {
-        return Err(CliError::new(
+            format!("the file is {len} bytes; scene files are limited to {MAX_SCENE_BYTES} bytes"),
+        ),
+        CappedRead::TooLarge(None) => CliError::new(
             &name,
             format!("the file is over {MAX_SCENE_BYTES} bytes; scene files are limited to {MAX_SCENE_BYTES} bytes"),
-        ));
-    }
+        ),
+    })?;
     String::from_utf8(bytes).map_err(|e| {
         CliError::new(
             &name,
             format!("the file is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
         )
     })
+}
+
+/// Why [`read_capped`] read nothing.
+#[derive(Debug)]
+pub enum CappedRead {
+    /// The file could not be opened or read.
+    Io(std::io::Error),
+    /// The path is a directory.
+    Directory,
+    /// More than the limit: the size the file reports, or `None` when the read itself passed
+    /// the limit (a pipe, `/dev/zero`, a growing file).
+    TooLarge(Option<u64>),
+}
+
+/// The bytes of the file at `path`, at most `limit` of them: refused at once if the file says
+/// it is larger, and read through the limit, not after it (`/dev/zero`, a pipe or a growing
+/// file report no size). Scene and particle files are read by this one function; each caller
+/// words the errors.
+pub fn read_capped(path: &Path, limit: u64) -> Result<Vec<u8>, CappedRead> {
+    let meta = std::fs::metadata(path).map_err(CappedRead::Io)?;
+    if meta.is_dir() {
+        return Err(CappedRead::Directory);
+    }
+    if meta.len() > limit {
+        return Err(CappedRead::TooLarge(Some(meta.len())));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    let file = std::fs::File::open(path).map_err(CappedRead::Io)?;
+    std::io::Read::read_to_end(&mut std::io::Read::take(file, limit + 1), &mut bytes)
+        .map_err(CappedRead::Io)?;
+    if bytes.len() as u64 > limit {
+        return Err(CappedRead::TooLarge(None));
+    }
+    Ok(bytes)
 }
 
 /// Refuse an output path that names the scene file being read (`softex render s.toml -o

@@ -170,3 +170,32 @@ fn a_huge_ellipsoid_seen_from_inside_rasterizes_without_overflow() {
         [render]\nwidth = 7\nheight = 3\nsamples = 4\ncell = 2e35\n";
     let _ = render_toml(src);
 }
+
+#[test]
+fn a_thin_key_needing_too_many_cells_is_refused_after_sampling_about_the_cap() {
+    // The fuzz finding class behind `a_strong_negative_key_is_refused_quickly`: the bound
+    // search sampled every candidate brick before the cell cap was checked, so a thin key
+    // meshed at a fine cell sampled 540 M cells (2 s) to refuse a 50 M cap. The search now
+    // checks the cap (and the cancel flag) between chunks: it stops within a brick
+    // (16³ cells) of the cap, and the estimate it reports is what it sampled.
+    let scene = softex::parse_scene(
+        "[[key]]\nposition = [0.0, 0.0, 0.0]\nradius = 1.0\naxes = [1000.0, 1.0, 1.0]\n",
+        "thin.toml",
+        softex::SceneSyntax::Toml,
+    )
+    .unwrap();
+    let field = softex::Field::new(&scene.model);
+    let limit = 20_000_000;
+    let opts = softex::PolygonizeOptions::DEFAULT.with_cell(0.05).with_max_cells(limit);
+    let e = softex::polygonize(&field, &opts).unwrap_err();
+    let softex::PolygonizeError::TooManyCells { estimate, limit: l, .. } = e else { panic!("{e:?}") };
+    assert_eq!(l, limit);
+    assert!(
+        estimate > limit && estimate <= limit + 16 * 16 * 16,
+        "sampled {estimate} cells for a cap of {limit}"
+    );
+    assert!(
+        e.to_string().starts_with("cell size 0.05 needs more than 20000000 lattice cells (at least "),
+        "{e}"
+    );
+}

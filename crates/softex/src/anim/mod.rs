@@ -120,8 +120,102 @@ struct Source {
 enum Kind {
     /// Nothing changes with time.
     Still(Box<Scene>),
-    /// The scene document and what changes in it.
-    Animated { doc: Arc<Value>, tracks: Vec<Track>, rest: Option<Arc<RestPoses>> },
+    /// The scene document and what changes in it; `split` when the keys that change are few.
+    Animated { doc: Arc<Value>, tracks: Vec<Track>, rest: Option<Arc<RestPoses>>, split: Option<Arc<Split>> },
+}
+
+/// An animated scene whose tracks write into a few keys at most (and anywhere outside `key`
+/// but `params`, which every key's `fhc` may read): the other keys are read once, at parse
+/// time, and each time's scene reads again only the rest of the document and the keys that can
+/// change. Without it, one track on a 200 000-key scene read all 200 000 keys again at each of
+/// the ~50 times [`Animation::parse`] checks (issue 18, item 10: `check` 30× slower).
+#[derive(Debug)]
+struct Split {
+    /// The document without its `key` array.
+    rest: Value,
+    /// Every key as the strict read made it; the untracked ones are the same at every time.
+    keys: Vec<KeyDef>,
+    /// The keys read again at each time: index and its table in the document. Those a track
+    /// writes into and those whose `fhc` uses `t`.
+    live: Vec<(usize, Value)>,
+    /// For each track, in order: where in `live` it writes and its path inside that key, or
+    /// `None` for a track that writes into `rest`.
+    routes: Vec<Option<(usize, path::DocPath)>>,
+    /// The surface bounds of the untracked keys, when checking a time needs only the live
+    /// keys (see [`Split::checks_live_only`]).
+    fixed_bounds: Option<Aabb>,
+}
+
+impl Split {
+    /// The split of `doc` for `tracks`, taking `keys` (the strict read's) if it applies.
+    fn new(doc: &Value, tracks: &[Track], keys: &mut Vec<KeyDef>) -> Option<Split> {
+        use path::Step;
+        #[cfg(test)]
+        if tests::WHOLE.with(std::cell::Cell::get) {
+            return None;
+        }
+        let table = doc.as_object()?;
+        let key_docs = table.get("key")?.as_array()?;
+        if key_docs.len() != keys.len() {
+            return None;
+        }
+        let mut live: Vec<usize> =
+            keys.iter().enumerate().filter(|(_, k)| k.uses_time).map(|(i, _)| i).collect();
+        let mut targets = Vec::with_capacity(tracks.len());
+        for tr in tracks {
+            targets.push(match tr.target.0.as_slice() {
+                [Step::Field(f), ..] if f == "params" => return None,
+                [Step::Field(f), Step::Index(i), inner @ ..] if f == "key" && !inner.is_empty() => {
+                    live.push(*i);
+                    Some((*i, path::DocPath(inner.to_vec())))
+                }
+                [Step::Field(f), ..] if f == "key" => return None,
+                _ => None,
+            });
+        }
+        live.sort_unstable();
+        live.dedup();
+        let routes = targets
+            .into_iter()
+            .map(|t| t.map(|(i, inner)| (live.binary_search(&i).expect("listed above"), inner)))
+            .collect();
+        let mut rest = table.clone();
+        let key_docs =
+            rest.remove("key").and_then(|v| if let Value::Array(a) = v { Some(a) } else { None })?;
+        let live = live.into_iter().map(|i| (i, key_docs[i].clone())).collect();
+        Some(Split {
+            rest: Value::Object(rest),
+            keys: std::mem::take(keys),
+            live,
+            routes,
+            fixed_bounds: None,
+        })
+    }
+
+    /// Set [`Split::fixed_bounds`] if checking a time needs only the live keys: nothing moves
+    /// or replaces the untracked keys (no groups, morphs, rest maps or particles), the iso-value
+    /// that bounds them is not animated, and at least one of them bounds the surface (else the
+    /// bounds fall back to every key's). An untracked key is then valid at every time if it is
+    /// at one, and its surface bounds are the same at every time.
+    fn checks_live_only(&mut self, file: &SceneFile, tracks: &[Track], has_rest: bool) {
+        use path::Step;
+        let moved =
+            !file.groups.is_empty() || !file.morphs.is_empty() || !file.particles.is_empty() || has_rest;
+        let magic =
+            tracks.iter().any(|tr| matches!(tr.target.0.first(), Some(Step::Field(f)) if f == "magic"));
+        if moved || magic {
+            return;
+        }
+        let live: Vec<usize> = self.live.iter().map(|(i, _)| *i).collect();
+        let keys: Vec<crate::model::Key> = (self.keys.iter().enumerate())
+            .filter(|(i, d)| d.key.strength > 0.0 && live.binary_search(i).is_err())
+            .map(|(_, d)| crate::model::Key { kernel: d.kernel.unwrap_or(file.kernel), ..d.key.clone() })
+            .collect();
+        if !keys.is_empty() {
+            let model = crate::model::Model { keys, magic: file.magic.0, texture_space: file.texture_space };
+            self.fixed_bounds = Some(model.surface_bounds());
+        }
+    }
 }
 
 impl Animation {
@@ -160,7 +254,7 @@ impl Animation {
         for (name, _) in &params {
             check_param_name(name).map_err(|m| at(&format!("params.{name}"), m))?;
         }
-        let file = with_constants(constants(0.0, &params), || spec::read(src, origin, syntax))?;
+        let mut file = with_constants(constants(0.0, &params), || spec::read(src, origin, syntax))?;
         check_spans(&file, &at)?;
         let particles =
             Arc::new(open_all(&file.particles, &files, &|i, m| at(&format!("particles[{i}].file"), m))?);
@@ -175,7 +269,6 @@ impl Animation {
         let rest_time = file.rest_time.map_or(0.0, |r| r.0);
         if !animated {
             let duration = file.duration.map_or(0.0, |d| d.0);
-            let mut file = file;
             append_particles(&mut file, &particles, 0, &at)?;
             let still = spec::build(file, &at, None)?;
             return Ok(Animation {
@@ -214,11 +307,19 @@ impl Animation {
             particles,
             timing: Timing { duration, fps },
             rest_time,
-            kind: Kind::Animated { doc: Arc::new(doc), tracks, rest: None },
+            kind: Kind::Animated {
+                split: Split::new(&doc, &tracks, &mut file.keys.0).map(|mut s| {
+                    s.checks_live_only(&file, &tracks, has_rest);
+                    Arc::new(s)
+                }),
+                doc: Arc::new(doc),
+                tracks,
+                rest: None,
+            },
             framing: None,
         };
         if has_rest {
-            let rest_scene = anim.build(rest_time, None)?;
+            let rest_scene = anim.build(rest_time, None, false)?;
             let poses = rest_poses(&rest_scene.model.keys);
             if let Kind::Animated { rest, .. } = &mut anim.kind {
                 *rest = Some(Arc::new(poses));
@@ -238,11 +339,31 @@ impl Animation {
         times.dedup();
         let mut bounds = Aabb::EMPTY;
         let mut has_camera = false;
-        for &t in &times {
-            let s = anim.scene_at(t)?;
-            has_camera |= s.camera.is_some();
+        let fixed = match &anim.kind {
+            Kind::Animated { split: Some(s), .. } => s.fixed_bounds,
+            _ => None,
+        };
+        for (n, &t) in times.iter().enumerate() {
+            // The first time builds the whole scene; with fixed bounds, the others need only
+            // the live keys (the untracked ones were valid then and are the same now).
+            let (camera, b) = match fixed {
+                Some(fixed) if n > 0 => {
+                    let s = anim.build(t, None, true)?;
+                    let (magic, texture_space) = (s.model.magic, s.model.texture_space);
+                    let live = s.model.keys.iter().filter(|k| k.strength > 0.0).fold(fixed, |b, k| {
+                        let one = crate::model::Model { keys: vec![k.clone()], magic, texture_space };
+                        b.union(&one.surface_bounds())
+                    });
+                    (s.camera.is_some(), live)
+                }
+                _ => {
+                    let s = anim.scene_at(t)?;
+                    (s.camera.is_some(), s.model.surface_bounds())
+                }
+            };
+            has_camera |= camera;
             if (0.0..=duration).contains(&t) {
-                bounds = bounds.union(&s.model.surface_bounds());
+                bounds = bounds.union(&b);
             }
         }
         if !has_camera && bounds.min.x <= bounds.max.x {
@@ -297,7 +418,7 @@ impl Animation {
     pub fn scene_at(&self, t: f64) -> Result<Scene, SceneError> {
         let mut scene = match &self.kind {
             Kind::Still(s) => (**s).clone(),
-            Kind::Animated { rest, .. } => self.build(t, rest.as_deref())?,
+            Kind::Animated { rest, .. } => self.build(t, rest.as_deref(), false)?,
         };
         if scene.camera.is_none() {
             scene.framing = self.framing;
@@ -318,9 +439,11 @@ impl Animation {
         self.scene_at(t)
     }
 
-    /// Steps 1–6 of the module documentation.
-    fn build(&self, t: f64, rest: Option<&RestPoses>) -> Result<Scene, SceneError> {
-        let Kind::Animated { doc, tracks, .. } = &self.kind else {
+    /// Steps 1–6 of the module documentation. `live_only` (for [`Split::fixed_bounds`]
+    /// scenes): the scene holds only the live keys, its errors still name them by their index
+    /// in the file.
+    fn build(&self, t: f64, rest: Option<&RestPoses>, live_only: bool) -> Result<Scene, SceneError> {
+        let Kind::Animated { doc, tracks, split, .. } = &self.kind else {
             unreachable!("only animated scenes are built")
         };
         let src = &self.source;
@@ -356,11 +479,19 @@ impl Animation {
                 ),
             }
         };
-        let mut d = (**doc).clone();
-        for tr in tracks {
-            let base = tr.target.get(&d).and_then(TrackValue::from_json);
-            let v = tr.value_at(t, base.as_ref());
-            tr.target.set(&mut d, v.to_json()).map_err(|m| at(&tr.target.to_string(), m))?;
+        let split = split.as_deref();
+        let (mut d, mut live) = match split {
+            Some(s) => (s.rest.clone(), s.live.clone()),
+            None => ((**doc).clone(), Vec::new()),
+        };
+        for (j, tr) in tracks.iter().enumerate() {
+            let (target, v) = match split.and_then(|s| s.routes[j].as_ref()) {
+                Some((k, inner)) => (inner, &mut live[*k].1),
+                None => (&tr.target, &mut d),
+            };
+            let base = target.get(v).and_then(TrackValue::from_json);
+            let value = tr.value_at(t, base.as_ref());
+            target.set(v, value.to_json()).map_err(|m| at(&tr.target.to_string(), m))?;
         }
         let params = read_params(&d);
         let mut file: SceneFile =
@@ -368,6 +499,37 @@ impl Animation {
                 let msg = e.inner().to_string();
                 at(&e.path().to_string(), msg)
             })?;
+        if let Some(s) = split {
+            // The untracked keys as read once; the live ones read again, with the paths a whole
+            // document's read gives (`key[i].radius`).
+            let mut keys = if live_only { Vec::with_capacity(live.len()) } else { s.keys.clone() };
+            for (i, v) in &live {
+                let k = with_constants(constants(t, &params), || serde_path_to_error::deserialize(v))
+                    .map_err(|e| {
+                        let inner = e.path().to_string();
+                        let path =
+                            if inner == "." { format!("key[{i}]") } else { format!("key[{i}].{inner}") };
+                        at(&path, e.inner().to_string())
+                    })?;
+                if live_only {
+                    keys.push(k);
+                } else {
+                    keys[*i] = k;
+                }
+            }
+            file.keys = Keys(keys);
+        }
+        let live_index: Vec<usize> =
+            if live_only { live.iter().map(|(i, _)| *i).collect() } else { Vec::new() };
+        // In a live-only scene, key j is the file's key live_index[j].
+        let at = |path: &str, message: String| -> SceneError {
+            let renamed = path.strip_prefix("key[").and_then(|rest| {
+                let close = rest.find(']')?;
+                let i = live_index.get(rest[..close].parse::<usize>().ok()?)?;
+                Some(format!("key[{i}]{}", &rest[close + 1..]))
+            });
+            at(renamed.as_deref().unwrap_or(path), message)
+        };
         // Shape in-betweening: the keys after the last morph that has begun.
         let kernel = file.kernel;
         let mut keys = std::mem::take(&mut file.keys.0);
@@ -573,4 +735,120 @@ fn unknown_texture(name: &str, file: &SceneFile) -> String {
         "no texture is named `{name}` in [textures]{}",
         did_you_mean(name, known.iter().map(String::as_str))
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::key::KEYS_READ;
+
+    thread_local! {
+        /// Read every time's scene from the whole document (the path before the split).
+        pub(super) static WHOLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
+    fn keys_read<T>(f: impl FnOnce() -> T) -> (T, usize) {
+        let before = KEYS_READ.with(std::cell::Cell::get);
+        let out = f();
+        (out, KEYS_READ.with(std::cell::Cell::get) - before)
+    }
+
+    /// A scene as text, without the texture library's compile number (new at every compile).
+    fn shown(scene: &Scene) -> String {
+        let s = format!("{scene:?}");
+        let at = s.find("uid: ").expect("a texture library") + 5;
+        let end = at + s[at..].find(|c: char| !c.is_ascii_digit()).unwrap_or(0);
+        format!("{}{}", &s[..at], &s[end..])
+    }
+
+    fn grid(n: usize) -> String {
+        (0..n).map(|i| format!("[[key]]\nposition = [{}, 0.0, 0.0]\nradius = 1.0\n", 3 * i)).collect()
+    }
+
+    /// The animation read the way it was before the split: every time from the whole document.
+    fn parse_whole(src: &str, origin: &str) -> Result<Animation, SceneError> {
+        WHOLE.with(|w| w.set(true));
+        let a = Animation::from_toml_str(src, origin);
+        WHOLE.with(|w| w.set(false));
+        a
+    }
+
+    /// Issue 18, item 10: one track on a 200 000-key scene made `check` read every key again
+    /// at each of the ~50 times it checks (40 s instead of 1.6 s). Now the untracked keys are
+    /// read once and each time reads only the tracked one.
+    #[test]
+    fn one_track_on_a_large_scene_reads_only_the_tracked_key_again() {
+        let n = 2000;
+        let src =
+            format!("{}\n[[track]]\ntarget = \"key[7].radius\"\nkeys = [[0.0, 1.0], [2.0, 1.5]]\n", grid(n));
+        let (anim, read) = keys_read(|| Animation::from_toml_str(&src, "big.toml").unwrap());
+        // The strict read (n), and one key per checked time (some 50), not n per time.
+        assert!(read < n + 100, "parse read {read} keys for {n} keys and one track");
+        let (scene, read) = keys_read(|| anim.scene_at(1.0).unwrap());
+        assert_eq!(read, 1);
+        assert_eq!(scene.model.keys.len(), n);
+        assert!((scene.model.keys[7].radius - 1.25).abs() < 1e-12);
+        assert!(matches!(&anim.kind, Kind::Animated { split: Some(s), .. } if s.fixed_bounds.is_some()));
+        let whole = parse_whole(&src, "big.toml").unwrap();
+        assert!(shown(&scene) == shown(&whole.scene_at(1.0).unwrap()), "the split path built another scene");
+    }
+
+    /// The split path builds exactly the scenes (and errors) the whole-document read does.
+    #[test]
+    fn split_builds_the_scenes_and_errors_of_whole_document_reads() {
+        let base = "\
+rest_time = 1.0\n[[key]]\nname = \"a\"\nposition = [0.0, 0.0, 0.0]\nradius = 1.0\n
+[[key]]\nname = \"b\"\nposition = [1.0, 0.0, 0.0]\nradius = 1.0\nfhc = [\"x + 0.2*t\", \"y\", \"z\"]\n
+[[key]]\nname = \"c\"\nposition = [0.0, 1.0, 0.0]\nradius = 0.8\nrotation = [0.0, 0.0, 0.0]\nfhc = \"rest\"\n
+[[key]]\nposition = [0.0, -1.0, 0.0]\nradius = 0.8\naxes = [1.0, 2.0, 1.0]\n";
+        let cases = [
+            "[[track]]\ntarget = \"key.a.radius\"\nkeys = [[0.0, 1.0], [2.0, 1.5]]\n",
+            "[[track]]\ntarget = \"key.c.rotation\"\nvelocity = [0.0, 90.0, 0.0]\n\
+             [[track]]\ntarget = \"key[3].position\"\norbit = { center = [0.0, 0.0, 0.0], axis = [0.0, 1.0, 0.0], period = 4.0 }\n\
+             [[track]]\ntarget = \"key[3].axes[1]\"\nkeys = [[0.0, 2.0], [1.0, 0.5]]\ninterpolation = \"catmull-rom\"\n",
+            "[[group]]\nname = \"g\"\nkeys = [\"a\", \"c\"]\n\
+             [[track]]\ntarget = \"group.g.rotation\"\nkeys = [[0.0, [0.0, 0.0, 0.0]], [2.0, [0.0, 90.0, 0.0]]]\n\
+             [[track]]\ntarget = \"magic\"\nkeys = [[0.0, 0.5], [2.0, 0.4]]\n",
+            "[[track]]\ntarget = \"key.a.radius\"\nkeys = [[0.0, 1.0], [1.0, 0.0]]\n",
+            "[[track]]\ntarget = \"key.a.radiuss\"\nkeys = [[0.0, 1.0], [1.0, 2.0]]\n",
+            "[[track]]\ntarget = \"key[3].position\"\nkeys = [[0.0, [0.0, -1.0, 0.0]], [1.5, [1e13, 0.0, 0.0]]]\n",
+            "[[track]]\ntarget = \"key[1].rotation\"\nkeys = [[0.0, [0.0, 0.0, 0.0]], [1.0, [90.0, 0.0, 0.0]]]\n\
+             [[morph]]\nstart = 0.5\nend = 1.5\n[[morph.key]]\nname = \"a\"\nposition = [0.0, 2.0, 0.0]\nradius = 1.2\n",
+        ];
+        // Without the rest map, the parse checks most of these times with the live keys only.
+        let no_rest = base.replace("fhc = \"rest\"\n", "");
+        for (base, case) in cases.iter().flat_map(|c| [(base, *c), (no_rest.as_str(), *c)]) {
+            let src = format!("{base}{case}");
+            let (split, whole) = (Animation::from_toml_str(&src, "s.toml"), parse_whole(&src, "s.toml"));
+            let (anim, w) = match (split, whole) {
+                (Ok(a), Ok(w)) => (a, w),
+                (a, w) => {
+                    // The parse's own checks failed (a track takes a value out of range).
+                    let (a, w) = (a.unwrap_err().to_string(), w.unwrap_err().to_string());
+                    assert_eq!(a, w, "{case}");
+                    assert!(a.contains("(set by this track)") || a.contains("unknown field"), "{a}");
+                    continue;
+                }
+            };
+            assert!(matches!(&anim.kind, Kind::Animated { split: Some(_), .. }), "{case}");
+            for t in [0.0, 0.3, 0.75, 1.0, 1.6, 2.0, 3.0] {
+                let a = anim.scene_at(t).map(|s| shown(&s)).map_err(|e| e.to_string());
+                let b = w.scene_at(t).map(|s| shown(&s)).map_err(|e| e.to_string());
+                assert_eq!(a, b, "{case} at t = {t}");
+            }
+        }
+    }
+
+    /// Tracks on `[params]` change every key's `fhc`: no split, every key read again.
+    #[test]
+    fn params_tracks_read_every_key() {
+        let src = format!(
+            "[params]\nshift = 0.0\n{}\n[[track]]\ntarget = \"params.shift\"\nkeys = [[0.0, 0.0], [2.0, 0.6]]\n",
+            grid(3)
+        );
+        let anim = Animation::from_toml_str(&src, "p.toml").unwrap();
+        assert!(matches!(&anim.kind, Kind::Animated { split: None, .. }));
+        let (_, read) = keys_read(|| anim.scene_at(1.0).unwrap());
+        assert_eq!(read, 3);
+    }
 }

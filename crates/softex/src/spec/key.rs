@@ -105,8 +105,17 @@ pub struct KeyDef {
     pub uses_time: bool,
 }
 
+#[cfg(test)]
+thread_local! {
+    /// How many key tables this thread has read: the animation tests count the keys each
+    /// time's scene reads again.
+    pub(crate) static KEYS_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 impl<'de> Deserialize<'de> for KeyDef {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[cfg(test)]
+        KEYS_READ.with(|n| n.set(n.get() + 1));
         let s = KeySpec::deserialize(d)?;
         let shape = match (s.shape, s.length) {
             (KeyShapeName::Point, None) => KeyShape::Point,

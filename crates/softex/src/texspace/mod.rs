@@ -46,10 +46,11 @@ impl TextureSpaceMode {
 ///
 /// A map made by [`FhcMap::from_affine`] (a key's rest pose, a particle's texture frame) holds
 /// only its matrix; its expressions are written out the first time [`FhcMap::exprs`] asks, so
-/// that a million particles cost no string formatting and parsing.
+/// that a million particles cost no string formatting and parsing. The expressions are shared
+/// between clones (an animation's untracked keys are cloned into every time's scene).
 #[derive(Debug, Clone)]
 pub struct FhcMap {
-    exprs: std::sync::OnceLock<Box<[Expr; 3]>>,
+    exprs: std::sync::OnceLock<std::sync::Arc<[Expr; 3]>>,
     /// `fhc = matrix·local + offset` when all three expressions are affine.
     affine: Option<(DMat3, DVec3)>,
 }
@@ -78,7 +79,8 @@ impl FhcMap {
         for (component, src) in srcs.iter().enumerate() {
             exprs.push(Expr::parse(src, constants).map_err(|error| FhcError { component, error })?);
         }
-        let exprs: Box<[Expr; 3]> = Box::new(exprs.try_into().expect("three expressions"));
+        let exprs: std::sync::Arc<[Expr; 3]> =
+            std::sync::Arc::new(exprs.try_into().expect("three expressions"));
         let affine = match (exprs[0].as_affine(), exprs[1].as_affine(), exprs[2].as_affine()) {
             (Some(f), Some(h), Some(c)) => Some((
                 // Rows are the components: fhc_k = coeffs_k · local + offset_k.
@@ -98,7 +100,7 @@ impl FhcMap {
 
     /// The expressions of an affine map, written out with round-trip number formatting, so
     /// that the compiled map is exact.
-    fn affine_exprs(matrix: DMat3, offset: DVec3) -> Box<[Expr; 3]> {
+    fn affine_exprs(matrix: DMat3, offset: DVec3) -> std::sync::Arc<[Expr; 3]> {
         let row = |k: usize| {
             let r = matrix.row(k);
             format!("({:?})*x + ({:?})*y + ({:?})*z + ({:?})", r.x, r.y, r.z, offset[k])
@@ -115,7 +117,7 @@ impl FhcMap {
     #[must_use]
     pub fn blend(a: &FhcMap, b: &FhcMap, s: f64) -> FhcMap {
         let (ea, eb) = (a.exprs(), b.exprs());
-        let exprs = Box::new([0, 1, 2].map(|k| Expr::blend(&ea[k], &eb[k], s)));
+        let exprs = std::sync::Arc::new([0, 1, 2].map(|k| Expr::blend(&ea[k], &eb[k], s)));
         let affine = match (a.affine, b.affine) {
             (Some((ma, oa)), Some((mb, ob))) => Some((ma * (1.0 - s) + mb * s, oa * (1.0 - s) + ob * s)),
             _ => None,

@@ -8,6 +8,10 @@ use super::{PolygonizeError, PolygonizeOptions, B};
 /// Lattice cells in a brick.
 const BRICK_CELLS: u64 = (B * B * B) as u64;
 
+/// Most bound-search candidates sampled between two checks of the caps and the cancel flag
+/// (some 4 M cells, a few tens of milliseconds).
+const SEARCH_CHUNK: usize = 1024;
+
 /// The caps on sampled lattice cells and on triangles ([`PolygonizeOptions::max_cells`],
 /// [`PolygonizeOptions::max_triangles`]) at one cell size, and the errors past them.
 #[derive(Debug, Clone, Copy)]
@@ -71,6 +75,14 @@ impl Budget {
             return Err(self.too_many_triangles(triangles as u64));
         }
         Ok(())
+    }
+
+    /// How many bound-search candidates to sample before the caps are checked again, after
+    /// `visited` cells: each samples at most a brick, so a chunk passes the cell cap by at most
+    /// one brick; at most [`SEARCH_CHUNK`], so that the cancel flag is seen often.
+    pub(super) fn search_chunk(&self, visited: u64) -> usize {
+        let room = self.max_cells.saturating_sub(visited) / BRICK_CELLS + 1;
+        room.min(SEARCH_CHUNK as u64) as usize
     }
 
     /// How many of `pending` bricks the next wave may take: what the cell cap still allows

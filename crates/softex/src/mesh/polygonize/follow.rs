@@ -70,7 +70,7 @@ impl Ctx<'_> {
         }
         if self.opts.complete_search {
             self.check_cancel()?;
-            let more = self.search_seeds(&done, stats);
+            let more = self.search_seeds(&done, stats)?;
             stats.search_seeds = more.len();
             self.budget.check_cells(stats.cells_visited, 0)?;
             let tris: u64 = bricks.iter().map(|b| u64::from(b.triangles)).sum();
@@ -227,7 +227,7 @@ impl Ctx<'_> {
     }
 
     /// [`PolygonizeError::Cancelled`] once the cancel flag is set.
-    fn check_cancel(&self) -> Result<(), PolygonizeError> {
+    pub(super) fn check_cancel(&self) -> Result<(), PolygonizeError> {
         if self.cancelled() {
             Err(PolygonizeError::Cancelled)
         } else {

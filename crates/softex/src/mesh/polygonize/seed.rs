@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::interior::Buckets;
 use super::lattice::{box_distances, brick_id, Ctx};
-use super::{PolygonizeStats, B, LEAF};
+use super::{PolygonizeError, PolygonizeStats, B, LEAF};
 use crate::math::hash::FxMap;
 use crate::math::Aabb;
 
@@ -154,17 +154,41 @@ impl Ctx<'_> {
     }
 
     /// The bound search: seed bricks (not in `done`) holding a sign change.
+    ///
+    /// The candidates are sampled in chunks, the cell cap and the cancel flag checked before
+    /// each: a lattice too fine for the cap (a thin key meshed at a small cell) is refused after
+    /// one chunk past the cap, not after sampling every candidate (seconds, issue 18).
     pub(super) fn search_seeds(
         &self,
         done: &FxMap<u64, usize>,
         stats: &mut PolygonizeStats,
-    ) -> Vec<[usize; 3]> {
+    ) -> Result<Vec<[usize; 3]>, PolygonizeError> {
         // Descend over bricks.
         let all: Vec<u32> =
             (0..self.reaches.len() as u32).filter(|&k| self.reaches[k as usize].strength != 0.0).collect();
         let mut candidates: Vec<([usize; 3], Vec<u32>)> = Vec::new();
         let top = self.nb.iter().copied().max().unwrap_or(1).next_power_of_two();
         self.descend_bricks([0; 3], top, &all, done, &mut candidates);
+        let mut seeds = Vec::new();
+        let mut from = 0;
+        while from < candidates.len() {
+            self.check_cancel()?;
+            self.budget.check_cells(stats.cells_visited, 0)?;
+            let take = self.budget.search_chunk(stats.cells_visited).min(candidates.len() - from);
+            let chunk = &candidates[from..from + take];
+            from += take;
+            self.search_chunk(chunk, stats, &mut seeds);
+        }
+        Ok(seeds)
+    }
+
+    /// Sample `candidates` (in parallel) for a sign change; those with one go into `seeds`.
+    fn search_chunk(
+        &self,
+        candidates: &[([usize; 3], Vec<u32>)],
+        stats: &mut PolygonizeStats,
+        seeds: &mut Vec<[usize; 3]>,
+    ) {
         let results: Vec<(bool, u64, u64)> = candidates
             .par_iter()
             .map_init(
@@ -185,7 +209,6 @@ impl Ctx<'_> {
                 },
             )
             .collect();
-        let mut seeds = Vec::new();
         for ((b, _), (found, evals, cells)) in candidates.iter().zip(results) {
             stats.corner_evaluations += evals;
             stats.cells_visited += cells;
@@ -193,7 +216,6 @@ impl Ctx<'_> {
                 seeds.push(*b);
             }
         }
-        seeds
     }
 
     /// Does no bound decide any octant (8³ cells) of the brick at `start`? Then sampling the
