@@ -282,3 +282,25 @@ def test_bad_inputs_do_not_crash_the_interpreter(tmp_path):
     assert r.returncode == 0, f"exit {r.returncode}:\n{r.stdout}\n{r.stderr}"
     assert r.stdout.strip().endswith("survived"), r.stdout
     assert "PanicException" not in r.stderr, r.stderr
+
+
+def test_eval_raises_for_non_finite_texture_coordinates_as_softex_eval_does():
+    # Issue 18, item 7: `Scene.eval` returned the NaN of `sqrt(y)` below the key's centre as
+    # if it were an answer; it raises with `softex eval`'s message, naming key and expression.
+    scene = sx.loads('[[key]]\nname = "drop"\nposition = [0, 0, 0]\nradius = 1\nfhc = ["x", "sqrt(y)", "z"]\n')
+    field, _, fhc = scene.eval([[0, 0.5, 0]])
+    assert np.isfinite(fhc).all() and field[0] > 0
+    with pytest.raises(ValueError) as e:
+        scene.eval([[0, 0.5, 0], [0, -0.5, 0]])
+    assert str(e.value).startswith('points[1]: key[0] (`drop`).fhc[1] = "sqrt(y)" is not finite at (0, -0.5, 0): NaN')
+    # Undefined (no key reaches the point) is still a NaN row, not an error.
+    assert np.isnan(scene.eval([[50, 50, 50]])[2]).all()
+
+
+def test_frame_count_past_the_frame_limit_raises_as_check_does():
+    # Issue 18, item 9: `frame_count` clamped at 1 000 000 where `check` and `animate` refuse.
+    src = 'duration = 100000\nfps = 1000\n[[key]]\nposition = [0, 0, 0]\nradius = 1\n'
+    src += '[[track]]\ntarget = "key[0].radius"\nkeys = [[0, 1], [1, 1.5]]\n'
+    scene = sx.loads(src)
+    with pytest.raises(ValueError, match=r"100000 s at 1000 fps is 100000000 frames; an animation has at most 1000000"):
+        scene.frame_count

@@ -180,9 +180,11 @@ impl Scene {
     }
 
     /// Frames at :attr:`fps`: ``round(duration * fps)``, at least 1 (frame k shows time k / fps).
+    /// Raises ``ValueError`` past 1 000 000 frames, the limit ``softex check`` and
+    /// ``softex animate`` refuse with the same words (docs/limits.md).
     #[getter]
-    fn frame_count(&self) -> u64 {
-        self.inner.timing.frame_count(self.inner.timing.fps)
+    fn frame_count(&self) -> PyResult<u64> {
+        self.inner.timing.frames(self.inner.timing.fps).map_err(value_error)
     }
 
     /// Whether anything changes with time (tracks, morphs, ``t`` in an ``fhc`` expression).
@@ -292,6 +294,11 @@ impl Scene {
             let frame = inner.frame(time)?;
             let mut out = out;
             sample(frame.field(), coords, stop, &mut out);
+            // The culprit key is looked up only on this path, as `softex eval` does.
+            out.fhc_error = out.non_finite_fhc.map(|i| {
+                let p = DVec3::new(coords[3 * i], coords[3 * i + 1], coords[3 * i + 2]);
+                frame.field().non_finite_fhc(p).named(&frame.scene.model).to_string()
+            });
             Ok(out)
         };
         let sampled = if n < SMALL { detached(py, work)? } else { interruptible(py, &cancel, quiet, work)? };
@@ -303,6 +310,10 @@ impl Scene {
                 "points{at} is [{}, {}, {}]: coordinates must be finite",
                 p[0], p[1], p[2]
             )));
+        }
+        if let (Some(i), Some(message)) = (s.non_finite_fhc, &s.fhc_error) {
+            // The rule of docs/limits.md, in `softex eval`'s words.
+            return Err(value_error(format!("points{}: {message}", index_text(i, &points.shape))));
         }
         let mut rows = points.shape.clone();
         let value = to_array(py, &rows, s.value);
@@ -435,7 +446,7 @@ impl Scene {
                     "{keys} at t = 0, animated: {} s at {} fps ({} frames)",
                     self.duration(),
                     self.fps(),
-                    self.frame_count()
+                    self.inner.timing.frame_count(self.inner.timing.fps)
                 )
             }
             None => format!("{keys}, still"),
@@ -456,6 +467,9 @@ struct Sampled {
     fhc: Vec<f64>,
     /// The first point with a coordinate that is not finite, if any.
     non_finite: Option<usize>,
+    /// The first point whose `<f,h,c>` is NaN or ±∞, if any, and what is wrong there.
+    non_finite_fhc: Option<usize>,
+    fhc_error: Option<String>,
 }
 
 /// `field.sample` at every point of `coords` (`x y z` each) into `out`, in parallel chunks;
@@ -463,13 +477,21 @@ struct Sampled {
 impl Sampled {
     /// Room for `n` points' answers.
     fn zeroed(n: usize) -> Sampled {
-        Sampled { value: vec![0.0; n], gradient: vec![0.0; 3 * n], fhc: vec![0.0; 3 * n], non_finite: None }
+        Sampled {
+            value: vec![0.0; n],
+            gradient: vec![0.0; 3 * n],
+            fhc: vec![0.0; 3 * n],
+            non_finite: None,
+            non_finite_fhc: None,
+            fhc_error: None,
+        }
     }
 }
 
 fn sample(field: &Field, coords: &[f64], cancel: &AtomicBool, out: &mut Sampled) {
-    let Sampled { value, gradient, fhc, non_finite } = out;
+    let Sampled { value, gradient, fhc, non_finite, non_finite_fhc, .. } = out;
     let bad = AtomicUsize::new(usize::MAX);
+    let bad_fhc = AtomicUsize::new(usize::MAX);
     value
         .par_chunks_mut(CHUNK)
         .zip(gradient.par_chunks_mut(3 * CHUNK))
@@ -495,11 +517,16 @@ fn sample(field: &Field, coords: &[f64], cancel: &AtomicBool, out: &mut Sampled)
                 let s = field.sample(p);
                 *v = s.value;
                 g.copy_from_slice(&s.gradient.to_array());
+                if s.fhc.is_some_and(|x| !x.is_finite()) {
+                    bad_fhc.fetch_min(chunk * CHUNK + i, Ordering::Relaxed);
+                }
                 f.copy_from_slice(&s.fhc.map_or([f64::NAN; 3], |x| x.to_array()));
             }
         });
     let bad = bad.into_inner();
     *non_finite = (bad != usize::MAX).then_some(bad);
+    let bad_fhc = bad_fhc.into_inner();
+    *non_finite_fhc = (bad_fhc != usize::MAX).then_some(bad_fhc);
 }
 
 /// `[i]`, or `[i, j]` for points of shape `(..., 3)` with more axes.

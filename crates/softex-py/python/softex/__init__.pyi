@@ -69,7 +69,7 @@ class Scene:
         """Frames per second (default 24)."""
     @property
     def frame_count(self) -> int:
-        """``round(duration * fps)``, at least 1."""
+        """``round(duration * fps)``, at least 1; ``ValueError`` past 1 000 000 frames."""
     @property
     def animated(self) -> bool:
         """Whether anything changes with time."""
@@ -95,7 +95,8 @@ class Scene:
         self, points: npt.ArrayLike, time: float = 0.0
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Field ``(N,)``, gradient ``(N, 3)`` and ``<f,h,c>`` ``(N, 3)`` (NaN rows where
-        undefined) at ``points`` ``(N, 3)``: bitwise the numbers of ``softex eval``."""
+        undefined) at ``points`` ``(N, 3)``: bitwise the numbers of ``softex eval``. A point
+        whose ``<f,h,c>`` is NaN or infinite raises ``ValueError`` naming the key and expression."""
     def mesh(
         self,
         cell: float | None = None,

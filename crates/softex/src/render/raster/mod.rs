@@ -285,15 +285,21 @@ impl TriangleFilter {
 
 /// `<f,h,c>` where the eye ray through `p` meets the iso-surface, after one Newton step from
 /// `p` (`p`'s own where the step is not trustworthy: grazing, or not defined).
+///
+/// A non-finite `<f,h,c>` counts as undefined here (issue 18): the mesh's vertices are checked
+/// finite, but an expression can be NaN or ∞ in a sliver between them (`sqrt(y*y - 1e-6)`),
+/// and an edge midpoint or a fragment's Newton step may land there. The fragment then keeps
+/// the linear interpolation of its vertices, so no NaN reaches a pixel.
 fn on_surface(field: &Field, view: &View, p: DVec3) -> Option<DVec3> {
+    let finite = |c: Option<DVec3>| c.filter(|c| c.is_finite());
     let to_eye = if view.ortho { -view.forward } else { (view.eye - p).normalize_or_zero() };
     let s = field.sample(p);
     let slope = s.gradient.dot(to_eye);
     if slope.abs() < 0.2 * s.gradient.length() {
-        return s.fhc;
+        return finite(s.fhc);
     }
     let t = (field.magic() - s.value) / slope;
-    field.fhc(p + to_eye * t).or(s.fhc)
+    finite(field.fhc(p + to_eye * t)).or(finite(s.fhc))
 }
 
 /// The bounding box of the sub-samples set in `mask` (an `n × n` grid, bit `i + n·j`), as
