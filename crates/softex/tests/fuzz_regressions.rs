@@ -195,7 +195,9 @@ fn a_thin_key_needing_too_many_cells_is_refused_after_sampling_about_the_cap() {
         "sampled {estimate} cells for a cap of {limit}"
     );
     assert!(
-        e.to_string().starts_with("cell size 0.05 needs more than 20000000 lattice cells (at least "),
+        e.to_string().starts_with(
+            "cell size 0.05 needs more than max_cells = 20000000 lattice cells (estimated at least "
+        ),
         "{e}"
     );
 }
