@@ -182,7 +182,8 @@ def test_ctrl_c_during_an_animation_into_a_directory_keeps_only_whole_frames(tmp
         child.wait()
     assert out.strip() == "interrupted", out
     files = sorted(os.listdir(tmp_path / "frames"))
-    assert 0 < len(files) < 1200, f"{len(files)} frames"
+    # 2 s at 4800 fps: 9600 frames in all; the interrupt came before the last one.
+    assert 0 < len(files) < 9600, f"{len(files)} frames"
     assert all(f.startswith("frame_") and f.endswith(".png") for f in files), files
     for f in files:
         with PILImage.open(tmp_path / "frames" / f) as im:
