@@ -104,6 +104,9 @@ pub(super) struct LazyWalk {
     cursor: Option<Box<Cursor>>,
     /// The frontier after the last leaf recorded, not added yet.
     frontier: Option<f64>,
+    /// The bundle is too wide to share ([`Tracer::start_bundle`]): each ray walks the
+    /// hierarchy itself.
+    direct: bool,
 }
 
 /// A piece waiting for the sweep, ordered for the min-heap by start, then by number (pieces
@@ -229,6 +232,9 @@ pub struct Tracer {
     pub(super) scale: f64,
     /// Smallest key extent `R·min(axes)`, for offsets.
     pub(super) min_extent: f64,
+    /// The median half-width of the keys' support boxes: the widest a shared walk may grow
+    /// ([`Tracer::start_bundle`]).
+    bundle_limit: f64,
     /// The union of the keys' support boxes.
     pub(super) bounds: Aabb,
 }
@@ -265,12 +271,20 @@ impl Tracer {
         }
         let bounds = boxes.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
         let scale = if bounds.is_empty() { 1.0 } else { bounds.size().length() };
+        let mut halves: Vec<f64> = boxes.iter().map(|b| 0.5 * b.size().max_element()).collect();
+        let bundle_limit = if halves.is_empty() {
+            f64::INFINITY
+        } else {
+            let mid = halves.len() / 2;
+            *halves.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
         Tracer {
             bvh: Bvh::new(&boxes),
             keys,
             magic: field.magic(),
             scale,
             min_extent: if min_extent.is_finite() { min_extent } else { 1.0 },
+            bundle_limit,
             bounds,
         }
     }
@@ -362,9 +376,18 @@ impl Tracer {
 
     /// Start in `walk` the walk that [`Tracer::bundle`] would record with these arguments, to
     /// be recorded as [`Tracer::first_hit_lazy`] needs it.
+    ///
+    /// A bundle grown wider than a typical key's support (coarse pixels over a large scene)
+    /// is not shared: every ray of it would replay the keys of the whole tube, many times
+    /// the keys near its own path, so each ray walks the hierarchy itself instead.
     pub(super) fn start_bundle(&self, origin: DVec3, dir: DVec3, grow: f64, walk: &mut LazyWalk) {
         walk.events.clear();
         walk.frontier = None;
+        walk.direct = grow > self.bundle_limit;
+        if walk.direct {
+            walk.cursor = None;
+            return;
+        }
         let cursor = self.bvh.cursor(origin, dir, 0.0, f64::INFINITY, grow);
         match &mut walk.cursor {
             Some(c) => **c = cursor,
@@ -375,7 +398,7 @@ impl Tracer {
     /// Record one more leaf of `walk` (its items, and the frontier before them): `false` when
     /// the walk is over.
     pub(super) fn extend(&self, walk: &mut LazyWalk) -> bool {
-        let LazyWalk { events, cursor: Some(cursor), frontier } = walk else {
+        let LazyWalk { events, cursor: Some(cursor), frontier, .. } = walk else {
             return false;
         };
         let mut before = frontier.take();
@@ -404,13 +427,17 @@ impl Tracer {
 
     /// [`Tracer::first_hit`] of `ray` (its [`RayQuery::walk`] unused) along the bundle walk
     /// `walk` started by [`Tracer::start_bundle`], recording it further where this ray needs
-    /// it: the hit of the whole recorded walk, bit for bit.
+    /// it: the hit of the whole recorded walk, bit for bit (or, for a bundle too wide to
+    /// share, the ray's own walk of the hierarchy: [`Tracer::first_hit`]).
     pub(super) fn first_hit_lazy(
         &self,
         ray: &RayQuery,
         walk: &mut LazyWalk,
         scratch: &mut RayScratch,
     ) -> RayHit {
+        if walk.direct {
+            return self.first_hit(&RayQuery { walk: None, ..*ray }, scratch);
+        }
         scratch.begin(ray.s_min, ray.near);
         let mut hit = None;
         let mut i = 0;

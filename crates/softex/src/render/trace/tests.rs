@@ -214,3 +214,46 @@ fn lazy_bundle_walks_match_whole_walks_and_stop_at_the_front() {
     assert!(2 * lazy_deep < 3 * lazy_thin, "recorded: {lazy_thin} keys, then {lazy_deep}");
     assert!(2 * lazy_deep < all_deep, "deep slab: {lazy_deep} keys recorded of {all_deep}");
 }
+
+/// Item 10 of the hardening issue (a 64×48 ray-traced frame of 200 000 keys took 41 s): a
+/// bundle grown wider than a typical key's support is not shared — every ray of it would
+/// replay the keys of the whole tube — so each ray walks the hierarchy itself, with the hit
+/// that walk gives; a narrow bundle is still shared.
+#[test]
+fn bundles_wider_than_a_key_are_walked_ray_by_ray() {
+    let mut s = 7u64;
+    let mut r = move || {
+        s = splitmix(s);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    // 4 000 unit keys in a 30³ box: a sparse cloud, as in the issue's scene.
+    let keys = (0..4000).map(|_| Key::new(DVec3::new(30.0 * r(), 30.0 * r(), 30.0 * r()), 1.0)).collect();
+    let tracer = Tracer::new(&Model::new(keys));
+    let mut scratch = RayScratch::default();
+    let mut lazy = LazyWalk::default();
+    let mut hits = 0;
+    for k in 0..60u32 {
+        let t = f64::from(k) * 0.37;
+        let o = DVec3::new(15.0 + 12.0 * t.sin(), 15.0 + 12.0 * (1.3 * t).cos(), -10.0);
+        let d = DVec3::new(0.05 * t.cos(), 0.05 * (0.7 * t).sin(), 1.0).normalize();
+        let ray = RayQuery::new(o, d);
+        let own = tracer.first_hit(&ray, &mut scratch);
+        // Wide (5 key radii): not shared, the ray's own walk.
+        tracer.start_bundle(o, d, 5.0, &mut lazy);
+        assert!(
+            lazy.events.is_empty() && !tracer.extend(&mut lazy),
+            "ray {k}: a wide bundle is not recorded"
+        );
+        assert_eq!(tracer.first_hit_lazy(&ray, &mut lazy, &mut scratch), own, "ray {k}");
+        // Narrow (a tenth of a radius): shared and recorded as before.
+        tracer.start_bundle(o, d, 0.1, &mut lazy);
+        let shared = tracer.first_hit_lazy(&ray, &mut lazy, &mut scratch);
+        assert!(!lazy.events.is_empty(), "ray {k}: a narrow bundle is recorded");
+        assert_eq!(shared.at.is_some(), own.at.is_some(), "ray {k}");
+        if let (Some(a), Some(b)) = (shared.at, own.at) {
+            assert!((a - b).abs() <= 1e-9 * (1.0 + a.abs()), "ray {k}: {a} vs {b}");
+            hits += 1;
+        }
+    }
+    assert!(hits > 20, "{hits} of 60 rays hit the cloud");
+}
