@@ -1,7 +1,7 @@
 //! Renders with known answers: disc area and colour, stripe counts, blend modes, edges.
 
 use glam::Vec3;
-use softex::{render_raster, Image, RenderRequest, Scene};
+use softex::{render_raster, Image, RenderRequest, RendererKind, Scene, TextureFilter};
 
 fn render(src: &str, w: u32, h: u32) -> Image {
     let scene = Scene::from_toml_str(src, "test.toml").unwrap_or_else(|e| panic!("{e}"));
@@ -274,9 +274,10 @@ fn non_finite_texture_coordinates_name_the_key_and_expression() {
     assert!(render(&finite, &RenderRequest::for_scene(&finite).with_size(48, 32), &|_| {}).is_ok());
 }
 
-/// A surface whose textures are all constant skips texture filtering (`Surface::ignores_fhc`):
-/// its image is the same bytes as the filtered path's, which a `transform` of the same solid
-/// colour (not a constant node) still takes, in both blend modes.
+/// A surface whose textures are all constant skips texture filtering (`Surface::ignores_fhc`),
+/// in both renderers: its image is the same bytes as the filtered path's, which a `transform`
+/// of the same solid colour (not a constant node) still takes, and as no filtering at all, in
+/// both blend modes.
 #[test]
 fn constant_surfaces_skip_filtering_with_the_same_pixels() {
     let src = |blend: &str, color: &str| {
@@ -321,8 +322,26 @@ fhc = ["x", "y + 0.8*x", "z"]
         assert!(constant.surface.ignores_fhc(), "{blend}");
         let filtered = Scene::from_toml_str(&src(blend, "moved"), "test.toml").unwrap();
         assert!(!filtered.surface.ignores_fhc(), "{blend}");
-        let (a, b) = (render(&src(blend, "paint"), 160, 120), render(&src(blend, "moved"), 160, 120));
-        assert!(a.alpha.iter().filter(|&&x| x > 0.0).count() > 2000, "{blend}: the blob is in view");
-        assert!(bits(&a) == bits(&b), "{blend}: a constant surface renders as the filtered path");
+        for renderer in [RendererKind::Raster, RendererKind::Raytrace] {
+            let image = |s: &Scene, filter| {
+                let req = RenderRequest::for_scene(s)
+                    .with_size(160, 120)
+                    .with_renderer(renderer)
+                    .with_texture_filter(filter);
+                softex::render(s, &req, &|_| {}).unwrap().image
+            };
+            let a = image(&constant, TextureFilter::Box);
+            assert!(
+                a.alpha.iter().filter(|&&x| x > 0.0).count() > 2000,
+                "{blend} {renderer:?}: the blob is in view"
+            );
+            let b = image(&filtered, TextureFilter::Box);
+            assert!(
+                bits(&a) == bits(&b),
+                "{blend} {renderer:?}: a constant surface renders as the filtered path"
+            );
+            let c = image(&constant, TextureFilter::None);
+            assert!(bits(&a) == bits(&c), "{blend} {renderer:?}: a constant surface renders as no filter");
+        }
     }
 }
