@@ -383,3 +383,46 @@ fn check(cancel: &AtomicBool) -> Result<(), RenderError> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::{Camera, Projection};
+    use crate::model::{Key, Model, DEFAULT_MAGIC};
+    use crate::texspace::FhcMap;
+
+    /// The issue-18 guard: an `<f,h,c>` expression that is NaN on a sliver (`y = 0` here) must
+    /// not reach the filter table through a midpoint or a fragment's Newton step.
+    #[test]
+    fn on_surface_treats_a_non_finite_fhc_as_undefined() {
+        let mut key = Key::new(DVec3::ZERO, 1.0);
+        key.fhc = FhcMap::parse(["sqrt(y*y - 1e-6)", "y", "z"], &[]).unwrap();
+        let field =
+            Model { keys: vec![key], magic: DEFAULT_MAGIC, texture_space: Default::default() }.field();
+        // The eye on the x axis, so the Newton step along the eye ray stays at y = 0.
+        let view = Camera {
+            position: DVec3::new(5.0, 0.0, 0.0),
+            look_at: DVec3::ZERO,
+            up: DVec3::Y,
+            projection: Projection::Perspective { fov_y: 40.0 },
+        }
+        .view(64, 48);
+        // Find the surface along +x by bisection.
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if field.sample(DVec3::new(mid, 0.0, 0.0)).value > field.magic() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let p = DVec3::new(0.5 * (lo + hi), 0.0, 0.0);
+        assert!(field.sample(p).fhc.is_some_and(|c| c.x.is_nan()), "the test needs a NaN at p");
+        assert_eq!(on_surface(&field, &view, p), None);
+        // Off the sliver the true value comes back, finite.
+        let q = DVec3::new(0.5 * (lo + hi), 0.3, 0.0);
+        let c = on_surface(&field, &view, q).expect("defined off the sliver");
+        assert!(c.is_finite(), "{c}");
+    }
+}
