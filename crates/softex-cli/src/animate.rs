@@ -4,8 +4,9 @@
 //!
 //! Everything that can be checked without rendering is checked first: the output
 //! ([`Output::new`], before the scene is even read), then the frame range and the render
-//! options. Frames are then rendered in parallel a window at a time (one frame per thread:
-//! memory stays bounded however long the animation) and written in order. Outputs go through
+//! options. Frames are then rendered in parallel, a few at a time (one more than threads:
+//! memory stays bounded however long the animation), and written in order by the calling
+//! thread while the next ones render. Outputs go through
 //! [`AtomicFile`](crate::atomic::AtomicFile): a video, GIF or APNG appears complete or not at
 //! all, and each frame of a directory appears complete, so `--resume` can trust every frame
 //! file it finds. A cancel flag stops the work between frames and within a frame's render,
@@ -26,11 +27,13 @@
 //! # Ok::<(), softex_cli::CliError>(())
 //! ```
 
+use std::collections::BTreeMap;
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::time::Instant;
 
-use rayon::prelude::*;
 use serde::Serialize;
 use softex::{Animation, RenderOverrides, RendererKind, Timing, DEFAULT_SCENE_NAME};
 
@@ -257,7 +260,7 @@ pub struct Size {
 }
 
 /// Render `job`: check the frame range, resolve the render options at the first frame, open
-/// the output, render the frames a window at a time and write them in order, finish the
+/// the output, render the frames a few at a time and write them in order, finish the
 /// output. Stops once `cancel` is set, between frames and within a frame's render (the error then
 /// [is cancelled](CliError::is_cancelled)); on any error no partial file is left (the finished
 /// frames of a directory stay). Installs no signal handler.
@@ -283,7 +286,7 @@ pub fn run(
         total: plan.total,
         warn: &warn,
     };
-    let mut sink = out.kind.open(&spec)?;
+    let sink = out.kind.open(&spec)?;
     let mut frames = plan.frames;
     let mut skipped = 0;
     if out.resume {
@@ -293,7 +296,7 @@ pub fn run(
     }
 
     progress.start(frames.len());
-    write_frames(job, &renderer, plan.fps, &frames, sink.as_mut(), progress, cancel)?;
+    write_frames(job, &renderer, plan.fps, &frames, sink.as_ref(), progress, cancel)?;
     progress.finishing();
     let padded = sink.padded();
     sink.finish()?;
@@ -359,45 +362,115 @@ fn probe(job: &Job<'_>, plan: &Plan) -> Result<Renderer, CliError> {
     Renderer::resolve(&scene, &job.overrides, out.name())
 }
 
-/// Render `frames` a window at a time (one frame per thread: every thread busy, and at most
-/// that many images in memory), encode each on its thread, write them in order.
+/// Render `frames` and write them in order: each frame a task on the thread pool, which
+/// renders and encodes it; this thread writes the finished frames in order (for a directory,
+/// moves each file into place: its syncs wait on the disk here, not on a rendering thread)
+/// and starts the next frame as each is written. One frame more than threads is in flight,
+/// so a thread that finishes finds the next frame waiting, with no pause between windows of
+/// frames; memory stays bounded however long the animation.
 fn write_frames(
     job: &Job<'_>,
     renderer: &Renderer,
     fps: f64,
     frames: &[u64],
-    sink: &mut dyn FrameSink,
+    sink: &dyn FrameSink,
     progress: &dyn AnimateProgress,
     cancel: &AtomicBool,
 ) -> Result<(), CliError> {
     let out = &job.output;
-    let window = rayon::current_num_threads().max(1);
-    for chunk in frames.chunks(window) {
-        let shared: &dyn FrameSink = sink;
-        let encoded: Vec<Result<Encoded, CliError>> = chunk
-            .par_iter()
-            .map(|&k| {
-                if cancel.load(Ordering::Relaxed) {
-                    return Err(cancelled(out));
+    let ahead = rayon::current_num_threads().max(1) + 1;
+    // Set once this thread stops (an error): frames not yet begun are then skipped.
+    let stop = AtomicBool::new(false);
+    let render = |k: u64| -> Option<Result<Encoded, CliError>> {
+        if stop.load(Ordering::Relaxed) {
+            return None;
+        }
+        if cancel.load(Ordering::Relaxed) {
+            return Some(Err(cancelled(out)));
+        }
+        let t = Timing::frame_time(k, fps);
+        let fail = |e: &str| frame_error(out, k, t, e);
+        Some((|| {
+            let scene = job.animation.scene_at(t).map_err(|e| fail(&e.to_string()))?;
+            // A cancel during the render stops it too (the frame is then not written).
+            let image = renderer
+                .render_cancellable(&scene, false, &|_| {}, cancel)
+                .map_err(|e| if cancel.load(Ordering::Relaxed) { cancelled(out) } else { fail(&e) })?
+                .image;
+            sink.encode(k, image).map_err(|e| fail(&e))
+        })())
+    };
+    let render = &render;
+    rayon::in_place_scope(|scope| {
+        let (done, finished) = mpsc::channel();
+        let start = |i: usize| {
+            let done = done.clone();
+            scope.spawn(move |_| {
+                // A panic is passed on to this thread (re-raised below), which would otherwise
+                // wait for the frame for ever.
+                let _ = done.send((i, std::panic::catch_unwind(AssertUnwindSafe(|| render(frames[i])))));
+            });
+        };
+        (0..frames.len().min(ahead)).for_each(start);
+        // Frames finished out of order, until their turn.
+        let mut early: BTreeMap<usize, Option<Result<Encoded, CliError>>> = BTreeMap::new();
+        let written = (0..frames.len()).try_for_each(|i| {
+            let frame = loop {
+                if let Some(f) = early.remove(&i) {
+                    break f;
                 }
-                let t = Timing::frame_time(k, fps);
-                let fail = |e: &str| frame_error(out, k, t, e);
-                let scene = job.animation.scene_at(t).map_err(|e| fail(&e.to_string()))?;
-                // A cancel during the render stops it too (the frame is then not written).
-                let image = renderer
-                    .render_cancellable(&scene, false, &|_| {}, cancel)
-                    .map_err(|e| if cancel.load(Ordering::Relaxed) { cancelled(out) } else { fail(&e) })?
-                    .image;
-                shared.encode(k, image).map_err(|e| fail(&e))
-            })
-            .collect();
-        for (e, &k) in encoded.into_iter().zip(chunk) {
+                let (j, f) = next_finished(&finished);
+                early.insert(j, f.unwrap_or_else(|panic| std::panic::resume_unwind(panic)));
+            };
+            let k = frames[i];
+            let encoded = frame.expect("frames are skipped only after this thread stops")?;
             // Returning drops the sink, which removes the unfinished file and stops ffmpeg.
-            sink.write(e?)?;
+            sink.write(encoded).map_err(|e| {
+                // A directory's write finishes frame k's own file.
+                if out.kind.directory {
+                    frame_error(out, k, Timing::frame_time(k, fps), &e.to_string())
+                } else {
+                    e
+                }
+            })?;
             progress.written(k);
+            if i + ahead < frames.len() {
+                start(i + ahead);
+            }
+            Ok(())
+        });
+        if written.is_err() {
+            stop.store(true, Ordering::Relaxed);
+        }
+        written
+    })
+}
+
+/// A frame's outcome, from its task: the frame's index in the job, and its result (`None`:
+/// skipped after a stop), or the panic it raised.
+type Finished = (usize, std::thread::Result<Option<Result<Encoded, CliError>>>);
+
+/// The next frame to finish. A thread outside the pool (the `softex` binary's, Python's) just
+/// waits; a pool thread (a front end that runs the engine inside `ThreadPool::install`) runs
+/// pending tasks meanwhile — in a one-thread pool nothing else could run the frames.
+fn next_finished(finished: &mpsc::Receiver<Finished>) -> Finished {
+    const NAP: std::time::Duration = std::time::Duration::from_millis(1);
+    loop {
+        if rayon::current_thread_index().is_none() {
+            return finished.recv().expect("this thread holds a sender");
+        }
+        match finished.try_recv() {
+            Ok(f) => return f,
+            Err(mpsc::TryRecvError::Disconnected) => unreachable!("this thread holds a sender"),
+            Err(mpsc::TryRecvError::Empty) => {
+                if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                    if let Ok(f) = finished.recv_timeout(NAP) {
+                        return f;
+                    }
+                }
+            }
         }
     }
-    Ok(())
 }
 
 /// The error for a cancelled job, saying what is kept.

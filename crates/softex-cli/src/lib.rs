@@ -7,6 +7,7 @@
 //! - [`renderer`]: render options over a scene's `[render]` table, in the command line's words;
 //! - [`animate`]: the animation engine (`Job` → [`animate::run`]), and [`sink`], its output
 //!   formats (one file each);
+//! - [`memory`]: allocator settings for processes that render many frames;
 //! - [`fluid`]: the generated fluid sequence of `examples/particles/` (for `softex gallery`);
 //! - [`CliError`]: the one error type, `SUBJECT: error: MESSAGE`.
 //!
@@ -20,6 +21,7 @@ pub mod atomic;
 pub mod error;
 pub mod fluid;
 pub mod load;
+pub mod memory;
 pub mod points;
 pub mod renderer;
 pub mod sink;

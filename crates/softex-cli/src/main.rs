@@ -14,23 +14,6 @@ use softex_cli::CliError;
 
 use cli::args::SceneArgs;
 
-/// Let glibc's allocator keep freed memory for reuse instead of handing it back to the kernel
-/// at once. Each animation frame (and each gallery stage) allocates and frees tens of MB — the
-/// mesh, the A-buffer, the image — and by default glibc serves such blocks with fresh `mmap`s
-/// and trims its heaps on free, so every frame paid for page faults on zeroed pages again: 200 k
-/// minor faults and a sixth of the CPU time of a 24-frame 640×480 animation, 19 k with these
-/// settings, same peak memory (bench/run-anim.sh's 20-key scene).
-fn keep_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only sets allocator parameters; called first thing in main, before any
-    // thread exists.
-    unsafe {
-        // 32 MiB is glibc's largest mmap threshold; blocks above it still get their own mapping.
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
-    }
-}
-
 #[derive(Parser)]
 #[command(name = "softex", version, about = "Soft objects with solid textures that follow their keys")]
 struct Cli {
@@ -87,7 +70,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    keep_freed_memory();
+    softex_cli::memory::keep_freed_memory();
     let cli = Cli::parse();
     match run(&cli.command) {
         Ok(()) => ExitCode::SUCCESS,

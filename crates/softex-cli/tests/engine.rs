@@ -67,6 +67,46 @@ fn the_engine_writes_what_the_command_writes() {
     }
 }
 
+/// The frames go out in order and the same whichever pool runs the engine: the global one
+/// (the binary's), or a front end's own, of one thread (where the thread that writes must also
+/// render) or three (more frames in flight than frames).
+#[test]
+fn a_front_ends_own_thread_pool_writes_the_same_frames_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let (name, anim) = load::default_animation();
+    let run = |out: &std::path::Path| {
+        let job = Job {
+            animation: &anim,
+            scene_name: &name,
+            output: Output::new(out, false, None).unwrap(),
+            frames: Some((2, 6)),
+            fps: None,
+            overrides: small(),
+        };
+        let cancel = AtomicBool::new(false);
+        let rec = Recorder { events: RefCell::new(Vec::new()), cancel: &cancel, cancel_after: usize::MAX };
+        animate::run(&job, &rec, &cancel).unwrap();
+        let written: Vec<String> =
+            rec.events.borrow().iter().filter(|e| e.starts_with("written")).cloned().collect();
+        assert_eq!(written, (2..=6).map(|k| format!("written {k}")).collect::<Vec<_>>());
+    };
+    run(&dir.path().join("global/"));
+    for threads in [1, 3] {
+        let out = dir.path().join(format!("pool{threads}/"));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| run(&out));
+        let names = entries(&out);
+        assert_eq!(names, entries(&dir.path().join("global")));
+        for n in names {
+            assert_eq!(
+                std::fs::read(out.join(&n)).unwrap(),
+                std::fs::read(dir.path().join("global").join(&n)).unwrap(),
+                "{threads} threads: {n}"
+            );
+        }
+    }
+}
+
 /// Records what the engine reports, and cancels after `cancel_after` frames.
 struct Recorder<'a> {
     events: RefCell<Vec<String>>,

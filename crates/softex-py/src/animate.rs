@@ -93,6 +93,9 @@ pub fn animate<'py>(
     let overrides = args.overrides(false)?;
     let output = Output::new(&request.output, request.resume, request.shard).map_err(|e| engine_error(&e))?;
     let job = Job { animation, scene_name: &inner.name, output, frames, fps: request.fps, overrides };
+    // Frames reuse the memory the last one freed instead of faulting in fresh pages (as the
+    // `softex` binary does).
+    softex_cli::memory::keep_freed_memory();
     let watch = Watch::default();
     let cancel = AtomicBool::new(false);
     let mut shown = usize::MAX;

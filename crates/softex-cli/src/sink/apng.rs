@@ -3,10 +3,11 @@
 
 use std::fs::File;
 use std::io::BufWriter;
+use std::sync::Mutex;
 
 use softex::Image;
 
-use super::{buffered, no_tools, Encoded, FrameSink, OutputKind, SinkSpec};
+use super::{buffered, lock, no_tools, Encoded, FrameSink, OutputKind, SinkSpec};
 use crate::atomic::AtomicFile;
 use crate::error::CliError;
 
@@ -22,7 +23,8 @@ pub static APNG: OutputKind = OutputKind {
 };
 
 struct Apng {
-    writer: png::Writer<BufWriter<File>>,
+    /// Written by [`FrameSink::write`] alone (one thread).
+    writer: Mutex<png::Writer<BufWriter<File>>>,
     file: AtomicFile,
 }
 
@@ -40,7 +42,7 @@ fn open(spec: &SinkSpec<'_>) -> Result<Box<dyn FrameSink>, CliError> {
     let (num, den) = apng_delay(spec.fps);
     enc.set_frame_delay(num, den).map_err(|e| io(&e))?;
     let writer = enc.write_header().map_err(|e| io(&e))?;
-    Ok(Box::new(Apng { writer, file }))
+    Ok(Box::new(Apng { writer: Mutex::new(writer), file }))
 }
 
 impl FrameSink for Apng {
@@ -48,9 +50,9 @@ impl FrameSink for Apng {
         Ok(Encoded::new(image.to_srgb8()))
     }
 
-    fn write(&mut self, frame: Encoded) -> Result<(), CliError> {
+    fn write(&self, frame: Encoded) -> Result<(), CliError> {
         let rgb: Vec<u8> = frame.take();
-        self.writer
+        lock(&self.writer)
             .write_image_data(&rgb)
             .map_err(|e| CliError::new(self.file.dest().display(), format!("cannot write the PNG: {e}")))
     }
@@ -58,6 +60,8 @@ impl FrameSink for Apng {
     fn finish(self: Box<Self>) -> Result<(), CliError> {
         let Apng { writer, file } = *self;
         writer
+            .into_inner()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
             .finish()
             .map_err(|e| CliError::new(file.dest().display(), format!("cannot write the PNG: {e}")))?;
         file.commit()

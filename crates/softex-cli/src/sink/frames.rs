@@ -1,7 +1,8 @@
 //! A directory of PNG frames, `frame_00000.png`, `frame_00001.png`, … numbered by frame index
-//! (at least 5 digits): each frame is written atomically by the thread that rendered it, so
-//! every frame file is complete, `--resume` can trust the ones it finds, and `--shard`s can
-//! share one directory.
+//! (at least 5 digits): each frame is encoded into its temporary file by the thread that
+//! rendered it and moved into place atomically (synced, renamed) by the engine's writing
+//! thread, in order, so every frame file is complete, `--resume` can trust the ones it finds,
+//! and `--shard`s can share one directory.
 
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
@@ -57,13 +58,14 @@ impl FrameSink for Frames {
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         buf.flush().map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         drop(buf);
-        file.commit().map_err(|e| e.to_string())?;
-        Ok(Encoded::new(()))
+        // Synced and renamed by `write`, on the engine's thread: the disk wait (two syncs a
+        // frame) then holds up no rendering thread. Dropped unwritten, the file is removed.
+        Ok(Encoded::new(file))
     }
 
-    fn write(&mut self, frame: Encoded) -> Result<(), CliError> {
-        let () = frame.take(); // already in its file
-        Ok(())
+    /// Move the frame's file into place. An error is about that frame, the engine says which.
+    fn write(&self, frame: Encoded) -> Result<(), CliError> {
+        frame.take::<AtomicFile>().commit()
     }
 
     fn finish(self: Box<Self>) -> Result<(), CliError> {

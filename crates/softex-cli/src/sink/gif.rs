@@ -4,10 +4,11 @@
 
 use std::fs::File;
 use std::io::BufWriter;
+use std::sync::Mutex;
 
 use softex::Image;
 
-use super::{buffered, no_tools, Encoded, FrameSink, OutputKind, SinkSpec};
+use super::{buffered, lock, no_tools, Encoded, FrameSink, OutputKind, SinkSpec};
 use crate::atomic::AtomicFile;
 use crate::error::CliError;
 
@@ -26,7 +27,8 @@ pub static GIF: OutputKind = OutputKind {
 const GIF_QUANT_SPEED: i32 = 10;
 
 struct Gif {
-    encoder: gif::Encoder<BufWriter<File>>,
+    /// Written by [`FrameSink::write`] alone (one thread).
+    encoder: Mutex<gif::Encoder<BufWriter<File>>>,
     file: AtomicFile,
     /// Frame delay, hundredths of a second.
     delay: u16,
@@ -52,7 +54,7 @@ fn open(spec: &SinkSpec<'_>) -> Result<Box<dyn FrameSink>, CliError> {
             if delay < 2 { ", and browsers slow delays under 0.02 s to 0.1 s" } else { "" }
         ));
     }
-    Ok(Box::new(Gif { encoder, file, delay }))
+    Ok(Box::new(Gif { encoder: Mutex::new(encoder), file, delay }))
 }
 
 impl Gif {
@@ -72,9 +74,9 @@ impl FrameSink for Gif {
         Ok(Encoded::new(frame))
     }
 
-    fn write(&mut self, frame: Encoded) -> Result<(), CliError> {
+    fn write(&self, frame: Encoded) -> Result<(), CliError> {
         let frame: gif::Frame<'static> = frame.take();
-        self.encoder.write_lzw_pre_encoded_frame(&frame).map_err(|e| self.error(&e))
+        lock(&self.encoder).write_lzw_pre_encoded_frame(&frame).map_err(|e| self.error(&e))
     }
 
     fn finish(self: Box<Self>) -> Result<(), CliError> {
@@ -82,6 +84,7 @@ impl FrameSink for Gif {
         let err = |e: &dyn std::fmt::Display| {
             CliError::new(file.dest().display(), format!("cannot write the GIF: {e}"))
         };
+        let encoder = encoder.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
         let buf = encoder.into_inner().map_err(|e| err(&e))?;
         buf.into_inner().map_err(|e| err(&e.error()))?;
         file.commit()

@@ -15,6 +15,7 @@ use std::any::Any;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
+use std::sync::{Mutex, MutexGuard};
 
 use softex::Image;
 
@@ -84,18 +85,18 @@ pub struct SinkSpec<'a> {
 
 /// Where the frames of an animation go: encoded in parallel, written in order.
 ///
-/// The animation engine renders a window of frames at once, one per thread, calls
-/// [`encode`](FrameSink::encode) on the thread that rendered each, then
-/// [`write`](FrameSink::write)s them in frame order, and [`finish`](FrameSink::finish)es the
-/// output after the last. Dropping a sink unfinished (an error, a cancel) leaves no partial
-/// output.
+/// The animation engine renders a few frames at once, calls [`encode`](FrameSink::encode) on
+/// the thread that rendered each, [`write`](FrameSink::write)s them in frame order from its own
+/// thread while the next ones render, and [`finish`](FrameSink::finish)es the output after the
+/// last. Dropping a sink unfinished (an error, a cancel) leaves no partial output.
 pub trait FrameSink: Sync {
     /// Make frame `k`'s image ready to write (quantise, compress, convert; or write its own
     /// file). Runs on worker threads; the error is the reason alone.
     fn encode(&self, k: u64, image: Image) -> Result<Encoded, String>;
 
-    /// Append the next encoded frame, in order.
-    fn write(&mut self, frame: Encoded) -> Result<(), CliError>;
+    /// Append the next encoded frame, in order. Called from one thread only (the engine's),
+    /// while [`encode`](FrameSink::encode) runs on others: hence `&self`.
+    fn write(&self, frame: Encoded) -> Result<(), CliError>;
 
     /// Finish the output and move it into place.
     fn finish(self: Box<Self>) -> Result<(), CliError>;
@@ -109,6 +110,12 @@ pub trait FrameSink: Sync {
     fn padded(&self) -> Option<(u32, u32)> {
         None
     }
+}
+
+/// A sink's writer state, locked by its one writing thread (a panic elsewhere leaves it as it
+/// was).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// A frame made ready by one sink's [`FrameSink::encode`], for the same sink's

@@ -8,11 +8,12 @@
 use std::io::{Read, Write};
 use std::path::Path;
 use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::Mutex;
 use std::thread::JoinHandle;
 
 use softex::Image;
 
-use super::{Encoded, FrameSink, OutputKind, SinkSpec};
+use super::{lock, Encoded, FrameSink, OutputKind, SinkSpec};
 use crate::atomic::{self, AtomicFile};
 use crate::error::CliError;
 
@@ -62,7 +63,8 @@ const FFMPEG_TAIL_LINES: usize = 20;
 
 struct Video {
     // Before `file`: dropped first, so ffmpeg is dead before its output is removed.
-    ffmpeg: Ffmpeg,
+    /// Written by [`FrameSink::write`] alone (one thread).
+    ffmpeg: Mutex<Ffmpeg>,
     file: AtomicFile,
     size: (u32, u32),
     padded: Option<(u32, u32)>,
@@ -77,7 +79,7 @@ fn open(spec: &SinkSpec<'_>, codec: &Codec) -> Result<Box<dyn FrameSink>, CliErr
     let even = (width.next_multiple_of(2), height.next_multiple_of(2));
     let padded = (even != spec.size).then_some(even);
     let ffmpeg = Ffmpeg::spawn(codec, file.temp_path(), even, spec.fps, spec.name)?;
-    Ok(Box::new(Video { ffmpeg, file, size: spec.size, padded }))
+    Ok(Box::new(Video { ffmpeg: Mutex::new(ffmpeg), file, size: spec.size, padded }))
 }
 
 impl FrameSink for Video {
@@ -89,13 +91,13 @@ impl FrameSink for Video {
         }))
     }
 
-    fn write(&mut self, frame: Encoded) -> Result<(), CliError> {
-        self.ffmpeg.write(&frame.take::<Vec<u8>>())
+    fn write(&self, frame: Encoded) -> Result<(), CliError> {
+        lock(&self.ffmpeg).write(&frame.take::<Vec<u8>>())
     }
 
     fn finish(self: Box<Self>) -> Result<(), CliError> {
         let Video { ffmpeg, file, .. } = *self;
-        ffmpeg.finish()?;
+        ffmpeg.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner).finish()?;
         file.commit()
     }
 
