@@ -13,7 +13,7 @@
 
 use glam::DVec3;
 
-use super::{CompiledKey, Field, KeyFhc, Sample};
+use super::{with_key, FhcRef, Field, KeyView, Sample};
 use crate::model::with_kernel;
 use crate::texspace::TextureSpaceMode;
 
@@ -61,16 +61,16 @@ struct SampleSums {
     sz: [f64; LANES],
 }
 
-/// `q = m·(P − centre)` of key `k` in every lane, as [`CompiledKey::locate`] computes it, with
+/// `q = m·(P − centre)` of key `k` in every lane, as [`KeyView::locate`] computes it, with
 /// the segment clamp; returns `(u, qc)` by lanes and the offsets `P − centre`.
 #[inline(always)]
 #[allow(clippy::type_complexity)]
 fn locate<const ALIGNED: bool>(
-    k: &CompiledKey,
+    k: &impl KeyView,
     p: &Points,
 ) -> ([f64; LANES], [[f64; LANES]; 3], [[f64; LANES]; 3]) {
-    let c = k.center;
-    let (dg, m, half) = (k.diag, &k.m, k.half);
+    let c = k.center();
+    let (dg, m, half) = (k.diag(), &k.m(), k.half());
     let mut u = [0.0; LANES];
     let mut qc = [[0.0; LANES]; 3];
     let mut d = [[0.0; LANES]; 3];
@@ -118,7 +118,7 @@ impl SampleSums {
     #[inline(always)]
     fn add<const ALIGNED: bool>(
         &mut self,
-        k: &CompiledKey,
+        k: &impl KeyView,
         p: &Points,
         keys_mode: bool,
         kernel: impl Fn(f64) -> (f64, f64),
@@ -127,17 +127,18 @@ impl SampleSums {
         if !reaches(&u) {
             return;
         }
-        let m = &k.m;
+        let m = &k.m();
+        let (strength, diag) = (k.strength(), k.diag());
         let mut contribution = [0.0; LANES];
         for l in 0..LANES {
             let (kv, ku) = kernel(u[l].min(1.0));
-            let s = if u[l] < 1.0 { k.strength } else { 0.0 };
+            let s = if u[l] < 1.0 { strength } else { 0.0 };
             let c = s * kv;
             contribution[l] = c;
             self.sum[l] += c;
             let g = 2.0 * s * ku;
             let (hx, hy, hz) = if ALIGNED {
-                (k.diag.x * qc[0][l], k.diag.y * qc[1][l], k.diag.z * qc[2][l])
+                (diag.x * qc[0][l], diag.y * qc[1][l], diag.z * qc[2][l])
             } else {
                 // glam's `m.transpose() * qc`: row r of m dotted with qc, left to right.
                 (
@@ -153,8 +154,8 @@ impl SampleSums {
         if !keys_mode {
             return;
         }
-        match &k.fhc {
-            KeyFhc::World(fm, b) => {
+        match k.fhc_map() {
+            FhcRef::World(fm, b) => {
                 for l in 0..LANES {
                     // `fm·(P − centre) + b`, in glam's order.
                     let (dx, dy, dz) = (d[0][l], d[1][l], d[2][l]);
@@ -166,20 +167,20 @@ impl SampleSums {
                     self.blend(l, contribution[l], v);
                 }
             }
-            KeyFhc::Offset(b) => {
+            FhcRef::Offset(b) => {
                 for l in 0..LANES {
                     let v = (d[0][l] + b.x, d[1][l] + b.y, d[2][l] + b.z);
                     self.blend(l, contribution[l], v);
                 }
             }
-            KeyFhc::Local(..) => self.blend_local(k, p, &contribution),
+            FhcRef::Local(..) => self.blend_local(k, p, &contribution),
         }
     }
 
     /// The `<f,h,c>` part of one key's iteration for a key with a general texture map, out of
     /// line (a call in the vectorised loop would keep every running sum in memory).
     #[inline(never)]
-    fn blend_local(&mut self, k: &CompiledKey, p: &Points, contribution: &[f64; LANES]) {
+    fn blend_local(&mut self, k: &impl KeyView, p: &Points, contribution: &[f64; LANES]) {
         for l in 0..LANES {
             let positive = contribution[l] > 0.0;
             let v = if positive { k.fhc(DVec3::new(p.x[l], p.y[l], p.z[l])) } else { DVec3::ZERO };
@@ -208,7 +209,7 @@ impl SampleSums {
 /// One key's iteration of [`Field::value_slope_with`] in every lane, given its located lanes.
 #[inline(always)]
 fn add_slope(
-    k: &CompiledKey,
+    k: &impl KeyView,
     select: &[[f64; LANES]; 3],
     u: [f64; LANES],
     qc: &[[f64; LANES]; 3],
@@ -216,10 +217,10 @@ fn add_slope(
     sum: &mut [f64; LANES],
     slope: &mut [f64; LANES],
 ) {
-    let m = &k.m;
+    let (m, strength) = (&k.m(), k.strength());
     for l in 0..LANES {
         let (kv, ku) = kernel(u[l].min(1.0));
-        let s = if u[l] < 1.0 { k.strength } else { 0.0 };
+        let s = if u[l] < 1.0 { strength } else { 0.0 };
         sum[l] += s * kv;
         // `m.col(axis)`, chosen per lane by 0/1 weights: two of the three terms are exact
         // zeros, so each component is the chosen column's bit for bit.
@@ -262,16 +263,17 @@ impl Field {
             let p = Points::load(pts);
             let mut s = SampleSums::default();
             for &i in keys {
-                let k = &self.keys[i as usize];
-                if k.aligned {
-                    with_kernel!(k.kernel, value_deriv_sq_unchecked, |kernel| {
-                        s.add::<true>(k, &p, keys_mode, kernel)
-                    });
-                } else {
-                    with_kernel!(k.kernel, value_deriv_sq_unchecked, |kernel| {
-                        s.add::<false>(k, &p, keys_mode, kernel)
-                    });
-                }
+                with_key!(self.keys, i as usize, |k| {
+                    if k.aligned() {
+                        with_kernel!(k.kernel(), value_deriv_sq_unchecked, |kernel| {
+                            s.add::<true>(k, &p, keys_mode, kernel)
+                        });
+                    } else {
+                        with_kernel!(k.kernel(), value_deriv_sq_unchecked, |kernel| {
+                            s.add::<false>(k, &p, keys_mode, kernel)
+                        });
+                    }
+                });
             }
             for (l, o) in out.iter_mut().enumerate() {
                 let fhc = match self.mode {
@@ -330,13 +332,13 @@ impl Field {
             let mut sum = [0.0; LANES];
             let mut slope = [0.0; LANES];
             for &i in keys {
-                let k = &self.keys[i as usize];
-                let (u, qc, _) = if k.aligned { locate::<true>(k, &p) } else { locate::<false>(k, &p) };
-                if !reaches(&u) {
-                    continue;
-                }
-                with_kernel!(k.kernel, value_deriv_sq_unchecked, |kernel| {
-                    add_slope(k, &select, u, &qc, kernel, &mut sum, &mut slope)
+                with_key!(self.keys, i as usize, |k| {
+                    let (u, qc, _) = if k.aligned() { locate::<true>(k, &p) } else { locate::<false>(k, &p) };
+                    if reaches(&u) {
+                        with_kernel!(k.kernel(), value_deriv_sq_unchecked, |kernel| {
+                            add_slope(k, &select, u, &qc, kernel, &mut sum, &mut slope)
+                        });
+                    }
                 });
             }
             for (l, o) in out.iter_mut().enumerate() {

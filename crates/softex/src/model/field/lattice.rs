@@ -5,7 +5,7 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::{CompiledKey, Field};
+use super::{with_key, Field, KeyView};
 use crate::math::Aabb;
 use crate::model::with_kernel;
 
@@ -68,7 +68,7 @@ impl Field {
         }
         // Lattice index range of each key's support box along each axis.
         let ranges: Vec<Option<[(usize, usize); 3]>> =
-            self.keys.iter().map(|k| lattice_range(grid, &k.bounds)).collect();
+            (0..self.keys.len()).map(|i| lattice_range(grid, &self.keys.bounds(i))).collect();
         // Keys overlapping each z slice, in key order.
         let mut per_slice: Vec<Vec<u32>> = vec![Vec::new(); nz];
         for (i, r) in ranges.iter().enumerate() {
@@ -81,12 +81,13 @@ impl Field {
         out.par_chunks_mut(nx * ny).enumerate().for_each(|(kz, slab)| {
             slab.fill(0.0);
             for &ki in &per_slice[kz] {
-                let key = &self.keys[ki as usize];
                 let r = ranges[ki as usize].expect("listed keys have a range");
-                for j in r[1].0..=r[1].1 {
-                    let row = &mut slab[j * nx..(j + 1) * nx];
-                    splat_row(key, grid, j, kz, (r[0].0, r[0].1), row);
-                }
+                with_key!(self.keys, ki as usize, |key| {
+                    for j in r[1].0..=r[1].1 {
+                        let row = &mut slab[j * nx..(j + 1) * nx];
+                        splat_row(key, grid, j, kz, (r[0].0, r[0].1), row);
+                    }
+                });
             }
         });
     }
@@ -152,42 +153,54 @@ impl Field {
             return;
         }
         for &ki in keys {
-            let key = &self.keys[ki as usize];
-            let Some(r) = lattice_range_fast(grid, &key.bounds) else { continue };
-            let lo = [0, 1, 2].map(|a| r[a].0.max(start[a]));
-            let hi = [0, 1, 2].map(|a| r[a].1.min(start[a] + dims[a] - 1));
-            if (0..3).any(|a| lo[a] > hi[a]) {
-                continue;
-            }
-            if splat_block_separable(key, grid, start, dims, lo, hi, out) {
-                continue;
-            }
-            // Rows (j, k) meeting the ball of radius `outer` around the centre: a conservative
-            // cull (every point with u < 1 is strictly inside that ball), computed from global
-            // indices like everything else.
-            let rows = RowSetup::new(key, grid);
-            let outer = (key.half * key.scale.x + key.scale.max_element()) * (1.0 + 1e-9);
-            let outer2 = outer * outer;
-            for k in lo[2]..=hi[2] {
-                let dz = grid.origin.z + k as f64 * grid.spacing.z - key.center.z;
-                let w2 = outer2 - dz * dz;
-                if w2 <= 0.0 {
-                    continue;
-                }
-                let w = w2.sqrt() + 1e-9 * grid.spacing.y;
-                let jy = (key.center.y - grid.origin.y) / grid.spacing.y;
-                let wj = w / grid.spacing.y;
-                let j0 = ceil_fast(jy - wj).max(lo[1] as f64);
-                let j1 = floor_fast(jy + wj).min(hi[1] as f64);
-                if j0.partial_cmp(&j1).is_none_or(|o| o.is_gt()) {
-                    continue;
-                }
-                for j in j0 as usize..=j1 as usize {
-                    let base = dx * ((j - start[1]) + dy * (k - start[2]));
-                    let row = &mut out[base..base + dx];
-                    splat_row_block(key, &rows, j, k, (lo[0], hi[0]), start[0], row);
-                }
-            }
+            with_key!(self.keys, ki as usize, |key| splat_key_block(key, grid, start, dims, out));
+        }
+    }
+}
+
+/// One key's share of [`Field::sample_lattice`]'s block.
+#[inline(always)]
+fn splat_key_block(
+    key: &impl KeyView,
+    grid: &GridSpec,
+    start: [usize; 3],
+    dims: [usize; 3],
+    out: &mut [f64],
+) {
+    let [dx, dy, _] = dims;
+    let Some(r) = lattice_range_fast(grid, &key.bounds()) else { return };
+    let lo = [0, 1, 2].map(|a| r[a].0.max(start[a]));
+    let hi = [0, 1, 2].map(|a| r[a].1.min(start[a] + dims[a] - 1));
+    if (0..3).any(|a| lo[a] > hi[a]) {
+        return;
+    }
+    if splat_block_separable(key, grid, start, dims, lo, hi, out) {
+        return;
+    }
+    // Rows (j, k) meeting the ball of radius `outer` around the centre: a conservative
+    // cull (every point with u < 1 is strictly inside that ball), computed from global
+    // indices like everything else.
+    let rows = RowSetup::new(key, grid);
+    let outer = (key.half() * key.scale().x + key.scale().max_element()) * (1.0 + 1e-9);
+    let outer2 = outer * outer;
+    for k in lo[2]..=hi[2] {
+        let dz = grid.origin.z + k as f64 * grid.spacing.z - key.center().z;
+        let w2 = outer2 - dz * dz;
+        if w2 <= 0.0 {
+            continue;
+        }
+        let w = w2.sqrt() + 1e-9 * grid.spacing.y;
+        let jy = (key.center().y - grid.origin.y) / grid.spacing.y;
+        let wj = w / grid.spacing.y;
+        let j0 = ceil_fast(jy - wj).max(lo[1] as f64);
+        let j1 = floor_fast(jy + wj).min(hi[1] as f64);
+        if j0.partial_cmp(&j1).is_none_or(|o| o.is_gt()) {
+            continue;
+        }
+        for j in j0 as usize..=j1 as usize {
+            let base = dx * ((j - start[1]) + dy * (k - start[2]));
+            let row = &mut out[base..base + dx];
+            splat_row_block(key, &rows, j, k, (lo[0], hi[0]), start[0], row);
         }
     }
 }
@@ -210,12 +223,12 @@ fn lattice_range(grid: &GridSpec, b: &Aabb) -> Option<[(usize, usize); 3]> {
 
 /// Add one key's contribution to the points `i0..=i1` of lattice row `(j, k)`.
 #[inline]
-fn splat_row(key: &CompiledKey, grid: &GridSpec, j: usize, k: usize, span: (usize, usize), row: &mut [f64]) {
+fn splat_row(key: &impl KeyView, grid: &GridSpec, j: usize, k: usize, span: (usize, usize), row: &mut [f64]) {
     // Along the row q(i) = a + i·b.
-    let a = key.m * (grid.point(0, j, k) - key.center);
-    let b = key.m.col(0) * grid.spacing.x;
-    let s = key.strength;
-    if key.half == 0.0 {
+    let a = key.m() * (grid.point(0, j, k) - key.center());
+    let b = key.m().col(0) * grid.spacing.x;
+    let s = key.strength();
+    if key.half() == 0.0 {
         // u(i) = |a|² + 2i(a·b) + i²|b|² is a quadratic: solve u < 1 for the exact span.
         let (aa, ab, bb) = (a.length_squared(), a.dot(b), b.length_squared());
         let disc = ab * ab - bb * (aa - 1.0);
@@ -241,14 +254,14 @@ fn splat_row(key: &CompiledKey, grid: &GridSpec, j: usize, k: usize, span: (usiz
                 }
             };
         }
-        with_kernel!(key.kernel, value_sq_masked, |kernel| splat!(kernel));
+        with_kernel!(key.kernel(), value_sq_masked, |kernel| splat!(kernel));
     } else {
         for (i, o) in row.iter_mut().enumerate().take(span.1 + 1).skip(span.0) {
             let q = a + b * i as f64;
-            let qx = q.x - q.x.clamp(-key.half, key.half);
+            let qx = q.x - q.x.clamp(-key.half(), key.half());
             let u = qx * qx + q.y * q.y + q.z * q.z;
             if u < 1.0 {
-                *o += s * key.kernel.value_sq(u);
+                *o += s * key.kernel().value_sq(u);
             }
         }
     }
@@ -266,7 +279,7 @@ const SEPARABLE_MAX: usize = 64;
 /// than [`SEPARABLE_MAX`]).
 #[inline(always)]
 fn splat_block_separable(
-    key: &CompiledKey,
+    key: &impl KeyView,
     grid: &GridSpec,
     start: [usize; 3],
     dims: [usize; 3],
@@ -274,21 +287,21 @@ fn splat_block_separable(
     hi: [usize; 3],
     out: &mut [f64],
 ) -> bool {
-    let m = &key.m;
+    let m = &key.m();
     let diagonal = m.x_axis.y == 0.0
         && m.x_axis.z == 0.0
         && m.y_axis.x == 0.0
         && m.y_axis.z == 0.0
         && m.z_axis.x == 0.0
         && m.z_axis.y == 0.0;
-    if key.half != 0.0 || !diagonal || dims.iter().any(|&d| d > SEPARABLE_MAX) {
+    if key.half() != 0.0 || !diagonal || dims.iter().any(|&d| d > SEPARABLE_MAX) {
         return false;
     }
     let inv = [m.x_axis.x, m.y_axis.y, m.z_axis.z];
     let mut sq = [[0.0f64; SEPARABLE_MAX]; 3];
     for a in 0..3 {
-        let c = ((key.center[a] - grid.origin[a]) / grid.spacing[a]).round();
-        let qc = inv[a] * (grid.origin[a] + c * grid.spacing[a] - key.center[a]);
+        let c = ((key.center()[a] - grid.origin[a]) / grid.spacing[a]).round();
+        let qc = inv[a] * (grid.origin[a] + c * grid.spacing[a] - key.center()[a]);
         let step = inv[a] * grid.spacing[a];
         for g in lo[a]..=hi[a] {
             let q = qc + step * (g as f64 - c);
@@ -297,7 +310,7 @@ fn splat_block_separable(
     }
     let [xs, ys, zs] = &sq;
     let xs = &xs[..=hi[0] - lo[0]];
-    let s = key.strength;
+    let s = key.strength();
     let (dx, dy) = (dims[0], dims[1]);
     macro_rules! splat {
         ($k:expr) => {
@@ -322,7 +335,7 @@ fn splat_block_separable(
             }
         };
     }
-    with_kernel!(key.kernel, value_sq_masked, |kernel| splat!(kernel));
+    with_kernel!(key.kernel(), value_sq_masked, |kernel| splat!(kernel));
     true
 }
 
@@ -387,15 +400,15 @@ struct RowSetup {
 }
 
 impl RowSetup {
-    fn new(key: &CompiledKey, grid: &GridSpec) -> RowSetup {
-        let c = ((key.center - grid.origin) / grid.spacing).round();
-        let b = key.m.col(0) * grid.spacing.x;
+    fn new(key: &impl KeyView, grid: &GridSpec) -> RowSetup {
+        let c = ((key.center() - grid.origin) / grid.spacing).round();
+        let b = key.m().col(0) * grid.spacing.x;
         let bb = b.length_squared();
         RowSetup {
             c,
-            qc: key.m * (grid.origin + c * grid.spacing - key.center),
-            aj: key.m.col(1) * grid.spacing.y,
-            ak: key.m.col(2) * grid.spacing.z,
+            qc: key.m() * (grid.origin + c * grid.spacing - key.center()),
+            aj: key.m().col(1) * grid.spacing.y,
+            ak: key.m().col(2) * grid.spacing.z,
             b,
             bb,
             inv_bb: 1.0 / bb,
@@ -414,7 +427,7 @@ impl RowSetup {
 /// does not depend on `i0` or on the block.
 #[inline(always)]
 fn splat_row_block(
-    key: &CompiledKey,
+    key: &impl KeyView,
     rs: &RowSetup,
     j: usize,
     k: usize,
@@ -426,8 +439,8 @@ fn splat_row_block(
     let a = rs.row(j, k);
     let b = rs.b;
     let ci = rs.c.x;
-    let s = key.strength;
-    if key.half == 0.0 {
+    let s = key.strength();
+    if key.half() == 0.0 {
         let (aa, ab, bb) = (a.length_squared(), a.dot(b), rs.bb);
         let disc = ab * ab - bb * (aa - 1.0);
         if disc <= 0.0 || bb <= 0.0 {
@@ -453,14 +466,14 @@ fn splat_row_block(
                 }
             };
         }
-        with_kernel!(key.kernel, value_sq_masked, |kernel| splat!(kernel));
+        with_kernel!(key.kernel(), value_sq_masked, |kernel| splat!(kernel));
     } else {
         for i in span.0..=span.1 {
             let q = a + b * (i as f64 - ci);
-            let qx = q.x - q.x.clamp(-key.half, key.half);
+            let qx = q.x - q.x.clamp(-key.half(), key.half());
             let u = qx * qx + q.y * q.y + q.z * q.z;
             if u < 1.0 {
-                row[i - i0] += s * key.kernel.value_sq(u);
+                row[i - i0] += s * key.kernel().value_sq(u);
             }
         }
     }

@@ -20,7 +20,7 @@ mod lattice;
 mod reach;
 mod segment;
 
-use compiled::{CompiledKey, KeyFhc};
+use compiled::{with_key, CompiledKey, FhcRef, KeyView, Keys};
 pub use lattice::GridSpec;
 pub use reach::KeyReach;
 pub use segment::SegmentField;
@@ -121,7 +121,7 @@ pub(crate) struct KeyFrame {
 /// nor holds the memory (a quarter of a kilobyte per key) for it.
 #[derive(Debug, Clone)]
 pub struct Field {
-    keys: Vec<CompiledKey>,
+    keys: Keys,
     index: std::sync::OnceLock<KeyIndex>,
     magic: f64,
     mode: TextureSpaceMode,
@@ -133,10 +133,31 @@ impl Field {
     /// Compile `model`. Assumes it is valid (see [`Model::validate`]).
     #[must_use]
     pub fn new(model: &Model) -> Field {
-        let keys: Vec<CompiledKey> = model.keys.iter().map(CompiledKey::new).collect();
+        let mut keys = Keys::with_capacity(model.keys.len());
+        for k in &model.keys {
+            keys.push(CompiledKey::new(k));
+        }
+        keys.shrink_to_fit();
         Field {
             index: std::sync::OnceLock::new(),
-            bounds: keys.iter().fold(Aabb::EMPTY, |b, k| b.union(&k.bounds)),
+            bounds: (0..keys.len()).fold(Aabb::EMPTY, |b, i| b.union(&keys.bounds(i))),
+            keys,
+            magic: model.magic,
+            mode: model.texture_space,
+            centroid: model.centroid(),
+        }
+    }
+
+    /// [`Field::new`] with every key in the general form: the reference for the compact one.
+    #[cfg(test)]
+    fn new_general(model: &Model) -> Field {
+        let mut keys = Keys::with_capacity(model.keys.len());
+        for k in &model.keys {
+            keys.push_general(CompiledKey::new(k));
+        }
+        Field {
+            index: std::sync::OnceLock::new(),
+            bounds: (0..keys.len()).fold(Aabb::EMPTY, |b, i| b.union(&keys.bounds(i))),
             keys,
             magic: model.magic,
             mode: model.texture_space,
@@ -150,7 +171,7 @@ impl Field {
         const STEP: usize = 1 << 14;
         let centroid = model.centroid();
         let mut keys = std::mem::take(&mut model.keys);
-        let mut compiled = Vec::with_capacity(keys.len());
+        let mut compiled = Keys::with_capacity(keys.len());
         while let Some(k) = keys.pop() {
             compiled.push(CompiledKey::new(&k));
             if keys.len() % STEP == 0 {
@@ -159,9 +180,10 @@ impl Field {
             }
         }
         compiled.reverse();
+        compiled.shrink_to_fit();
         Field {
             index: std::sync::OnceLock::new(),
-            bounds: compiled.iter().fold(Aabb::EMPTY, |b, k| b.union(&k.bounds)),
+            bounds: (0..compiled.len()).fold(Aabb::EMPTY, |b, i| b.union(&compiled.bounds(i))),
             keys: compiled,
             magic: model.magic,
             mode: model.texture_space,
@@ -196,21 +218,23 @@ impl Field {
     /// The spatial index.
     #[must_use]
     pub fn index(&self) -> &KeyIndex {
-        self.index.get_or_init(|| KeyIndex::from_boxes(self.keys.len(), |i| self.keys[i].bounds))
+        self.index.get_or_init(|| KeyIndex::from_boxes(self.keys.len(), |i| self.keys.bounds(i)))
     }
 
     /// Each key's frame as compiled here, in key order: for the ray tracer, whose sweeps
     /// along rays must see the very numbers the field sums.
     pub(crate) fn key_frames(&self) -> impl ExactSizeIterator<Item = KeyFrame> + '_ {
-        self.keys.iter().map(|k| KeyFrame {
-            center: k.center,
-            m: k.m,
-            diag: k.aligned.then_some(k.diag),
-            half: k.half,
-            scale: k.scale,
-            strength: k.strength,
-            kernel: k.kernel,
-            bounds: k.bounds,
+        (0..self.keys.len()).map(|i| {
+            with_key!(self.keys, i, |k| KeyFrame {
+                center: k.center(),
+                m: k.m(),
+                diag: k.aligned().then_some(k.diag()),
+                half: k.half(),
+                scale: k.scale(),
+                strength: k.strength(),
+                kernel: k.kernel(),
+                bounds: k.bounds(),
+            })
         })
     }
 
@@ -220,11 +244,12 @@ impl Field {
     pub fn value(&self, p: DVec3) -> f64 {
         let mut sum = 0.0;
         for &i in self.index().candidates(p) {
-            let k = &self.keys[i as usize];
-            let (u, _) = k.locate(p);
-            if u < 1.0 {
-                sum += k.strength * k.kernel.value_sq(u);
-            }
+            with_key!(self.keys, i as usize, |k| {
+                let (u, _) = k.locate(p);
+                if u < 1.0 {
+                    sum += k.strength() * k.kernel().value_sq(u);
+                }
+            });
         }
         sum
     }
@@ -236,14 +261,15 @@ impl Field {
         let mut sum = 0.0;
         let mut grad = DVec3::ZERO;
         for &i in self.index().candidates(p) {
-            let k = &self.keys[i as usize];
-            let (u, qc) = k.locate(p);
-            if u < 1.0 {
-                let (kv, ku) = k.kernel.value_deriv_sq(u);
-                sum += k.strength * kv;
-                // ∂u/∂P = 2·mᵀ·q_clamped
-                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
-            }
+            with_key!(self.keys, i as usize, |k| {
+                let (u, qc) = k.locate(p);
+                if u < 1.0 {
+                    let (kv, ku) = k.kernel().value_deriv_sq(u);
+                    sum += k.strength() * kv;
+                    // ∂u/∂P = 2·mᵀ·q_clamped
+                    grad += (2.0 * k.strength() * ku) * (k.m().transpose() * qc);
+                }
+            });
         }
         (sum, grad)
     }
@@ -268,17 +294,23 @@ impl Field {
     pub fn non_finite_fhc(&self, p: DVec3) -> NonFiniteFhc {
         let first_bad = |v: DVec3| v.to_array().into_iter().enumerate().find(|(_, x)| !x.is_finite());
         for &i in self.index().candidates(p) {
-            let k = &self.keys[i as usize];
-            let (u, _) = k.locate(p);
-            if u < 1.0 && k.strength * k.kernel.value_deriv_sq(u).0 > 0.0 {
-                if let Some((component, value)) = first_bad(k.fhc(p)) {
-                    let expr = match &k.fhc {
-                        KeyFhc::Local(map, _) => Some(map.exprs()[component].source().to_string()),
-                        _ => None,
-                    };
-                    let key = Some(i as usize);
-                    return NonFiniteFhc { key, name: None, component, expr, point: p.to_array(), value };
+            let bad = with_key!(self.keys, i as usize, |k| {
+                let (u, _) = k.locate(p);
+                if u < 1.0 && k.strength() * k.kernel().value_deriv_sq(u).0 > 0.0 {
+                    first_bad(k.fhc(p)).map(|(component, value)| {
+                        let expr = match k.fhc_map() {
+                            FhcRef::Local(map, _) => Some(map.exprs()[component].source().to_string()),
+                            _ => None,
+                        };
+                        (component, value, expr)
+                    })
+                } else {
+                    None
                 }
+            });
+            if let Some((component, value, expr)) = bad {
+                let key = Some(i as usize);
+                return NonFiniteFhc { key, name: None, component, expr, point: p.to_array(), value };
             }
         }
         let v = self.sample(p).fhc.unwrap_or(DVec3::ZERO);
@@ -297,24 +329,25 @@ impl Field {
         let mut single = DVec3::ZERO;
         let keys_mode = self.mode == TextureSpaceMode::Keys;
         for &i in self.index().candidates(p) {
-            let k = &self.keys[i as usize];
-            let (u, qc) = k.locate(p);
-            if u < 1.0 {
-                let (kv, ku) = k.kernel.value_deriv_sq(u);
-                let contribution = k.strength * kv;
-                sum += contribution;
-                grad += (2.0 * k.strength * ku) * (k.m.transpose() * qc);
-                if keys_mode && contribution > 0.0 {
-                    let v = k.fhc(p);
-                    // A lone contributor's coordinates are returned exactly, not as (Q·v)/Q.
-                    if contributors == 0 {
-                        single = v;
+            with_key!(self.keys, i as usize, |k| {
+                let (u, qc) = k.locate(p);
+                if u < 1.0 {
+                    let (kv, ku) = k.kernel().value_deriv_sq(u);
+                    let contribution = k.strength() * kv;
+                    sum += contribution;
+                    grad += (2.0 * k.strength() * ku) * (k.m().transpose() * qc);
+                    if keys_mode && contribution > 0.0 {
+                        let v = k.fhc(p);
+                        // A lone contributor's coordinates are returned exactly, not as (Q·v)/Q.
+                        if contributors == 0 {
+                            single = v;
+                        }
+                        fhc += contribution * v;
+                        weight += contribution;
+                        contributors += 1;
                     }
-                    fhc += contribution * v;
-                    weight += contribution;
-                    contributors += 1;
                 }
-            }
+            });
         }
         let fhc = match self.mode {
             TextureSpaceMode::Keys if contributors == 1 => Some(single),
@@ -329,11 +362,13 @@ impl Field {
     #[must_use]
     pub fn value_brute_force(&self, p: DVec3) -> f64 {
         let mut sum = 0.0;
-        for k in &self.keys {
-            let (u, _) = k.locate(p);
-            if u < 1.0 {
-                sum += k.strength * k.kernel.value_sq(u);
-            }
+        for i in 0..self.keys.len() {
+            with_key!(self.keys, i, |k| {
+                let (u, _) = k.locate(p);
+                if u < 1.0 {
+                    sum += k.strength() * k.kernel().value_sq(u);
+                }
+            });
         }
         sum
     }
@@ -368,28 +403,29 @@ impl Field {
         // outside its support gets strength 0, so it adds exact zeros, and the sums are those
         // of `Field::sample` bit for bit.
         for &i in keys {
-            let k = &self.keys[i as usize];
-            let (u, qc) = k.locate(p);
-            let (kv, ku) = k.kernel.value_deriv_sq_unchecked(u.min(1.0));
-            let s = if u < 1.0 { k.strength } else { 0.0 };
-            let contribution = s * kv;
-            sum += contribution;
-            grad += (2.0 * s * ku) * k.half_du(qc);
-            if keys_mode {
-                let positive = contribution > 0.0;
-                let v = match &k.fhc {
-                    // Cheap enough to compute for every key; weighted by 0 where it does not count.
-                    KeyFhc::World(m, b) => *m * (p - k.center) + *b,
-                    KeyFhc::Offset(b) => (p - k.center) + *b,
-                    KeyFhc::Local(..) if positive => k.fhc(p),
-                    KeyFhc::Local(..) => DVec3::ZERO,
-                };
-                let w = if positive { contribution } else { 0.0 };
-                single = if positive && contributors == 0 { v } else { single };
-                fhc += w * v;
-                weight += w;
-                contributors += u32::from(positive);
-            }
+            with_key!(self.keys, i as usize, |k| {
+                let (u, qc) = k.locate(p);
+                let (kv, ku) = k.kernel().value_deriv_sq_unchecked(u.min(1.0));
+                let s = if u < 1.0 { k.strength() } else { 0.0 };
+                let contribution = s * kv;
+                sum += contribution;
+                grad += (2.0 * s * ku) * k.half_du(qc);
+                if keys_mode {
+                    let positive = contribution > 0.0;
+                    let v = match k.fhc_map() {
+                        // Cheap enough to compute for every key; weighted by 0 where it does not count.
+                        FhcRef::World(m, b) => *m * (p - k.center()) + b,
+                        FhcRef::Offset(b) => (p - k.center()) + b,
+                        FhcRef::Local(..) if positive => k.fhc(p),
+                        FhcRef::Local(..) => DVec3::ZERO,
+                    };
+                    let w = if positive { contribution } else { 0.0 };
+                    single = if positive && contributors == 0 { v } else { single };
+                    fhc += w * v;
+                    weight += w;
+                    contributors += u32::from(positive);
+                }
+            });
         }
         let fhc = match self.mode {
             TextureSpaceMode::Keys if contributors == 1 => Some(single),
@@ -414,14 +450,18 @@ impl Field {
         let mut slope = 0.0;
         // Branch-free, as in `sample_with`.
         for &i in keys {
-            let k = &self.keys[i as usize];
-            let (u, qc) = k.locate(p);
-            let (kv, ku) = k.kernel.value_deriv_sq_unchecked(u.min(1.0));
-            let s = if u < 1.0 { k.strength } else { 0.0 };
-            sum += s * kv;
-            // ∂u/∂p_axis = 2·q_clamped·(m·e_axis)
-            slope += (2.0 * s * ku) * qc.dot(k.m.col(axis));
+            with_key!(self.keys, i as usize, |k| {
+                let (u, qc) = k.locate(p);
+                let (kv, ku) = k.kernel().value_deriv_sq_unchecked(u.min(1.0));
+                let s = if u < 1.0 { k.strength() } else { 0.0 };
+                sum += s * kv;
+                // ∂u/∂p_axis = 2·q_clamped·(m·e_axis)
+                slope += (2.0 * s * ku) * qc.dot(k.m().col(axis));
+            });
         }
         (sum, slope)
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::Field;
+use super::{with_key, Field, KeyView};
 use crate::math::Aabb;
 use crate::model::Kernel;
 
@@ -38,20 +38,24 @@ impl Field {
     /// # Panics
     /// If `i >= key_count()`.
     #[must_use]
-    #[inline]
+    // Always: the polygonizer asks for reaches in its hottest loops, and each form of key is
+    // a branch of its own here.
+    #[inline(always)]
     pub fn key_reach(&self, i: usize) -> KeyReach {
-        let k = &self.keys[i];
-        let half_length = k.half * k.scale.x;
-        let max_scale = k.scale.max_element();
-        KeyReach {
-            center: k.center,
-            strength: k.strength,
-            kernel: k.kernel,
-            half_length,
-            max_scale,
-            min_scale: k.scale.min_element(),
-            outer: half_length + max_scale,
-            support: k.bounds,
-        }
+        with_key!(self.keys, i, |k| {
+            let scale = k.scale();
+            let half_length = k.half() * scale.x;
+            let max_scale = scale.max_element();
+            KeyReach {
+                center: k.center(),
+                strength: k.strength(),
+                kernel: k.kernel(),
+                half_length,
+                max_scale,
+                min_scale: scale.min_element(),
+                outer: half_length + max_scale,
+                support: k.bounds(),
+            }
+        })
     }
 }

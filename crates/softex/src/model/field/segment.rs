@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use super::Field;
+use super::{with_key, Field, KeyView};
 use crate::model::Kernel;
 
 /// One key's share of a [`SegmentField`]: `q(t) = q0 + t·dq` in the key's normalised frame.
@@ -72,31 +72,37 @@ impl Field {
             f64::INFINITY
         };
         for &i in keys {
-            let k = &self.keys[i as usize];
-            let q0 = k.m * (p0 - k.center);
-            let dq = k.m * d;
-            let near = if k.half == 0.0 {
-                // min over t in [0, 1] of u(t) = A + 2Bt + Ct², against 1 + margin.
-                let (a, b, c) = (q0.length_squared(), q0.dot(dq), dq.length_squared());
-                let u_min_below = |level: f64| -> bool {
-                    a < level || a + 2.0 * b + c < level || (b < 0.0 && -b < c && (a - level) * c < b * b)
-                };
-                u_min_below(1.0) || {
-                    // Within rounding of the support: allow the f32 rounding of a point.
-                    let dqs = slack / k.scale.min_element();
-                    u_min_below(1.0 + 2.0 * dqs + dqs * dqs + 1e-12)
-                }
-            } else {
-                // Segment keys: the bounding ball against the world segment.
-                let c = d.length_squared();
-                let t = if c > 0.0 { ((k.center - p0).dot(d) / c).clamp(0.0, 1.0) } else { 0.0 };
-                let outer = k.half * k.scale.x + k.scale.max_element();
-                (p0 + t * d - k.center).length() < outer * (1.0 + 1e-9) + 2.0 * slack
-            };
-            if near {
-                out.terms.push(SegmentTerm { q0, dq, half: k.half, strength: k.strength, kernel: k.kernel });
-                out.keys.push(i);
-            }
+            with_key!(self.keys, i as usize, |k| restrict_key(k, i, p0, d, slack, out));
         }
+    }
+}
+
+/// One key's share of [`Field::restrict_to_segment`].
+#[inline(always)]
+fn restrict_key(k: &impl KeyView, i: u32, p0: DVec3, d: DVec3, slack: f64, out: &mut SegmentField) {
+    let (m, center, half, scale) = (k.m(), k.center(), k.half(), k.scale());
+    let q0 = m * (p0 - center);
+    let dq = m * d;
+    let near = if half == 0.0 {
+        // min over t in [0, 1] of u(t) = A + 2Bt + Ct², against 1 + margin.
+        let (a, b, c) = (q0.length_squared(), q0.dot(dq), dq.length_squared());
+        let u_min_below = |level: f64| -> bool {
+            a < level || a + 2.0 * b + c < level || (b < 0.0 && -b < c && (a - level) * c < b * b)
+        };
+        u_min_below(1.0) || {
+            // Within rounding of the support: allow the f32 rounding of a point.
+            let dqs = slack / scale.min_element();
+            u_min_below(1.0 + 2.0 * dqs + dqs * dqs + 1e-12)
+        }
+    } else {
+        // Segment keys: the bounding ball against the world segment.
+        let c = d.length_squared();
+        let t = if c > 0.0 { ((center - p0).dot(d) / c).clamp(0.0, 1.0) } else { 0.0 };
+        let outer = half * scale.x + scale.max_element();
+        (p0 + t * d - center).length() < outer * (1.0 + 1e-9) + 2.0 * slack
+    };
+    if near {
+        out.terms.push(SegmentTerm { q0, dq, half, strength: k.strength(), kernel: k.kernel() });
+        out.keys.push(i);
     }
 }
