@@ -248,20 +248,18 @@ impl PointKey {
             KeyFhc::World(m, b) => (*b, Some(*m)),
             KeyFhc::Local(..) => return None,
         };
-        exact.then(|| {
-            (
-                PointKey {
-                    center: c.center,
-                    inv,
-                    strength: c.strength,
-                    radius,
-                    kernel: c.kernel,
-                    extra: NO_MAP,
-                    offset,
-                },
-                map,
-            )
-        })
+        exact.then_some((
+            PointKey {
+                center: c.center,
+                inv,
+                strength: c.strength,
+                radius,
+                kernel: c.kernel,
+                extra: NO_MAP,
+                offset,
+            },
+            map,
+        ))
     }
 }
 

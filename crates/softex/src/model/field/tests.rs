@@ -62,7 +62,7 @@ fn sample_bits(s: &Sample) -> (u64, [u64; 3], Option<[u64; 3]>) {
 
 #[test]
 fn compact_keys_are_bitwise_the_general_form() {
-    let mut rng = Rng(0x5eed_17);
+    let mut rng = Rng(0x005e_ed17);
     let keys = mixed_keys(&mut rng);
     for mode in [TextureSpaceMode::Keys, TextureSpaceMode::World, TextureSpaceMode::Centroid] {
         let mut model = Model::new(keys.clone());
