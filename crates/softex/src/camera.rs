@@ -200,6 +200,11 @@ impl View {
         let cap = 16.0 * step;
         let onto = |e: DVec3| {
             let t = e - d * (e.dot(n) / dn);
+            // Well inside the cap (nearly every fragment): no square root. `length` is the
+            // root of `length_squared`, so this gives the same bits as the test below.
+            if t.length_squared() <= 0.25 * cap * cap {
+                return t;
+            }
             let l = t.length();
             if l > cap {
                 t * (cap / l)

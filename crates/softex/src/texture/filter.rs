@@ -53,7 +53,7 @@ impl Footprint {
     /// `√((g·du)² + (g·dv)²)`, the box whose variance matches that of `t` over the pixel.
     #[must_use]
     pub fn width_along(&self, g: DVec3) -> f64 {
-        g.dot(self.du).hypot(g.dot(self.dv))
+        hypot(g.dot(self.du), g.dot(self.dv))
     }
 
     /// The pixel's extent along a coordinate `t` with gradient `g`: `(|g·du|, |g·dv|)`, larger
@@ -163,7 +163,21 @@ pub fn combined(width: f64, footprint: f64) -> f64 {
     if footprint == 0.0 {
         width
     } else {
-        width.hypot(footprint)
+        hypot(width, footprint)
+    }
+}
+
+/// `a.hypot(b)`, bit for bit, without the libm call where one side is zero (a blend width of
+/// 0, the default; no faded octaves): `hypot(x, ±0) = |x|` exactly (the test checks it).
+#[inline]
+#[must_use]
+pub(crate) fn hypot(a: f64, b: f64) -> f64 {
+    if b == 0.0 {
+        a.abs()
+    } else if a == 0.0 {
+        b.abs()
+    } else {
+        a.hypot(b)
     }
 }
 
@@ -202,23 +216,49 @@ pub fn inside_cell(t: f64, period: f64, (a, b): (f64, f64), blend: f64) -> bool 
 /// the box spans many cycles.
 #[must_use]
 pub fn bands_box(t: f64, period: f64, colors: &[DVec3], w: f64) -> DVec3 {
-    let n = colors.len();
-    let cycle = period * n as f64;
-    let mean = colors.iter().sum::<DVec3>() / n as f64;
-    if w >= 64.0 * cycle || !t.is_finite() {
-        return mean;
+    BandsBox::new(period, colors).at(t, w)
+}
+
+/// [`bands_box`] over the same bands at several boxes (the four of a [`pixel_average`]): the
+/// cycle and the mean colour computed once, the same bits.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BandsBox<'a> {
+    period: f64,
+    colors: &'a [DVec3],
+    cycle: f64,
+    mean: DVec3,
+}
+
+impl<'a> BandsBox<'a> {
+    /// The bands `colors` (at least one) of thickness `period`.
+    #[inline]
+    pub(crate) fn new(period: f64, colors: &'a [DVec3]) -> BandsBox<'a> {
+        let n = colors.len();
+        BandsBox { period, colors, cycle: period * n as f64, mean: colors.iter().sum::<DVec3>() / n as f64 }
     }
-    let a = t - 0.5 * w;
-    // Both ends relative to the cycle containing `a`, so the integral stays small.
-    let s = floor(a / cycle) * cycle;
-    let integral = |x: f64| -> DVec3 {
-        let m = floor(x / cycle);
-        let r = x - m * cycle;
+
+    /// The bands averaged over the box `t ± w/2` ([`bands_box`]).
+    #[inline]
+    pub(crate) fn at(&self, t: f64, w: f64) -> DVec3 {
+        if w >= 64.0 * self.cycle || !t.is_finite() {
+            return self.mean;
+        }
+        let a = t - 0.5 * w;
+        // Both ends relative to the cycle containing `a`, so the integral stays small.
+        let s = floor(a / self.cycle) * self.cycle;
+        (self.integral(a + w - s) - self.integral(a - s)) / w
+    }
+
+    /// The bands' integral from 0 to `x`.
+    #[inline(always)]
+    fn integral(&self, x: f64) -> DVec3 {
+        let (n, period, colors) = (self.colors.len(), self.period, self.colors);
+        let m = floor(x / self.cycle);
+        let r = x - m * self.cycle;
         let k = (floor(r / period) as usize).min(n - 1);
         let full: DVec3 = colors[..k].iter().sum();
-        m * period * n as f64 * mean + period * full + (r - k as f64 * period) * colors[k]
-    };
-    (integral(a + w - s) - integral(a - s)) / w
+        m * period * n as f64 * self.mean + period * full + (r - k as f64 * period) * colors[k]
+    }
 }
 
 /// The square wave `(−1)^floor(x / size)` averaged over the box `x ± w/2` (its integral is a
@@ -286,6 +326,29 @@ mod tests {
         let (abs, sd) = (abs / n, (sq / n).sqrt());
         assert!((abs - NOISE_ABS_MEAN).abs() < 0.005, "{abs}");
         assert!((sd - NOISE_SD).abs() < 0.005, "{sd}");
+    }
+
+    #[test]
+    fn hypot_is_std_hypot_bit_for_bit() {
+        // Random magnitudes over the whole exponent range, with either side zero (of either
+        // sign) and the special values.
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            f64::from_bits(x)
+        };
+        let special = [0.0, -0.0, 1.0, -1.0, f64::MIN_POSITIVE, 5e-324, f64::MAX, f64::INFINITY, f64::NAN];
+        let mut pairs: Vec<(f64, f64)> = special.iter().flat_map(|&a| special.map(|b| (a, b))).collect();
+        for _ in 0..100_000 {
+            let v = next();
+            pairs.extend([(v, 0.0), (0.0, v), (v, -0.0), (-0.0, v), (v, next())]);
+        }
+        for (a, b) in pairs {
+            let (ours, std) = (hypot(a, b), a.hypot(b));
+            assert!(ours.to_bits() == std.to_bits() || (ours.is_nan() && std.is_nan()), "{a:e} {b:e}");
+        }
     }
 
     #[test]

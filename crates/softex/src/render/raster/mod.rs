@@ -145,7 +145,7 @@ pub(crate) fn render_raster_cancellable(
     // more than one Newton step per fragment, each fragment computes its own instead. The test
     // counts only what the A-buffer holds, so a mesh culled to what the camera sees takes the
     // same path, with the same bits, as the whole mesh.
-    let triangles: Vec<TriangleFilter> = if filtered {
+    let triangles = if filtered {
         let mut visible = vec![false; mesh.triangles.len()];
         let mut fragments = 0usize;
         for f in gbuffer.fragments() {
@@ -158,23 +158,12 @@ pub(crate) fn render_raster_cancellable(
         // position), so the table holds the true ones, in `f64`.
         let far = mesh.has_origin();
         if 3 * seen <= fragments || far {
-            let fhc = far.then(|| true_vertex_fhc(&mesh, field, &visible));
-            visible
-                .par_iter()
-                .enumerate()
-                .map(|(t, &v)| {
-                    if v {
-                        TriangleFilter::new(&mesh, field, t, &view, fhc.as_deref())
-                    } else {
-                        TriangleFilter::default()
-                    }
-                })
-                .collect()
+            FilterTable::new(&mesh, field, &view, &visible)
         } else {
-            Vec::new()
+            FilterTable::default()
         }
     } else {
-        Vec::new()
+        FilterTable::default()
     };
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
@@ -262,10 +251,99 @@ struct TriangleFilter {
     fhc0: Option<DVec3>,
 }
 
+/// The [`TriangleFilter`]s of the visible triangles only (a mesh's hidden triangles, often
+/// half of them, cost no table and no memory), and their edges' midpoints computed once per
+/// edge, not once per triangle beside it.
+#[derive(Debug, Default)]
+struct FilterTable {
+    /// Per mesh triangle, its entry in `filters` (`u32::MAX` for a hidden one).
+    slot: Vec<u32>,
+    /// The visible triangles' tables.
+    filters: Vec<TriangleFilter>,
+}
+
+impl FilterTable {
+    /// The table of the `visible` triangles of `mesh`.
+    fn new(mesh: &Mesh, field: &Field, view: &View, visible: &[bool]) -> FilterTable {
+        let fhc = mesh.has_origin().then(|| true_vertex_fhc(mesh, field, visible));
+        let fhc = fhc.as_deref();
+        let mut slot = vec![u32::MAX; mesh.triangles.len()];
+        let mut ids = Vec::new();
+        for (t, _) in visible.iter().enumerate().filter(|(_, &v)| v) {
+            slot[t] = ids.len() as u32;
+            ids.push(t);
+        }
+        let mut filters: Vec<TriangleFilter> =
+            ids.par_iter().map(|&t| TriangleFilter::linear(mesh, t, fhc)).collect();
+        // The edges (opposite vertex 0, 1, 2) of every curved triangle, each edge once (the
+        // midpoint and the vertices' mean do not depend on the edge's direction, so both
+        // triangles beside it get the same bits): bucketed by their lower vertex.
+        let curved = |s: usize| filters[s].jacobian != DMat3::ZERO;
+        let ends = |t: usize| {
+            let [a, b, c] = mesh.triangles[t];
+            [(b, c), (c, a), (a, b)]
+        };
+        let mut start = vec![0u32; mesh.positions.len() + 1];
+        for (_, &t) in ids.iter().enumerate().filter(|&(s, _)| curved(s)) {
+            for (a, b) in ends(t) {
+                start[a.min(b) as usize + 1] += 1;
+            }
+        }
+        for i in 1..start.len() {
+            start[i] += start[i - 1];
+        }
+        let mut fill = start.clone();
+        let mut bucket = vec![(0u32, 0u32); start[start.len() - 1] as usize];
+        let mut edges: Vec<(u32, u32)> = Vec::new();
+        let mut edge_of = vec![[0u32; 3]; ids.len()];
+        for (s, &t) in ids.iter().enumerate().filter(|&(s, _)| curved(s)) {
+            for (e, (a, b)) in ends(t).into_iter().enumerate() {
+                let (lo, hi) = (a.min(b) as usize, a.max(b));
+                let found = bucket[start[lo] as usize..fill[lo] as usize].iter().find(|x| x.0 == hi);
+                edge_of[s][e] = match found {
+                    Some(&(_, id)) => id,
+                    None => {
+                        let id = edges.len() as u32;
+                        edges.push((a, b));
+                        bucket[fill[lo] as usize] = (hi, id);
+                        fill[lo] += 1;
+                        id
+                    }
+                };
+            }
+        }
+        let position = |i: u32| DVec3::from_array(mesh.positions[i as usize].map(f64::from));
+        let vertex_fhc = |i: u32| match fhc {
+            Some(fhc) => fhc[i as usize],
+            None => DVec3::from_array(mesh.fhc[i as usize].map(f64::from)),
+        };
+        let mids: Vec<Option<DVec3>> = edges
+            .par_iter()
+            .map(|&(a, b)| on_surface(field, view, world(mesh, 0.5 * (position(a) + position(b)))))
+            .collect();
+        filters.par_iter_mut().zip(&edge_of).zip(&ids).for_each(|((f, edge), &t)| {
+            if f.jacobian == DMat3::ZERO {
+                return;
+            }
+            for (e, (a, b)) in ends(t).into_iter().enumerate() {
+                let mid = 0.5 * (vertex_fhc(a) + vertex_fhc(b));
+                f.bulge[e] = mids[edge[e] as usize].map_or(DVec3::ZERO, |t| t - mid);
+            }
+        });
+        FilterTable { slot, filters }
+    }
+
+    /// The table of mesh triangle `t`: `None` without a table (and for a hidden triangle).
+    fn get(&self, t: usize) -> Option<&TriangleFilter> {
+        self.slot.get(t).and_then(|&s| self.filters.get(s as usize))
+    }
+}
+
 impl TriangleFilter {
-    /// The table for triangle `t`; `fhc` holds the vertices' true `<f,h,c>` (in `f64`) for a
-    /// mesh in a local frame, `None` to take the mesh's own.
-    fn new(mesh: &Mesh, field: &Field, t: usize, view: &View, fhc: Option<&[DVec3]>) -> TriangleFilter {
+    /// The table for triangle `t` less its edges' bulges (zero; [`FilterTable::new`] fills
+    /// them in where the Jacobian is not zero); `fhc` holds the vertices' true `<f,h,c>` (in
+    /// `f64`) for a mesh in a local frame, `None` to take the mesh's own.
+    fn linear(mesh: &Mesh, t: usize, fhc: Option<&[DVec3]>) -> TriangleFilter {
         let v = mesh.triangles[t].map(|i| i as usize);
         let p = v.map(|i| DVec3::from_array(mesh.positions[i].map(f64::from)));
         let c = match fhc {
@@ -281,15 +359,11 @@ impl TriangleFilter {
             return TriangleFilter { jacobian, origin: p[0], fhc0, ..TriangleFilter::default() };
         }
         let inv = inv.transpose();
-        let bulge = |a: usize, b: usize| {
-            let mid = 0.5 * (c[a] + c[b]);
-            on_surface(field, view, world(mesh, 0.5 * (p[a] + p[b]))).map_or(DVec3::ZERO, |t| t - mid)
-        };
         TriangleFilter {
             jacobian,
             origin: p[0],
             to_bary: [inv.x_axis, inv.y_axis],
-            bulge: [bulge(1, 2), bulge(2, 0), bulge(0, 1)],
+            bulge: [DVec3::ZERO; 3],
             fhc0,
         }
     }

@@ -291,9 +291,8 @@ impl Eval for Bands {
             && self.colors.len() > 1
             && !filter::inside_cell(t, self.period, extent, self.width)
         {
-            filter::pixel_average(t, extent, self.width, |t, w| {
-                filter::bands_box(t, self.period, &self.colors, w)
-            })
+            let bands = filter::BandsBox::new(self.period, &self.colors);
+            filter::pixel_average(t, extent, self.width, |t, w| bands.at(t, w))
         } else {
             // A point footprint, or one inside a single band: the band's own colour.
             bands(t, self.period, &self.colors, self.width)

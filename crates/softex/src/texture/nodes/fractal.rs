@@ -631,7 +631,7 @@ impl Eval for Granite {
             return self.color(lib, p);
         }
         let (v, g, lost) = filter::fractal(self.scale * p, self.octaves, false, fp.size(self.scale));
-        let spread = fp.width_along(self.scale * g).hypot(lost * 12f64.sqrt());
+        let spread = filter::hypot(fp.width_along(self.scale * g), lost * 12f64.sqrt());
         let w = filter::combined(self.width, spread);
         let mut c = self.colors[0];
         for (th, next) in self.thresholds.iter().zip(&self.colors[1..]) {
