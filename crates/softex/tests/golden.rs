@@ -1,5 +1,6 @@
-//! Golden images: a small sphere rendered with each texture node (and each bump form),
-//! compared with tolerance against `tests/golden/*.png`.
+//! Golden images: a small sphere rendered with each texture node (and each bump form), and
+//! filtered swatches at a distance (a receding floor), compared with tolerance against
+//! `tests/golden/*.png`.
 //!
 //! Regenerate after an intended change with
 //! `SOFTEX_UPDATE_GOLDEN=1 cargo test -p softex --test golden`, then look at the images.
@@ -10,7 +11,9 @@
 use std::ffi::OsStr;
 use std::path::PathBuf;
 
-use softex::{render_raster, write_png, PngDepth, RenderRequest, Scene};
+use softex::{
+    linear_to_srgb8, render_raster, write_png, Image, PngDepth, RenderRequest, Scene, TextureFilter,
+};
 
 const SIZE: u32 = 64;
 
@@ -38,6 +41,29 @@ const CASES: &[(&str, &str, &str)] = &[
     ("bump_height", "type = \"solid\"\ncolor = \"#c0b8a8\"", "bump = { texture = { type = \"fbm\", scale = 6 }, strength = 0.15 }"),
     ("bump_angles", "type = \"solid\"\ncolor = \"#c0b8a8\"", "bump = { alpha = { type = \"noise\", scale = 5 }, beta = { type = \"noise\", scale = 5, }, strength = 0.4 }"),
 ];
+
+/// Swatches at a distance: `(name, [textures] entries as TOML)` on a floor that recedes from
+/// near the camera to many times as far, so that the pattern shrinks to below a pixel (a flat
+/// ellipsoid seen from above at about 30°), rendered filtered (the default).
+const FAR: &[(&str, &str)] = &[
+    (
+        "far_stripes",
+        "type = \"stripes\"\naxis = \"c\"\nperiod = 0.12\ncolors = [\"#d9482b\", \"#f2e3c6\", \"#3a6ea5\"]",
+    ),
+    ("far_checks", "type = \"checks\"\nsize = 0.15\ncolors = [\"#202020\", \"#f0f0f0\"]"),
+    ("far_rings", "type = \"rings\"\naxis = \"h\"\nperiod = 0.1\ncolors = [\"#8a5a2b\", \"#e8c890\"]"),
+    (
+        "far_noise",
+        "type = \"ramp\"\ninput = { type = \"noise\", scale = 8 }\nstops = [[-1, [0, 0, 0]], [1, [1, 1, 1]]]",
+    ),
+];
+
+fn far_scene(tex: &str) -> String {
+    format!(
+        "[camera]\nposition = [0.0, 2.2, 4.0]\nlook_at = [0.0, 0.0, -4.0]\nfov = 50\n[render]\ncell = 0.05\n\
+         [textures.t]\n{tex}\n[surface]\ncolor = \"t\"\n[[key]]\nposition = [0, 0, -2]\nradius = 7\naxes = [1, 0.04, 1]\n"
+    )
+}
 
 fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
@@ -110,11 +136,47 @@ fn decode(bytes: &[u8]) -> Vec<u8> {
     buf
 }
 
+fn update() -> bool {
+    update_mode(std::env::var_os("SOFTEX_UPDATE_GOLDEN").as_deref(), std::env::var_os("CI").is_some())
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Compare `img` with `tests/golden/{name}.png` (or rewrite it, with `update`); a failure is
+/// pushed onto `failures`.
+fn compare(name: &str, img: &Image, update: bool, failures: &mut Vec<String>) {
+    let mut png_bytes = Vec::new();
+    write_png(img, PngDepth::Eight, false, &mut png_bytes).unwrap();
+    let path = golden_dir().join(format!("{name}.png"));
+    if update {
+        std::fs::write(&path, &png_bytes).unwrap();
+        return;
+    }
+    let want = std::fs::read(&path)
+        .unwrap_or_else(|_| panic!("{} is missing: run with SOFTEX_UPDATE_GOLDEN=1", path.display()));
+    let (a, b) = (decode(&png_bytes), decode(&want));
+    assert_eq!(a.len(), b.len(), "{name}: size changed");
+    // Tolerance: tiny per-channel differences anywhere (floating-point reassociation on
+    // other CPUs), larger ones only at a few pixels (a texture boundary moving by a hair).
+    let diffs: Vec<u8> = a.iter().zip(&b).map(|(x, y)| x.abs_diff(*y)).collect();
+    let mean = diffs.iter().map(|&d| f64::from(d)).sum::<f64>() / diffs.len() as f64;
+    let big = diffs.iter().filter(|&&d| d > 24).count();
+    if mean > 0.5 || big > diffs.len() / 200 {
+        let dir = failure_dir();
+        std::fs::create_dir_all(&dir).unwrap();
+        let (got, diff) = (dir.join(format!("{name}.actual.png")), dir.join(format!("{name}.diff.png")));
+        std::fs::write(&got, &png_bytes).unwrap();
+        std::fs::write(&diff, diff_png(&a, &b)).unwrap();
+        failures.push(format!(
+            "{name}: mean channel difference {mean:.2}, {big} channels off by > 24 (wrote {} and {})",
+            got.display(),
+            diff.display()
+        ));
+    }
+}
+
 #[test]
 fn texture_nodes_match_their_golden_images() {
-    let update =
-        update_mode(std::env::var_os("SOFTEX_UPDATE_GOLDEN").as_deref(), std::env::var_os("CI").is_some())
-            .unwrap_or_else(|e| panic!("{e}"));
+    let update = update();
     let mut failures = Vec::new();
     for (name, tex, surface) in CASES {
         let src = scene(tex, surface);
@@ -122,33 +184,65 @@ fn texture_nodes_match_their_golden_images() {
         let field = scene.model.field();
         let opts = RenderRequest::for_scene(&scene).with_size(SIZE, SIZE);
         let img = render_raster(&scene, &field, &opts, &|_| {}).unwrap().image;
-        let mut png_bytes = Vec::new();
-        write_png(&img, PngDepth::Eight, false, &mut png_bytes).unwrap();
-        let path = golden_dir().join(format!("{name}.png"));
-        if update {
-            std::fs::write(&path, &png_bytes).unwrap();
-            continue;
+        compare(name, &img, update, &mut failures);
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The swatches at a distance match their golden images, and each is nearer than the
+/// unfiltered render to the true pixel averages where the pattern is finest: the same view
+/// rendered unfiltered at 4 × 4 times the pixels (16 sub-samples each), averaged down (linear
+/// RGB), compared on the fully covered pixels.
+#[test]
+fn swatches_at_a_distance_match_their_golden_images() {
+    let update = update();
+    let mut failures = Vec::new();
+    for (name, tex) in FAR {
+        let src = far_scene(tex);
+        let scene = Scene::from_toml_str(&src, name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let field = scene.model.field();
+        let opts = RenderRequest::for_scene(&scene).with_size(SIZE, SIZE);
+        let render = |o: &RenderRequest| render_raster(&scene, &field, o, &|_| {}).unwrap().image;
+        let img = render(&opts);
+        compare(name, &img, update, &mut failures);
+        let none = render(&opts.with_texture_filter(TextureFilter::None));
+        let k = 4;
+        let fine = render(&opts.with_size(k * SIZE, k * SIZE).with_texture_filter(TextureFilter::None));
+        let n = SIZE as usize;
+        let (mut filtered, mut unfiltered, mut count) = (0.0, 0.0, 0usize);
+        for y in 0..n {
+            for x in 0..n {
+                let (mut c, mut alpha) = (glam::Vec3::ZERO, 0.0);
+                for j in 0..k as usize {
+                    for i in 0..k as usize {
+                        let f = (k as usize * x + i) + k as usize * n * (k as usize * y + j);
+                        c += fine.pixels[f];
+                        alpha += fine.alpha[f];
+                    }
+                }
+                let i = x + n * y;
+                if alpha < (k * k) as f32 || img.alpha[i] < 1.0 || none.alpha[i] < 1.0 {
+                    continue;
+                }
+                let truth = (c / (k * k) as f32).to_array().map(linear_to_srgb8);
+                let off = |p: glam::Vec3| {
+                    let p = p.to_array().map(linear_to_srgb8);
+                    (0..3).map(|c| f64::from(p[c].abs_diff(truth[c]))).sum::<f64>() / 3.0
+                };
+                filtered += off(img.pixels[i]);
+                unfiltered += off(none.pixels[i]);
+                count += 1;
+            }
         }
-        let want = std::fs::read(&path)
-            .unwrap_or_else(|_| panic!("{} is missing: run with SOFTEX_UPDATE_GOLDEN=1", path.display()));
-        let (a, b) = (decode(&png_bytes), decode(&want));
-        assert_eq!(a.len(), b.len(), "{name}: size changed");
-        // Tolerance: tiny per-channel differences anywhere (floating-point reassociation on
-        // other CPUs), larger ones only at a few pixels (a texture boundary moving by a hair).
-        let diffs: Vec<u8> = a.iter().zip(&b).map(|(x, y)| x.abs_diff(*y)).collect();
-        let mean = diffs.iter().map(|&d| f64::from(d)).sum::<f64>() / diffs.len() as f64;
-        let big = diffs.iter().filter(|&&d| d > 24).count();
-        if mean > 0.5 || big > diffs.len() / 200 {
-            let dir = failure_dir();
-            std::fs::create_dir_all(&dir).unwrap();
-            let (got, diff) = (dir.join(format!("{name}.actual.png")), dir.join(format!("{name}.diff.png")));
-            std::fs::write(&got, &png_bytes).unwrap();
-            std::fs::write(&diff, diff_png(&a, &b)).unwrap();
-            failures.push(format!(
-                "{name}: mean channel difference {mean:.2}, {big} channels off by > 24 (wrote {} and {})",
-                got.display(),
-                diff.display()
-            ));
+        assert!(count > 1000, "{name}: {count} pixels");
+        let (filtered, unfiltered) = (filtered / count as f64, unfiltered / count as f64);
+        eprintln!("{name}: mean |ΔsRGB| to the averages over {count} pixels: box {filtered:.2}, none {unfiltered:.2}");
+        // Noise is left out of the comparison: its octaves fade to their mean from a quarter of a
+        // lattice cell per pixel, while a pixel's true average of a smooth octave is still near
+        // its value there: box is the farther from the averages (5.15 against 0.72 when this
+        // test was written; reported on issue 22). The golden image pins it all the same.
+        if !name.ends_with("noise") {
+            assert!(filtered < 0.6 * unfiltered, "{name}: box {filtered:.2} against none {unfiltered:.2}");
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -158,7 +252,7 @@ fn texture_nodes_match_their_golden_images() {
 fn golden_images_differ_between_nodes() {
     // A guard against a broken pipeline that would render every case the same.
     let mut seen = std::collections::HashSet::new();
-    for (name, _, _) in CASES {
+    for name in CASES.iter().map(|c| c.0).chain(FAR.iter().map(|c| c.0)) {
         let bytes = std::fs::read(golden_dir().join(format!("{name}.png"))).unwrap();
         assert!(seen.insert(decode(&bytes)), "{name} renders the same as an earlier case");
     }

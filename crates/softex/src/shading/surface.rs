@@ -123,6 +123,22 @@ impl Surface {
             && (self.blend == BlendMode::Coordinates || self.key_colors.iter().all(|&id| constant(id)))
     }
 
+    /// Whether every texture the surface reads (its colour, each key's in `colours` mode, its
+    /// bump textures) filters exactly ([`TextureLibrary::filters_exactly`]); where not, the
+    /// rasterizer supersamples the shading of each fragment adaptively.
+    #[must_use]
+    pub fn filters_exactly(&self) -> bool {
+        let exact = |id: TextureId| self.textures.filters_exactly(id);
+        let bumps = match self.bump {
+            Bump::None => true,
+            Bump::Height { texture, .. } => exact(texture),
+            Bump::Angles { alpha, beta, .. } => exact(alpha) && exact(beta),
+        };
+        bumps
+            && exact(self.color)
+            && (self.blend == BlendMode::Coordinates || self.key_colors.iter().all(|&id| exact(id)))
+    }
+
     /// The albedo (linear RGB) at `p`. `per_key` yields `(key, weight, key's own <f,h,c>)` for
     /// the keys contributing positively at the point (only called in `colours` mode).
     pub fn albedo(&self, p: &SurfacePoint, per_key: impl FnOnce(&mut dyn FnMut(usize, f64, DVec3))) -> Vec3 {

@@ -197,6 +197,28 @@ impl TextureLibrary {
         matches!(self.nodes.get(id.index()), Some(Node::Solid(_) | Node::Constant(_)))
     }
 
+    /// Whether the filtered evaluations of texture `id` ([`color_filtered`](Self::color_filtered)
+    /// and the rest) are its averages over a footprint, up to the filters' own approximations.
+    /// Not for a `mix` or `layers` whose weight varies over children that vary too (the
+    /// children's averages mixed by the weight's miss their covariance), nor for a `cells`
+    /// colour per cell without mortar (sharp borders between stones), nor for any node above
+    /// one of those. Where this is false the rasterizer supersamples the shading inside the
+    /// pixel (`docs/textures.md`, "Where filtering is not exact"): the one place that decides.
+    ///
+    /// # Panics
+    /// If `id` is not from this library.
+    #[must_use]
+    pub fn filters_exactly(&self, id: TextureId) -> bool {
+        // One pass up to `id` (children come before their parents): linear in the nodes, however
+        // often a sub-tree is shared.
+        let mut exact = Vec::with_capacity(id.index() + 1);
+        for node in &self.nodes[..=id.index()] {
+            let e = node.filters_exactly(self, &exact);
+            exact.push(e);
+        }
+        exact[id.index()]
+    }
+
     /// Whether node `i` is referenced more than once (its evaluations are memoised).
     #[inline]
     fn shared(&self, i: usize) -> bool {
@@ -254,6 +276,12 @@ macro_rules! compiled {
                 }
             }
 
+            fn filters_exactly(&self, lib: &TextureLibrary, exact: &[bool]) -> bool {
+                match self {
+                    $(Node::$variant(n) => n.filters_exactly(lib, exact),)*
+                }
+            }
+
             #[inline]
             fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
                 match self {
@@ -282,6 +310,40 @@ node_table!(compiled);
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn filters_exactly_flags_mixes_over_varying_children_and_bare_cells() {
+        let defs: BTreeMap<String, super::super::TextureDef> = toml::from_str(
+            r##"
+            stripes = { type = "stripes", period = 0.2 }
+            weight = { type = "fbm" }
+            stones = { type = "cells" }
+            mortared = { type = "cells", mortar = 0.1 }
+            f1 = { type = "cells", output = "f1" }
+            fixed_mix = { type = "mix", a = "stripes", b = "stones", by = 0.3 }
+            weighted_solids = { type = "mix", a = { type = "solid", color = "#ff0000" }, b = { type = "solid", color = "#0000ff" }, by = "weight" }
+            weighted_stripes = { type = "mix", a = "stripes", b = { type = "solid", color = "#0000ff" }, by = "weight" }
+            moved_stones = { type = "transform", scale = 2, texture = "stones" }
+            ramp_of_stones = { type = "ramp", input = "stones" }
+            ramp_of_weight = { type = "ramp", input = "weight" }
+            fixed_layers = { type = "layers", stack = [{ texture = "stripes" }, { texture = "mortared", opacity = 0.5 }] }
+            weighted_layers = { type = "layers", stack = [{ texture = "stripes" }, { texture = "mortared", opacity = "weight" }] }
+            "##,
+        )
+        .unwrap();
+        let lib = TextureLibrary::compile(&defs).unwrap();
+        let exact = |name: &str| lib.filters_exactly(lib.id(name).unwrap());
+        for name in
+            ["stripes", "weight", "mortared", "f1", "weighted_solids", "ramp_of_weight", "fixed_layers"]
+        {
+            assert!(exact(name), "{name}");
+        }
+        for name in
+            ["stones", "fixed_mix", "weighted_stripes", "moved_stones", "ramp_of_stones", "weighted_layers"]
+        {
+            assert!(!exact(name), "{name}");
+        }
+    }
 
     #[test]
     fn nodes_stay_small() {

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 // std's `Instant::now` panics in the browser (wasm32-unknown-unknown); this is std's elsewhere.
 use web_time::Instant;
 
-use super::image::{linear_to_srgb8, Image};
+use super::image::{linear_to_srgb, linear_to_srgb8, Image};
 use super::request::{RenderError, RenderRequest, Stage};
 use crate::camera::View;
 use crate::math::Aabb;
@@ -176,6 +176,10 @@ pub(crate) fn render_raster_cancellable(
     } else {
         Vec::new()
     };
+    // Where a texture the surface reads does not filter exactly (a `mix` weighted by a texture
+    // over textures, stones without mortar), the fragment is also shaded at sub-positions
+    // inside its footprint (`SUPERSAMPLE`).
+    let supersample = filtered && !surface.filters_exactly();
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
         // World position (f64), and the mesh-relative one the triangle table works in.
@@ -189,11 +193,12 @@ pub(crate) fn render_raster_cancellable(
         // The footprint of the part of the pixel the fragment covers (the bounding box of its
         // sub-samples; its position is their centroid): the pixel's extent on the fragment's
         // tangent plane, through the triangle's `∂<f,h,c>/∂P`, scaled to that box.
-        let footprint = filtered.then(|| {
+        let axes = filtered.then(|| {
             let (dx, dy) = view.pixel_axes(position, normal);
             let (sx, sy) = mask_extent(f.mask, side);
-            Footprint::from_world(jacobian, dx * sx, dy * sy)
+            (dx * sx, dy * sy)
         });
+        let footprint = axes.map(|(ax, ay)| Footprint::from_world(jacobian, ax, ay));
         // With filtering, `<f,h,c>` is the true one on the surface, not the linear interpolation
         // across the triangle (that shifts texture edges by a fraction of a pixel, as much as
         // the filter's own width): quadratic across the triangle through the true values above
@@ -204,26 +209,83 @@ pub(crate) fn render_raster_cancellable(
             None if filtered => on_surface(field, &view, position),
             None => None,
         };
-        let p = SurfacePoint {
-            position,
-            normal,
-            fhc: fhc.unwrap_or(f.fhc.as_dvec3()),
-            jacobian,
-            to_eye: sp.to_eye,
-            vertex_color: f.color.filter(|_| surface.texture_at == TextureAt::Vertex),
-            footprint,
+        let fhc = fhc.unwrap_or(f.fhc.as_dvec3());
+        // The fragment shaded at `offset` (world, on its tangent plane) from its centre, over
+        // its footprint scaled by `share`.
+        let shade_at = |offset: DVec3, share: f64| -> Vec3 {
+            // The centre as it always was, bit for bit (no `+ 0`: it turns −0 into +0).
+            let (position, fhc) = if offset == DVec3::ZERO {
+                (position, fhc)
+            } else {
+                let fhc = match triangle {
+                    Some(t) => t.fhc_at(f.fhc + (jacobian * offset).as_vec3(), local + offset),
+                    None => fhc + jacobian * offset,
+                };
+                (position + offset, fhc)
+            };
+            let p = SurfacePoint {
+                position,
+                normal,
+                fhc,
+                jacobian,
+                to_eye: sp.to_eye,
+                vertex_color: f.color.filter(|_| surface.texture_at == TextureAt::Vertex),
+                footprint: footprint.map(|fp| if share == 1.0 { fp } else { fp.scaled(share) }),
+            };
+            surface.shade(
+                &p,
+                &scene.lighting,
+                |visit| per_key_fhc(&scene.model.keys, field, p.position, visit),
+                |_, _| false,
+            )
         };
-        surface.shade(
-            &p,
-            &scene.lighting,
-            |visit| per_key_fhc(&scene.model.keys, field, p.position, visit),
-            |_, _| false,
-        )
+        let centre = shade_at(DVec3::ZERO, 1.0);
+        match axes {
+            Some(axes) if supersample => supersampled(centre, axes, &shade_at),
+            _ => centre,
+        }
     };
     let image = shade_gbuffer(&gbuffer, &mesh, &view, scene.background, &shade);
     let shade_time = t2.elapsed();
     Ok(RasterOutput { image, gbuffer, mesh, mesh_stats, mesh_time, raster_time, shade_time })
 }
+
+/// Adaptive supersampling of a fragment's shading where its textures do not filter exactly
+/// (the rule in `docs/textures.md`, "Where filtering is not exact"): probes at the centres of
+/// the four quadrants of the fragment's box, each over its quadrant (half the footprint's sides); if every
+/// probe is within half of [`SUPERSAMPLE_THRESHOLD`] of the centre's filtered colour (the sum
+/// of `|Δ|` over sRGB R, G, B, as the ray tracer tests its corner probes), the centre stands;
+/// otherwise the fragment is the mean of a `4 × 4` grid over its box, each over its cell. `axes` are the box's sides (world, on the tangent plane),
+/// `shade_at(offset, share)` shades at `offset` from the centre over the footprint scaled by
+/// `share` (of its sides).
+fn supersampled(centre: Vec3, (ax, ay): (DVec3, DVec3), shade_at: &dyn Fn(DVec3, f64) -> Vec3) -> Vec3 {
+    let encoded = |c: Vec3| c.to_array().map(linear_to_srgb);
+    let me = encoded(centre);
+    let agrees = |c: Vec3| {
+        let e = encoded(c);
+        (0..3).map(|k| (me[k] - e[k]).abs()).sum::<f32>() <= 0.5 * SUPERSAMPLE_THRESHOLD
+    };
+    let probes = [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)];
+    if probes.iter().all(|&(i, j)| agrees(shade_at(0.25 * (i * ax + j * ay), 0.5))) {
+        return centre;
+    }
+    let grid = SUPERSAMPLE_GRID;
+    let mut sum = Vec3::ZERO;
+    for j in 0..grid {
+        for i in 0..grid {
+            let at = |k: u32| (f64::from(k) + 0.5) / f64::from(grid) - 0.5;
+            sum += shade_at(at(i) * ax + at(j) * ay, 1.0 / f64::from(grid));
+        }
+    }
+    sum / (grid * grid) as f32
+}
+
+/// The threshold of [`supersampled`]'s probes: the ray tracer's default
+/// [`aa_threshold`](RenderRequest::aa_threshold) (the rasterizer takes no `aa_threshold`).
+const SUPERSAMPLE_THRESHOLD: f32 = super::request::DEFAULT_AA_THRESHOLD;
+
+/// The side of [`supersampled`]'s grid where its probes disagree.
+const SUPERSAMPLE_GRID: u32 = 4;
 
 /// The cell size for rasterizing, from the pixel footprint at the surface's distance and the
 /// curvature of the smallest key: a chord of length `c` across a sphere of radius `r` strays

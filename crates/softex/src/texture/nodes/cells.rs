@@ -179,6 +179,12 @@ impl Eval for Cells {
             cells_scalar(self.output, noise::worley(self.scale * p, self.jitter, self.seed))
         }
     }
+    /// A colour per cell with neither mortar nor a blend width jumps from stone to stone:
+    /// the filtered form keeps the border sharp.
+    #[inline]
+    fn filters_exactly(&self, _: &TextureLibrary, _: &[bool]) -> bool {
+        !(self.output == CellsOutput::Id && self.mortar == 0.0 && self.width == 0.0)
+    }
     /// The mortar's edge as a ramp across `F2 − F1`'s spread over the footprint (its gradient
     /// is about 2 across a border), the whole faded to the node's mean colour (scalar) as cells
     /// shrink past the Nyquist limit ([`filter::detail_weight`] of the footprint in cells).

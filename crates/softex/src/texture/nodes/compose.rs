@@ -88,9 +88,16 @@ impl Eval for Mix {
         let (sb, gb) = lib.scalar_gradient(self.b, p);
         (sa + w * (sb - sa), ga + w * (gb - ga) + (sb - sa) * gw)
     }
+    // The average of `a·(1 − w) + b·w` is the children's averages mixed by the weight's only
+    // where the weight is constant, or `a` and `b` are (else it misses their covariance).
+    #[inline]
+    fn filters_exactly(&self, lib: &TextureLibrary, exact: &[bool]) -> bool {
+        let linear = lib.is_constant(self.by) || (lib.is_constant(self.a) && lib.is_constant(self.b));
+        linear && [self.a, self.b, self.by].iter().all(|c| exact[c.index()])
+    }
     // The children filtered and mixed by the filtered weight: exact where the weight is
     // constant over the footprint, not where it varies with `a` or `b` (the renderers
-    // supersample there).
+    // supersample there: `filters_exactly`).
     #[inline]
     fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
         let w = lib.scalar_filtered(self.by, p, fp).clamp(0.0, 1.0);
@@ -222,6 +229,13 @@ impl Eval for Layers {
         }
         (s, g)
     }
+    // As `mix`: linear where every opacity is constant, or every layer's texture is.
+    #[inline]
+    fn filters_exactly(&self, lib: &TextureLibrary, exact: &[bool]) -> bool {
+        let linear =
+            self.0.iter().all(|l| lib.is_constant(l.1)) || self.0.iter().all(|l| lib.is_constant(l.0));
+        linear && self.0.iter().all(|(t, o)| exact[t.index()] && exact[o.index()])
+    }
     // As `mix`: each layer and its opacity filtered.
     #[inline]
     fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
@@ -336,6 +350,10 @@ impl Eval for Transform {
     fn gradient(&self, lib: &TextureLibrary, p: DVec3) -> (f64, DVec3) {
         let (v, g) = lib.scalar_gradient(self.child, self.m * p + self.offset);
         (v, self.m.transpose() * g)
+    }
+    #[inline]
+    fn filters_exactly(&self, _: &TextureLibrary, exact: &[bool]) -> bool {
+        exact[self.child.index()]
     }
     // The child sees the footprint transformed as its coordinates are.
     #[inline]

@@ -99,6 +99,17 @@ pub(super) trait Eval {
     /// Scalar averaged over the footprint `fp` about `p`; exactly [`scalar`](Self::scalar) for
     /// [`Footprint::ZERO`].
     fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64;
+    /// Whether the filtered forms are the node's average over a footprint (to the filter's
+    /// own approximations: box for a pixel's weighting, faded octaves), given whether each
+    /// child's are (`exact`, indexed by [`TextureId::index`]; children come before the node).
+    /// False where the value can jump or correlate inside the footprint in a way the filtered
+    /// form does not see: there the renderers supersample the shading (`docs/textures.md`,
+    /// "Where filtering is not exact"). By default true: a leaf with a closed form.
+    #[inline]
+    fn filters_exactly(&self, lib: &TextureLibrary, exact: &[bool]) -> bool {
+        let _ = (lib, exact);
+        true
+    }
     /// [`scalar_filtered`](Self::scalar_filtered) and its gradient (bumps from filtered
     /// textures); by default central differences with step [`GRADIENT_STEP`].
     #[inline]

@@ -485,6 +485,10 @@ impl Eval for Ramp {
         let (s, g) = lib.scalar_gradient(self.input, p);
         (luminance(ramp(&self.stops, s)), ramp_luminance_slope(&self.stops, s) * g)
     }
+    #[inline]
+    fn filters_exactly(&self, _: &TextureLibrary, exact: &[bool]) -> bool {
+        exact[self.input.index()]
+    }
     /// The ramp averaged over the box of the filtered input's spread across the footprint
     /// (its gradient's extent, plus what its faded detail would have added).
     #[inline]
