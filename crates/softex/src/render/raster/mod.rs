@@ -178,7 +178,7 @@ pub(crate) fn render_raster_cancellable(
     };
     // Where a texture the surface reads does not filter exactly (a `mix` weighted by a texture
     // over textures, stones without mortar), the fragment is also shaded at sub-positions
-    // inside its footprint (`SUPERSAMPLE`).
+    // inside its footprint ([`supersampled`]).
     let supersample = filtered && !surface.filters_exactly();
     let shade = |sp: &ShadePoint<'_>| -> Vec3 {
         let f = sp.fragment;
@@ -252,12 +252,13 @@ pub(crate) fn render_raster_cancellable(
 
 /// Adaptive supersampling of a fragment's shading where its textures do not filter exactly
 /// (the rule in `docs/textures.md`, "Where filtering is not exact"): probes at the centres of
-/// the four quadrants of the fragment's box, each over its quadrant (half the footprint's sides); if every
-/// probe is within half of [`SUPERSAMPLE_THRESHOLD`] of the centre's filtered colour (the sum
-/// of `|Δ|` over sRGB R, G, B, as the ray tracer tests its corner probes), the centre stands;
-/// otherwise the fragment is the mean of a `4 × 4` grid over its box, each over its cell. `axes` are the box's sides (world, on the tangent plane),
-/// `shade_at(offset, share)` shades at `offset` from the centre over the footprint scaled by
-/// `share` (of its sides).
+/// the four quadrants of the fragment's box, each filtered over its quadrant (half the
+/// footprint's sides). If every probe is within half of [`SUPERSAMPLE_THRESHOLD`] of the
+/// centre's filtered colour (the sum of `|Δ|` over sRGB R, G, B, as the ray tracer tests its
+/// corner probes), the centre stands; otherwise the fragment is the mean of a 4 × 4 grid over
+/// its box, each filtered over its cell. `axes` are the box's sides (world, on the tangent
+/// plane); `shade_at(offset, share)` shades at `offset` from the centre over the footprint
+/// scaled by `share` (of its sides).
 fn supersampled(centre: Vec3, (ax, ay): (DVec3, DVec3), shade_at: &dyn Fn(DVec3, f64) -> Vec3) -> Vec3 {
     let encoded = |c: Vec3| c.to_array().map(linear_to_srgb);
     let me = encoded(centre);
