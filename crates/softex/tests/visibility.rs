@@ -228,6 +228,43 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+
+    /// Random keys of every kernel and shape, some negative (the occluder from the keys' solo
+    /// balls must leave out those a negative key reaches), seen from outside, inside the box
+    /// and close: bitwise the same.
+    #[test]
+    fn random_mixed_keys_render_bitwise_the_same_with_culling(
+        keys in prop::collection::vec((
+            (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0), 0.3f64..1.0, -0.8f64..2.0, 0usize..5,
+            prop::option::of(0.2f64..1.0), (0.0f64..90.0, 0.0f64..90.0),
+        ), 1..10),
+        eye in (-3.0f64..3.0, -3.0f64..3.0, -3.0f64..3.0),
+        look in (-0.8f64..0.8, -0.8f64..0.8, -0.8f64..0.8),
+        magic in 0.2f64..0.7,
+    ) {
+        prop_assume!(DVec3::new(eye.0 - look.0, eye.1 - look.1, eye.2 - look.2).length() > 0.05);
+        prop_assume!(DVec3::new(eye.0 - look.0, eye.1 - look.1, eye.2 - look.2).normalize().y.abs() < 0.99);
+        let mut src = format!(
+            "magic = {magic}\n[camera]\nposition = [{}, {}, {}]\nlook_at = [{}, {}, {}]\nfov = 40\n",
+            eye.0, eye.1, eye.2, look.0, look.1, look.2
+        );
+        for ((x, y, z), r, s, kernel, length, rot) in keys {
+            let s = if s.abs() < 0.1 { 1.0 } else { s };
+            src.push_str(&format!(
+                "[[key]]\nposition = [{x}, {y}, {z}]\nradius = {r}\nstrength = {s}\nkernel = \"{}\"\n\
+                 rotation = [{}, {}, 0]\n",
+                softex::Kernel::ALL[kernel].name(), rot.0, rot.1
+            ));
+            if let Some(l) = length {
+                src.push_str(&format!("shape = \"segment\"\nlength = {l}\n"));
+            }
+        }
+        compare("random mixed", &scene(&src), 64, 48, false);
+    }
+}
+
 /// Occlusion: a cluster of keys hidden behind a large blob is not meshed, and the image is
 /// bitwise the whole mesh's.
 #[test]

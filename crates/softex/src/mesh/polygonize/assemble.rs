@@ -46,7 +46,11 @@ impl Ctx<'_> {
         self.budget.check_vertices(nv, nt)?;
         stats.vertices = nv;
         stats.triangles = nt;
-        stats.surface_cells = bricks.iter().filter(|d| d.emit).map(|d| d.cells.len() as u64).sum();
+        stats.surface_cells = bricks
+            .iter()
+            .filter(|d| d.emit)
+            .map(|d| d.cells.iter().filter(|&&c| d.leaf_kept(c)).count() as u64)
+            .sum();
         Ok(voff)
     }
 }
@@ -84,7 +88,11 @@ fn triangles(bricks: &[BrickData], voff: &[usize], nt: usize, out: &mut Vec<[u32
             }
         }
         let mut n = 0;
+        let every_leaf = d.leaves == u64::MAX;
         for &packed in &d.cells {
+            if !every_leaf && !d.leaf_kept(packed) {
+                continue;
+            }
             let case = (packed & 0xff) as u8;
             let li = (packed >> 8) as usize;
             let (ci, cj, ck) = (li % B, (li / B) % B, li / (B * B));

@@ -33,6 +33,12 @@ pub(super) struct BrickData {
     /// and the occlusion test, decided once every brick is done); a brick processed only for
     /// the vertices it owns has `false`.
     pub(super) emit: bool,
+    /// Which of its `SUB³` leaves (4³-cell blocks, bit `lx + SUB·(ly + SUB·lz)`) put their
+    /// cells' triangles into the mesh when it emits: the visibility tests on each leaf, decided
+    /// with `emit` (all set otherwise).
+    pub(super) leaves: u64,
+    /// The triangles of its cells in those leaves.
+    pub(super) kept: u32,
     /// Its solid cells as boxes of local corner indices (`solid_boxes`); only under occlusion
     /// culling (empty otherwise).
     pub(super) solid: Vec<[[u8; 3]; 2]>,
@@ -47,10 +53,16 @@ impl BrickData {
     #[inline]
     pub(super) fn emitted(&self) -> u32 {
         if self.emit {
-            self.triangles
+            self.kept
         } else {
             0
         }
+    }
+
+    /// Whether crossed cell `packed` (as in `cells`) lies in a leaf that emits.
+    #[inline]
+    pub(super) fn leaf_kept(&self, packed: u32) -> bool {
+        self.leaves & (1u64 << leaf_of(packed)) != 0
     }
 
     /// Index of the vertex on the owned edge along `a` from local corner `(i, j, k)`.
@@ -61,8 +73,19 @@ impl BrickData {
     }
 }
 
+/// The leaf (4³-cell block, `lx + SUB·(ly + SUB·lz)`) of crossed cell `packed` (as in
+/// [`BrickData::cells`]).
+#[inline]
+pub(super) fn leaf_of(packed: u32) -> usize {
+    let li = (packed >> 8) as usize;
+    let (ci, cj, ck) = (li % B, (li / B) % B, li / (B * B));
+    ci / LEAF + SUB * (cj / LEAF + SUB * (ck / LEAF))
+}
+
 /// The brick's solid cells (all 8 corners inside) as boxes of local corner indices
-/// `[lo, hi]` (per layer of cells along z, rectangles grown greedily along x, then y).
+/// `[lo, hi]` (per layer of cells along z, rectangles grown greedily along x, then y; a
+/// rectangle the layer below had too extends that layer's box: a solid brick is one box, not
+/// sixteen, for the occlusion buffer to project).
 fn solid_boxes(signs: &Signs) -> Vec<[[u8; 3]; 2]> {
     let [cx, cy, cz] = signs.dims;
     let mut out = Vec::new();
@@ -71,6 +94,8 @@ fn solid_boxes(signs: &Signs) -> Vec<[[u8; 3]; 2]> {
     }
     let cells = (1u64 << (cx - 1)) - 1;
     let mut rows = vec![0u64; cy - 1];
+    // The boxes reaching the top of the layer below (indices into `out`), and this layer's.
+    let (mut open, mut next): (Vec<usize>, Vec<usize>) = (Vec::new(), Vec::new());
     for k in 0..cz - 1 {
         for (j, r) in rows.iter_mut().enumerate() {
             let m = signs.row(j, k) & signs.row(j + 1, k) & signs.row(j, k + 1) & signs.row(j + 1, k + 1);
@@ -87,9 +112,20 @@ fn solid_boxes(signs: &Signs) -> Vec<[[u8; 3]; 2]> {
                     j1 += 1;
                 }
                 rows[j] &= !want;
-                out.push([[i0 as u8, j as u8, k as u8], [(i0 + run) as u8, j1 as u8, (k + 1) as u8]]);
+                let (lo, hi) = ([i0 as u8, j as u8], [(i0 + run) as u8, j1 as u8]);
+                let below =
+                    open.iter().copied().find(|&b: &usize| out[b][0][..2] == lo && out[b][1][..2] == hi);
+                if let Some(b) = below {
+                    out[b][1][2] = (k + 1) as u8;
+                    next.push(b);
+                } else {
+                    out.push([[lo[0], lo[1], k as u8], [hi[0], hi[1], (k + 1) as u8]]);
+                    next.push(out.len() - 1);
+                }
             }
         }
+        std::mem::swap(&mut open, &mut next);
+        next.clear();
     }
     out
 }
@@ -153,6 +189,8 @@ impl Ctx<'_> {
             cells,
             triangles,
             emit: true,
+            leaves: u64::MAX,
+            kept: triangles,
             solid: if self.opts.occlusion.is_some() { solid_boxes(&signs) } else { Vec::new() },
             neighbours,
             corner_evals: (cx * cy * cz) as u64,

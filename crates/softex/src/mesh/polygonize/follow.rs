@@ -5,9 +5,10 @@ use std::sync::atomic::Ordering;
 
 use rayon::prelude::*;
 
-use super::brick::{BrickData, Scratch};
+use super::brick::{leaf_of, BrickData, Scratch};
 use super::lattice::{brick_id, Ctx};
-use super::{PolygonizeError, PolygonizeStats, B};
+use super::tables::case_table;
+use super::{PolygonizeError, PolygonizeStats, B, LEAF, SUB};
 use crate::math::hash::FxMap;
 use crate::math::Aabb;
 
@@ -44,8 +45,13 @@ impl Ctx<'_> {
             })
             .collect();
         if self.opts.occlusion.is_some() {
-            // Nearest keys first, so that the surface in front is meshed (and occludes) first.
+            // What the keys alone prove solid occludes from the start, so the first waves
+            // already skip what it hides; then nearest keys first, so that the surface in front
+            // is meshed (and occludes) first.
             self.add_interior_occluders();
+            if let Some(o) = self.opts.occlusion {
+                o.add_solid(&self.key_solid_boxes());
+            }
             let depth: Vec<f64> =
                 rest.iter().map(|&k| self.order(self.walk_start(self.reaches.get(k).center).1)).collect();
             let mut idx: Vec<usize> = (0..rest.len()).collect();
@@ -82,9 +88,14 @@ impl Ctx<'_> {
             // Decided now, against every solid box found: a brick kept now was kept all along
             // (the tests only cull more as boxes are added), so the bricks owning its vertices
             // were never ruled out, and are here.
-            for d in &mut bricks {
+            // The same, leaf by leaf, in the bricks that emit: a leaf rejected puts none of its
+            // cells' triangles into the mesh (they lie inside its box).
+            bricks.par_iter_mut().for_each(|d| {
                 d.emit = self.emits(d.coord);
-            }
+                if d.emit {
+                    self.cull_leaves(d);
+                }
+            });
         }
         Ok(bricks)
     }
@@ -173,6 +184,36 @@ impl Ctx<'_> {
             }
         }
         Ok(())
+    }
+}
+
+impl Ctx<'_> {
+    /// Clear the leaves of brick `d` whose box (grown by the `f32` rounding of vertex
+    /// positions) the visibility tests reject, and count the triangles left.
+    fn cull_leaves(&self, d: &mut BrickData) {
+        let mut occupied = 0u64;
+        for &c in &d.cells {
+            occupied |= 1 << leaf_of(c);
+        }
+        let start = d.coord.map(|x| x * B);
+        let mut leaves = u64::MAX;
+        let mut rest = occupied;
+        while rest != 0 {
+            let l = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            let lo = [l % SUB, (l / SUB) % SUB, l / (SUB * SUB)].map(|x| x * LEAF);
+            let lo = [0, 1, 2].map(|a| start[a] + lo[a]);
+            let hi = [0, 1, 2].map(|a| (lo[a] + LEAF).min(self.n[a] - 1));
+            if !self.keeps(&self.corner_box(lo, hi).expanded(self.margin)) {
+                leaves &= !(1u64 << l);
+            }
+        }
+        if leaves & occupied != occupied {
+            d.leaves = leaves;
+            let table = case_table();
+            d.kept =
+                d.cells.iter().filter(|&&c| d.leaf_kept(c)).map(|&c| table.count((c & 0xff) as u8)).sum();
+        }
     }
 }
 

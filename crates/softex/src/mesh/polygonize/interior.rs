@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use super::lattice::{box_distances, brick_id, Ctx};
 use super::{B, LEAF, SUB};
 use crate::math::hash::FxMap;
+use crate::math::Aabb;
 
 /// Centre buckets per brick axis: one per leaf, and one leaf of halo on each side.
 const HALO: usize = SUB + 2;
@@ -153,4 +154,181 @@ impl Ctx<'_> {
 fn unpack(id: u64) -> [usize; 3] {
     let m = (1u64 << 21) - 1;
     [(id & m) as usize, ((id >> 21) & m) as usize, (id >> 42) as usize]
+}
+
+/// Relative amount a key's solo radius is shrunk by, and added to the level it must reach:
+/// far above the rounding of the lattice's sums and of keys stored in `f32`.
+const SOLO_SLACK: f64 = 1e-6;
+
+impl Ctx<'_> {
+    /// Boxes of lattice cells certainly inside, from the keys alone, before any brick is
+    /// sampled: for each positive key, the lattice-aligned box inscribed in its *solo ball*,
+    /// the ball around its centre where it alone brings `F` above `magic` (in lattice order of
+    /// the keys; empty where some negative key reaches the box).
+    ///
+    /// Why the box's corners are inside: with no negative key reaching a point, every other
+    /// key adds `≥ 0` there, so `F ≥` this key's value, and kernels decrease with distance
+    /// (`t ≤ |p − centre| / (R·min(axes))`, for segments too: the distance to the segment is at
+    /// most that to its midpoint). The box holds only lattice corners within the ball shrunk by
+    /// [`SOLO_SLACK`], none on the lattice's outer layer (forced outside), so each of its cells
+    /// has eight inside corners: no triangle lies in it and it is inside the mesh's solid, as
+    /// the solid cells a brick reports are.
+    pub(super) fn key_solid_boxes(&self) -> Vec<Aabb> {
+        let count = self.reaches.len();
+        let (mut negatives, mut total) = (Vec::new(), self.magic.abs());
+        for k in 0..count {
+            let r = self.reaches.get(k);
+            total += r.strength.abs();
+            if r.strength < 0.0 {
+                negatives.push(r.support.expanded(self.margin));
+            }
+        }
+        let positives = count - negatives.len();
+        // The test of every box against every negative key's support is quadratic: beyond a
+        // few million pairs, no boxes (they only speed culling up).
+        if !negatives.is_empty() && (positives as u64) * (negatives.len() as u64) > 4_000_000 {
+            return Vec::new();
+        }
+        let need = self.magic + SOLO_SLACK * self.magic.abs() + 1e-9 * total;
+        // Solo radii depend only on the kernel and the strength: many keys share them.
+        let mut solo: FxMap<(u8, u64), f64> = FxMap::default();
+        let mut out = Vec::new();
+        for k in 0..count {
+            let r = self.reaches.get(k);
+            if r.strength <= 0.0 {
+                continue;
+            }
+            let t = *solo
+                .entry((r.kernel as u8, r.strength.to_bits()))
+                .or_insert_with(|| solo_reach(r.kernel, r.strength, need));
+            let radius = t * r.min_scale * (1.0 - SOLO_SLACK) - self.margin;
+            if !(radius > 0.0) {
+                continue;
+            }
+            let half = radius / 3f64.sqrt();
+            let mut lo = [0usize; 3];
+            let mut hi = [0usize; 3];
+            let mut ok = true;
+            for a in 0..3 {
+                let g0 = ((r.center[a] - half - self.grid.origin[a]) / self.h).ceil().max(1.0);
+                let g1 =
+                    ((r.center[a] + half - self.grid.origin[a]) / self.h).floor().min((self.n[a] - 2) as f64);
+                if !(g1 > g0) {
+                    ok = false;
+                    break;
+                }
+                (lo[a], hi[a]) = (g0 as usize, g1 as usize);
+            }
+            if !ok {
+                continue;
+            }
+            let bx = self.corner_box(lo, hi);
+            // Rounding of the corners' positions: checked, not assumed.
+            if box_distances(&bx, r.center).1 > radius {
+                continue;
+            }
+            let near = bx.expanded(self.margin);
+            if negatives.iter().any(|n| n.min.cmple(near.max).all() && near.min.cmple(n.max).all()) {
+                continue;
+            }
+            out.push(bx);
+        }
+        out
+    }
+}
+
+/// The largest `t ∈ [0, 1)` (to within 2⁻⁴⁰) with `strength · K(t²) ≥ need`, where `K` decreases:
+/// the reach of a key's solo iso-surface in units of its radius; 0 where even its centre falls short.
+fn solo_reach(kernel: crate::model::Kernel, strength: f64, need: f64) -> f64 {
+    if strength * kernel.value_sq(0.0) < need {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if strength * kernel.value_sq(mid * mid) >= need {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::super::lattice::Ctx;
+    use super::super::PolygonizeOptions;
+    use crate::model::Kernel;
+    use crate::scene::Scene;
+
+    /// Every lattice corner of every key box is inside, by the values the bricks sample
+    /// (`sample_lattice` over every key), and none lies on the lattice's outer layer.
+    fn check(src: &str, cell: f64) -> usize {
+        let scene = Scene::from_toml_str(src, "test.toml").unwrap_or_else(|e| panic!("{e}"));
+        let field = scene.model.try_field().unwrap();
+        let opts = PolygonizeOptions::DEFAULT;
+        let clip = field.bounds().expanded(cell);
+        let ctx = Ctx::new(&field, &opts, clip, cell).unwrap();
+        let keys: Vec<u32> = (0..field.key_count() as u32).collect();
+        let boxes = ctx.key_solid_boxes();
+        for b in &boxes {
+            let lo = [0, 1, 2].map(|a| ((b.min[a] - ctx.grid.origin[a]) / cell).round() as usize);
+            let hi = [0, 1, 2].map(|a| ((b.max[a] - ctx.grid.origin[a]) / cell).round() as usize);
+            assert_eq!(ctx.corner_box(lo, hi), *b, "lattice-aligned");
+            assert!((0..3).all(|a| lo[a] >= 1 && hi[a] + 2 <= ctx.n[a] && lo[a] < hi[a]));
+            let dims = [0, 1, 2].map(|a| hi[a] - lo[a] + 1);
+            let mut vals = vec![0.0; dims.iter().product()];
+            field.sample_lattice(&ctx.grid, lo, dims, &keys, &mut vals);
+            for (i, v) in vals.iter().enumerate() {
+                assert!(*v > field.magic(), "corner {i} of {b:?}: {v} in {src}");
+            }
+        }
+        boxes.len()
+    }
+
+    #[test]
+    fn a_key_alone_gives_its_inscribed_box() {
+        // Wyvill, strength 1, magic 0.5: the solo sphere has radius R/2 = 0.5.
+        let n = check("[[key]]\nposition = [0.1, 0.2, 0.3]\nradius = 1.0\n", 0.02);
+        assert_eq!(n, 1);
+        // Below magic alone: no box; a negative key near: none either.
+        assert_eq!(check("[[key]]\nposition = [0, 0, 0]\nradius = 1.0\nstrength = 0.4\n", 0.02), 0);
+        let src =
+            "[[key]]\nposition = [0, 0, 0]\nradius = 1.0\n[[key]]\nposition = [0.9, 0, 0]\nradius = 1.0\n\
+                   strength = -1.0\n[[key]]\nposition = [5, 0, 0]\nradius = 1.0\n";
+        assert_eq!(check(src, 0.05), 1, "only the key the negative one does not reach");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        /// Random keys of every kernel and shape, some negative, at random cells and thresholds.
+        #[test]
+        fn key_boxes_hold_only_inside_corners(
+            keys in prop::collection::vec((
+                (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0), 0.2f64..0.9, -0.6f64..2.5, 0usize..5,
+                prop::option::of(0.1f64..0.8), (0.5f64..1.5, 0.5f64..1.5, 0.5f64..1.5),
+                (0.0f64..90.0, 0.0f64..90.0),
+            ), 1..8),
+            magic in 0.1f64..0.9,
+            cell in 0.03f64..0.12,
+        ) {
+            let mut src = format!("magic = {magic}\n");
+            for ((x, y, z), r, s, kernel, length, axes, rot) in keys {
+                let s = if s.abs() < 0.05 { 1.0 } else { s };
+                src.push_str(&format!(
+                    "[[key]]\nposition = [{x}, {y}, {z}]\nradius = {r}\nstrength = {s}\nkernel = \"{}\"\n\
+                     axes = [{}, {}, {}]\nrotation = [{}, {}, 0]\n",
+                    Kernel::ALL[kernel].name(), axes.0, axes.1, axes.2, rot.0, rot.1
+                ));
+                if let Some(l) = length {
+                    src.push_str(&format!("shape = \"segment\"\nlength = {l}\n"));
+                }
+            }
+            check(&src, cell);
+        }
+    }
 }

@@ -34,7 +34,7 @@ pub(super) struct Ctx<'a> {
     /// Smallest edge parameter (and 1 − largest).
     pub(super) delta: f64,
     /// Slack for box tests against key supports (covers `f32` rounding of positions).
-    margin: f64,
+    pub(super) margin: f64,
     pub(super) reaches: Reaches<'a>,
     bins: KeyBins,
     /// Bricks whose every corner bounds prove inside (`interior.rs`), by brick id.
@@ -186,7 +186,7 @@ impl<'a> Ctx<'a> {
     }
 
     /// The visibility filter and the occlusion test on `bx`.
-    fn keeps(&self, bx: &Aabb) -> bool {
+    pub(super) fn keeps(&self, bx: &Aabb) -> bool {
         self.opts.visible.is_none_or(|keep| keep(bx)) && self.opts.occlusion.is_none_or(|o| o.keeps(bx))
     }
 

@@ -102,7 +102,8 @@ pub struct PolygonizeOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Mesh only what this filter keeps (a renderer's view): a brick whose box it rejects puts
     /// no triangle into the mesh, and is not sampled at all unless a kept brick needs the
-    /// vertices it owns (the next brick along −x, −y or −z is kept). The triangles of the kept
+    /// vertices it owns (the next brick along −x, −y or −z is kept); in a kept brick, a 4³-cell
+    /// block whose box it rejects puts none of its cells' triangles in. The triangles of the kept
     /// bricks are bitwise, and in the same order, those of the whole mesh (a subsequence of it);
     /// the mesh may hold vertices no triangle uses, and is not closed where the filter cuts it.
     /// Default `None`: everything.
