@@ -45,13 +45,8 @@ impl Ctx<'_> {
             })
             .collect();
         if self.opts.occlusion.is_some() {
-            // What the keys alone prove solid occludes from the start, so the first waves
-            // already skip what it hides; then nearest keys first, so that the surface in front
-            // is meshed (and occludes) first.
+            // Nearest keys first, so that the surface in front is meshed (and occludes) first.
             self.add_interior_occluders();
-            if let Some(o) = self.opts.occlusion {
-                o.add_solid(&self.key_solid_boxes());
-            }
             let depth: Vec<f64> =
                 rest.iter().map(|&k| self.order(self.walk_start(self.reaches.get(k).center).1)).collect();
             let mut idx: Vec<usize> = (0..rest.len()).collect();
