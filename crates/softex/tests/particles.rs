@@ -203,3 +203,56 @@ fn bad_particle_files_give_located_errors() {
     // Still a scene needs keys of one kind or the other.
     assert!(err("magic = 0.5\n").message.contains("at least one key"));
 }
+
+/// A still scene's particles are compiled as they are made (`Animation::into_field_at`, what
+/// `softex mesh` uses), never held as keys: the same field, bit for bit, as compiling the
+/// scene's keys, with written keys before them, both texture spaces that read every key
+/// (`centroid`), and groups that do and do not move particles; and the same errors.
+#[test]
+fn a_still_scenes_particles_compile_as_they_are_made_into_the_same_field() {
+    let files = Arc::new(Mem::default());
+    files.put("a.ply", ply(&block(300, 11), None));
+    let moved: Vec<DVec3> = block(200, 12).iter().map(|p| *p + DVec3::new(0.3, 0.2, 0.1)).collect();
+    files.put("b.ply", ply(&moved, None));
+    let written = "[[key]]\nname = \"w\"\nposition = [0.5, 0.5, 0.3]\nradius = 0.3\nstrength = -0.4\n\
+                   [[key]]\nposition = [0.1, 0.1, 0.1]\nradius = 0.2\naxes = [1, 2, 1]\n";
+    let sections = format!(
+        "[[particles]]\nfile = \"a.ply\"\nradius = {R}\n[[particles]]\nfile = \"b.ply\"\nradius = 0.1\nstrength = 0.8\nkernel = \"blinn\"\n"
+    );
+    let named = "[[group]]\nkeys = [\"w\"]\nrotation = [0, 30, 0]\n";
+    let all = "[[group]]\nrotation = [10, 0, 20]\ntranslation = [0.1, 0, 0]\n";
+    let mut r = rng(5);
+    let points: Vec<DVec3> =
+        (0..2000).map(|_| DVec3::new(1.6 * r() - 0.3, 1.2 * r() - 0.3, r() - 0.2)).collect();
+    for head in ["", "texture_space = \"centroid\"\n", "texture_space = \"world\"\n"] {
+        for groups in ["", named, all] {
+            let src = format!("{head}{written}{sections}{groups}");
+            let anim = parse(&src, &files).unwrap();
+            let held = anim.scene_at(0.0).unwrap().model.field();
+            let (scene, streamed) = anim.into_field_at(0.0).unwrap();
+            assert!(scene.model.keys.is_empty(), "the keys are in the field");
+            assert_eq!(streamed.key_count(), 502);
+            assert_eq!(streamed.bounds(), held.bounds());
+            let mut inside = 0;
+            for &p in &points {
+                let (a, b) = (streamed.sample(p), held.sample(p));
+                assert!(a == b, "{src}\nat {p}: {a:?} vs {b:?}");
+                inside += usize::from(a.value > 0.5);
+            }
+            assert!(inside > 100, "{inside} points inside");
+            let opts = PolygonizeOptions::DEFAULT;
+            assert!(polygonize(&streamed, &opts).unwrap().0 == polygonize(&held, &opts).unwrap().0);
+        }
+    }
+    // A particle out of range: named by its index in the scene, after a written key's error,
+    // whether the particles are checked as they are made or held (a group of every key).
+    files.put("far.ply", ply(&[DVec3::new(0.2, 0.2, 0.2), DVec3::new(0.5, 0.1, 0.1)], None));
+    let far = format!("{sections}[[particles]]\nfile = \"far.ply\"\nradius = 1e-13\n");
+    for groups in ["", named, all] {
+        let e = parse(&format!("{written}{far}{groups}"), &files).unwrap_err();
+        assert!(e.path == "key[502].position" && e.message.contains("from the origin"), "{e:?}");
+        let bad = "[[key]]\nposition = [0.5, 0, 0]\nradius = 1e-13\n";
+        let e = parse(&format!("{written}{bad}{far}{groups}"), &files).unwrap_err();
+        assert!(e.path == "key[2].position" && e.message.contains("from the origin"), "{e:?}");
+    }
+}

@@ -11,8 +11,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 use softex::{
-    polygonize, write_mesh, ExportOptions, MeshFormat, Model, PlyEncoding, PolygonizeError,
-    PolygonizeOptions, PolygonizeStats,
+    polygonize, write_mesh, ExportOptions, MeshFormat, PlyEncoding, PolygonizeError, PolygonizeOptions,
+    PolygonizeStats,
 };
 use softex_cli::atomic::{self, AtomicFile};
 use softex_cli::{load, CliError};
@@ -93,16 +93,15 @@ pub fn run(args: &MeshArgs) -> Result<(), CliError> {
     let ply_encoding = if args.ascii { PlyEncoding::Ascii } else { PlyEncoding::BinaryLittleEndian };
     atomic::check_destination(out)?;
     load::refuse_overwriting_scene(args.scene.scene.as_deref(), out)?;
-    let (scene_name, mut scene) = load::load_scene(args.scene.scene.as_deref(), args.scene.time)?;
+    let (scene_name, anim) = load::load_animation(args.scene.scene.as_deref())?;
 
     interrupt::remove_on_interrupt()?;
     let mut file = AtomicFile::create(out)?;
 
-    // The field holds the keys in its own form: a million particle keys need not stay beside
-    // it (a third of a kilobyte each), so it takes them. Only an error message names a key;
-    // it reads the scene again for that.
-    let keys = std::mem::take(&mut scene.model.keys);
-    let field = Model { keys, ..scene.model.clone() }.into_field();
+    // The field holds the keys in its own form, and a still scene's particles are compiled as
+    // they are made: a million particle keys are never held as keys (a third of a kilobyte
+    // each). Only an error message names a key; it reads the scene again for that.
+    let (scene, field) = anim.into_field_at(args.scene.time)?;
     let surface = &scene.surface;
     let vertex_color = |fhc: glam::DVec3, _p: glam::DVec3| -> [u8; 3] {
         surface.textures.color(surface.color, fhc).to_array().map(softex::linear_to_srgb8)

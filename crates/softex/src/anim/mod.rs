@@ -23,12 +23,12 @@ use serde_json::Value;
 
 use crate::math::suggest::did_you_mean;
 use crate::math::Aabb;
-use crate::model::{rest_poses, Kernel, Key, RestPoses};
+use crate::model::{rest_poses, Field, FieldBuilder, Kernel, Model, RestPoses};
 use crate::scene::Scene;
 use crate::spec::anim::TrackValue;
 use crate::spec::file::SceneFile;
 use crate::spec::key::{with_constants, KeyDef, Keys};
-use crate::spec::particles::{open_all, NoFiles, ParticleSource, ParticlesSpec, SceneFiles};
+use crate::spec::particles::{open_all, KeySink, NoFiles, ParticleSource, ParticlesSpec, SceneFiles};
 use crate::spec::{self, SceneError, SceneSyntax, DEFAULT_SCENE_NAME, DEFAULT_SCENE_TOML};
 use track::Track;
 
@@ -118,11 +118,17 @@ struct Source {
 
 #[derive(Debug, Clone)]
 enum Kind {
-    /// Nothing changes with time.
-    Still(Box<Scene>),
+    /// Nothing changes with time. With `Some(particles)` (the `[[particles]]` sections and the
+    /// scene's kernel) the scene's keys leave out the particles': they were checked at parse
+    /// time and are made again as each scene or field needs them ([`Animation::into_field_at`]
+    /// never holds them as [`Key`](crate::Key)s).
+    Still(Box<Scene>, Option<StillParticles>),
     /// The scene document and what changes in it; `split` when the keys that change are few.
     Animated { doc: Arc<Value>, tracks: Vec<Track>, rest: Option<Arc<RestPoses>>, split: Option<Arc<Split>> },
 }
+
+/// A still scene's `[[particles]]` sections and its kernel.
+type StillParticles = (Arc<Vec<ParticlesSpec>>, Kernel);
 
 /// An animated scene whose tracks write into a few keys at most (and anywhere outside `key`
 /// but `params`, which every key's `fhc` may read): the other keys are read once, at parse
@@ -269,15 +275,21 @@ impl Animation {
         let rest_time = file.rest_time.map_or(0.0, |r| r.0);
         if !animated {
             let duration = file.duration.map_or(0.0, |d| d.0);
-            let still = spec::build(file, &at, None, &|specs, kernel, keys| {
-                append_particles(specs, kernel, &particles, 0, keys, &at)
-            })?;
+            let specs = Arc::new(std::mem::take(&mut file.particles));
+            let kernel = file.kernel;
+            let (still, deferred) = spec::build(
+                file,
+                &at,
+                None,
+                &|kernel, keys| append_particles(&specs, kernel, &particles, 0, keys, &at),
+                false,
+            )?;
             return Ok(Animation {
                 source,
                 particles,
                 timing: Timing { duration, fps },
                 rest_time,
-                kind: Kind::Still(Box::new(still)),
+                kind: Kind::Still(Box::new(still), deferred.then_some((specs, kernel))),
                 framing: None,
             });
         }
@@ -418,7 +430,11 @@ impl Animation {
     /// An error names the time and the track or field at fault.
     pub fn scene_at(&self, t: f64) -> Result<Scene, SceneError> {
         let mut scene = match &self.kind {
-            Kind::Still(s) => (**s).clone(),
+            Kind::Still(s, deferred) => {
+                let mut scene = (**s).clone();
+                still_particles(&self.source, &self.particles, deferred.as_ref(), &mut scene.model.keys)?;
+                scene
+            }
             Kind::Animated { rest, .. } => self.build(t, rest.as_deref(), false)?,
         };
         if scene.camera.is_none() {
@@ -430,14 +446,39 @@ impl Animation {
     /// [`Animation::scene_at`], consuming the animation: a still scene is moved out, not
     /// copied (a million particle keys are then held once).
     pub fn into_scene_at(self, t: f64) -> Result<Scene, SceneError> {
-        if let Kind::Still(s) = self.kind {
-            let mut scene = *s;
-            if scene.camera.is_none() {
-                scene.framing = self.framing;
-            }
-            return Ok(scene);
+        let Animation { source, particles, kind: Kind::Still(s, deferred), framing, .. } = self else {
+            return self.scene_at(t);
+        };
+        let mut scene = *s;
+        still_particles(&source, &particles, deferred.as_ref(), &mut scene.model.keys)?;
+        if scene.camera.is_none() {
+            scene.framing = framing;
         }
-        self.scene_at(t)
+        Ok(scene)
+    }
+
+    /// [`Animation::into_scene_at`] with the scene's keys compiled ([`Model::into_field`]):
+    /// the same field, and the scene with its keys moved into it (`model.keys` is left
+    /// empty). A still scene's particle keys are compiled one at a time as they are made, so
+    /// that a million of them are never held as [`Key`](crate::Key)s (a third of a kilobyte each) at once.
+    pub fn into_field_at(self, t: f64) -> Result<(Scene, Field), SceneError> {
+        let Animation { source, particles, kind: Kind::Still(s, deferred), framing, .. } = self else {
+            let mut scene = self.into_scene_at(t)?;
+            let keys = std::mem::take(&mut scene.model.keys);
+            let field = Model { keys, ..scene.model.clone() }.into_field();
+            return Ok((scene, field));
+        };
+        let mut scene = *s;
+        let written = std::mem::take(&mut scene.model.keys);
+        let mut field = FieldBuilder::new(scene.model.magic, scene.model.texture_space, written.len());
+        for k in written {
+            field.push(&k);
+        }
+        still_particles(&source, &particles, deferred.as_ref(), &mut field)?;
+        if scene.camera.is_none() {
+            scene.framing = framing;
+        }
+        Ok((scene, field.finish()))
     }
 
     /// Steps 1–6 of the module documentation. `live_only` (for [`Split::fixed_bounds`]
@@ -556,10 +597,29 @@ impl Animation {
             morph::morph_texture(&mut file.textures, m, s)
                 .map_err(|e| at(&format!("texture_morph[{i}]"), format!("{}: {}", e.path, e.message)))?;
         }
-        spec::build(file, &at, rest, &|specs, kernel, keys| {
-            append_particles(specs, kernel, &self.particles, frame, keys, &at)
-        })
+        let specs = std::mem::take(&mut file.particles);
+        let (scene, _) = spec::build(
+            file,
+            &at,
+            rest,
+            &|kernel, keys| append_particles(&specs, kernel, &self.particles, frame, keys, &at),
+            true,
+        )?;
+        Ok(scene)
     }
+}
+
+/// A still scene's particle keys (`deferred`, where its keys leave them out, read as
+/// `sources`), handed to `keys`. They were checked at parse time; these are the same keys again.
+fn still_particles(
+    src: &Source,
+    sources: &[ParticleSource],
+    deferred: Option<&StillParticles>,
+    keys: &mut dyn KeySink,
+) -> Result<(), SceneError> {
+    let Some((specs, kernel)) = deferred else { return Ok(()) };
+    let at = |path: &str, message: String| spec::error_at(&src.text, &src.origin, src.syntax, path, &message);
+    append_particles(specs, *kernel, sources, 0, keys, &at)
 }
 
 /// Append the keys of frame `frame` of every `[[particles]]` section (`specs`, read as
@@ -569,7 +629,7 @@ fn append_particles(
     kernel: Kernel,
     sources: &[ParticleSource],
     frame: usize,
-    keys: &mut Vec<Key>,
+    keys: &mut dyn KeySink,
     at: &dyn Fn(&str, String) -> SceneError,
 ) -> Result<(), SceneError> {
     for (i, (spec, src)) in specs.iter().zip(sources).enumerate() {

@@ -10,6 +10,7 @@ mod key;
 mod particles;
 mod rigid;
 
+pub(crate) use field::FieldBuilder;
 pub use field::{Field, GridSpec, KeyReach, NonFiniteFhc, Sample, SegmentField};
 pub use index::KeyIndex;
 pub(crate) use kernel::with_kernel;
@@ -137,18 +138,11 @@ impl Model {
     /// Strength-weighted centre of the keys with positive strength (the mean position if none).
     #[must_use]
     pub fn centroid(&self) -> DVec3 {
-        let (sum, weight) = self
-            .keys
-            .iter()
-            .filter(|k| k.strength > 0.0)
-            .fold((DVec3::ZERO, 0.0), |(s, w), k| (s + k.position * k.strength, w + k.strength));
-        if weight > 0.0 {
-            sum / weight
-        } else if self.keys.is_empty() {
-            DVec3::ZERO
-        } else {
-            self.keys.iter().map(|k| k.position).sum::<DVec3>() / self.keys.len() as f64
+        let mut c = Centroid::default();
+        for k in &self.keys {
+            c.add(k);
         }
+        c.get()
     }
 
     /// Compile into an evaluator. The model should be [validated](Model::validate) first;
@@ -170,5 +164,40 @@ impl Model {
     pub fn try_field(&self) -> Result<Field, ModelError> {
         self.validate()?;
         Ok(Field::new(self))
+    }
+}
+
+/// [`Model::centroid`], summed one key at a time (in key order: the same sums, so the same
+/// bits, whether the keys are held or streamed).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Centroid {
+    /// `Σ strength·position` and `Σ strength` over the keys of positive strength.
+    weighted: DVec3,
+    weight: f64,
+    /// `Σ position` and the count over all keys, for the mean when no key is positive.
+    sum: DVec3,
+    count: usize,
+}
+
+impl Centroid {
+    /// Add key `k`.
+    pub(crate) fn add(&mut self, k: &Key) {
+        if k.strength > 0.0 {
+            self.weighted = self.weighted + k.position * k.strength;
+            self.weight += k.strength;
+        }
+        self.sum = self.sum + k.position;
+        self.count += 1;
+    }
+
+    /// The centroid of the keys added.
+    pub(crate) fn get(&self) -> DVec3 {
+        if self.weight > 0.0 {
+            self.weighted / self.weight
+        } else if self.count == 0 {
+            DVec3::ZERO
+        } else {
+            self.sum / self.count as f64
+        }
     }
 }

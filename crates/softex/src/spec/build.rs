@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use super::anim::GroupSpec;
 use super::file::SceneFile;
-use super::particles::ParticlesSpec;
+use super::particles::KeySink;
 use super::view::{self, SurfaceSpec};
 use super::{SceneError, DEFAULT_BACKGROUND, DEFAULT_SURFACE_COLOR};
 use crate::model::{apply_groups, Kernel, Key, Model, RestPoses, RigidGroup};
@@ -15,24 +15,48 @@ use crate::shading::{BlendMode, Bump, Finish, Surface};
 use crate::texspace::FhcMap;
 use crate::texture::{Color, TextureDef, TextureError, TextureLibrary, TextureRef};
 
-/// Appends the keys of a scene's `[[particles]]` sections, given them and the scene's kernel.
-pub(crate) type AppendParticles<'a> =
-    dyn Fn(&[ParticlesSpec], Kernel, &mut Vec<Key>) -> Result<(), SceneError> + 'a;
+/// Hands the keys of a scene's `[[particles]]` sections, in order, to a sink, given the
+/// scene's kernel.
+pub(crate) type AppendParticles<'a> = dyn Fn(Kernel, &mut dyn KeySink) -> Result<(), SceneError> + 'a;
+
+/// The particle keys' range check ([`Key::check_range`]) as they are made: each is checked and
+/// dropped; the first error is kept, naming the key by its index in the scene.
+struct CheckKeys<'a> {
+    next: usize,
+    error: Option<SceneError>,
+    at: &'a dyn Fn(&str, String) -> SceneError,
+}
+
+impl KeySink for CheckKeys<'_> {
+    fn push(&mut self, k: Key) {
+        if self.error.is_none() {
+            if let Err(e) = k.check_range() {
+                self.error = Some((self.at)(&format!("key[{}].{}", self.next, e.field), e.message));
+            }
+        }
+        self.next += 1;
+    }
+}
 
 /// Build the scene from its serde form; `at` turns a field path and message into an error.
 ///
 /// `rest` holds the keys' poses at the rest time for `fhc = "rest"` maps; `None` means
 /// this is the rest time (each such key's own pose is its rest pose).
 ///
-/// `particles` appends the keys of the `[[particles]]` sections (given them and the scene's
-/// kernel) after the written keys, straight into the model's list: a million particle keys
-/// are never held twice, nor as [`KeyDef`](super::key::KeyDef)s.
+/// `particles` makes the keys of the `[[particles]]` sections (given the scene's kernel), which
+/// follow the written keys: straight into the model's list, so that a million particle keys
+/// are never held twice, nor as [`KeyDef`](super::key::KeyDef)s. With `hold` false they are
+/// only checked, one at a time, and left out of the model when no group can move them (a
+/// particle has no name, so that is when every group names its keys); the `bool` returned
+/// says they were left out, for the caller to make again (the same keys) where it needs them.
+/// Either way the errors are the same, in the same order.
 pub(crate) fn build(
     file: SceneFile,
     at: &dyn Fn(&str, String) -> SceneError,
     rest: Option<&RestPoses>,
     particles: &AppendParticles<'_>,
-) -> Result<Scene, SceneError> {
+    hold: bool,
+) -> Result<(Scene, bool), SceneError> {
     let kernel = file.kernel;
     let mut keys = Vec::with_capacity(file.keys.0.len());
     let mut key_textures = Vec::with_capacity(file.keys.0.len());
@@ -46,15 +70,30 @@ pub(crate) fn build(
         keys.push(k);
         key_textures.push(d.texture);
     }
-    particles(&file.particles, kernel, &mut keys)?;
-    // Particles have no texture of their own: they take the surface colour.
-    let particle_keys = keys.len() - key_textures.len();
     let groups: Vec<RigidGroup> = file.groups.iter().map(GroupSpec::to_rigid).collect();
+    // A particle has no name: only a group of every key (`keys` unset) moves one.
+    let defer = !hold && groups.iter().all(|g| g.keys.is_some());
+    // Checked as they are made, the particles' range errors still come after the written
+    // keys', as when every key is checked in order below.
+    let mut particle_error = None;
+    let particle_keys = if defer {
+        let mut check = CheckKeys { next: keys.len(), error: None, at };
+        particles(kernel, &mut check)?;
+        particle_error = check.error;
+        check.next - keys.len()
+    } else {
+        particles(kernel, &mut keys)?;
+        keys.len() - key_textures.len()
+    };
+    // Particles have no texture of their own: they take the surface colour (`particle_keys`).
     apply_groups(&mut keys, &groups).map_err(|e| at(&format!("group[{}].keys", e.group), e.to_string()))?;
     // The numeric-range rule on what each number alone cannot show: extents R·axis, and the
     // distance from the origin against the key's size (after groups and morphs moved it).
     for (i, k) in keys.iter().enumerate() {
         k.check_range().map_err(|e| at(&format!("key[{i}].{}", e.field), e.message))?;
+    }
+    if let Some(e) = particle_error {
+        return Err(e);
     }
     for i in rest_keys {
         let k = &keys[i];
@@ -154,7 +193,7 @@ pub(crate) fn build(
     render.aa_threshold = r.aa_threshold.map(|a| a.0 as f32);
     render.texture_filter = r.texture_filter.unwrap_or_default();
     render.cell = r.cell.map(|c| c.0);
-    Ok(Scene {
+    let scene = Scene {
         model: Model { keys, magic: file.magic.0, texture_space: file.texture_space },
         camera,
         lighting,
@@ -163,7 +202,8 @@ pub(crate) fn build(
         render,
         texture_defs,
         framing: None,
-    })
+    };
+    Ok((scene, defer && particle_keys > 0))
 }
 
 /// The sample counts only the ray tracer takes, in words (`9, 25, 36 and 49`).

@@ -362,6 +362,11 @@ impl Keys {
         Keys { slots: Vec::with_capacity(n), ..Keys::default() }
     }
 
+    /// Room for `n` more keys.
+    pub(super) fn reserve(&mut self, n: usize) {
+        self.slots.reserve_exact(n);
+    }
+
     /// Append `c`, compact where it can be.
     pub(super) fn push(&mut self, c: CompiledKey) {
         let slot = match PointKey::compact(&c) {

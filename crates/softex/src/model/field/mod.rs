@@ -10,7 +10,7 @@
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use super::{Kernel, KeyIndex, Model};
+use super::{Centroid, Kernel, Key, KeyIndex, Model};
 use crate::math::Aabb;
 use crate::texspace::TextureSpaceMode;
 
@@ -109,6 +109,49 @@ pub(crate) struct KeyFrame {
     pub(crate) kernel: Kernel,
     /// The support's box.
     pub(crate) bounds: Aabb,
+}
+
+/// A [`Field`] compiled from keys handed over one at a time, in key order, each compiled as it
+/// comes: a front end that generates a million particle keys never holds them as [`Key`]s
+/// (a third of a kilobyte each) at once. The same field as [`Field::new`] of the same keys.
+pub(crate) struct FieldBuilder {
+    keys: Keys,
+    centroid: Centroid,
+    magic: f64,
+    mode: TextureSpaceMode,
+}
+
+impl FieldBuilder {
+    /// A builder for a model with iso-value `magic` and texture space `mode`, room for
+    /// `capacity` keys.
+    pub(crate) fn new(magic: f64, mode: TextureSpaceMode, capacity: usize) -> FieldBuilder {
+        FieldBuilder { keys: Keys::with_capacity(capacity), centroid: Centroid::default(), magic, mode }
+    }
+
+    /// Room for `n` more keys.
+    pub(crate) fn reserve(&mut self, n: usize) {
+        self.keys.reserve(n);
+    }
+
+    /// Compile `k`, the next key.
+    pub(crate) fn push(&mut self, k: &Key) {
+        self.centroid.add(k);
+        self.keys.push(CompiledKey::new(k));
+    }
+
+    /// The field of the keys pushed.
+    pub(crate) fn finish(self) -> Field {
+        let mut keys = self.keys;
+        keys.shrink_to_fit();
+        Field {
+            index: std::sync::OnceLock::new(),
+            bounds: (0..keys.len()).fold(Aabb::EMPTY, |b, i| b.union(&keys.bounds(i))),
+            keys,
+            magic: self.magic,
+            mode: self.mode,
+            centroid: self.centroid.get(),
+        }
+    }
 }
 
 /// The compiled, indexed field of a [`Model`]. Cheap to share between threads.

@@ -25,7 +25,7 @@ pub use read::{read_particles, ParticleData, ParticleFormat};
 use super::SceneError;
 use crate::de::{Finite, Positive};
 use crate::math::hash::FxMap;
-use crate::model::{particle_rotations, Kernel, Key, KeyShape, TextureFrame};
+use crate::model::{particle_rotations, FieldBuilder, Kernel, Key, KeyShape, TextureFrame};
 use crate::texspace::FhcMap;
 
 /// Reads the files a scene names (its particle files), for a front end to supply: the core
@@ -50,6 +50,33 @@ impl SceneFiles for NoFiles {
     }
     fn exists(&self, _: &str) -> bool {
         false
+    }
+}
+
+/// Where particle keys go as they are made, one at a time: the scene's key list, or a check or
+/// a field that takes each and drops it (so that a million particles are never all [`Key`]s).
+pub(crate) trait KeySink {
+    /// Room for `n` more keys.
+    fn reserve(&mut self, _n: usize) {}
+    /// The next key.
+    fn push(&mut self, k: Key);
+}
+
+impl KeySink for Vec<Key> {
+    fn reserve(&mut self, n: usize) {
+        Vec::reserve(self, n);
+    }
+    fn push(&mut self, k: Key) {
+        Vec::push(self, k);
+    }
+}
+
+impl KeySink for FieldBuilder {
+    fn reserve(&mut self, n: usize) {
+        FieldBuilder::reserve(self, n);
+    }
+    fn push(&mut self, k: Key) {
+        FieldBuilder::push(self, &k);
     }
 }
 
@@ -193,14 +220,14 @@ impl ParticleSource {
         read_particles(&bytes, format).map_err(|m| format!("`{name}`: {m}"))
     }
 
-    /// The keys of frame `k` (clamped to the sequence), appended to `keys`; `kernel` is the
-    /// scene's (the section's own wins).
+    /// The keys of frame `k` (clamped to the sequence), in order, handed to `keys`; `kernel`
+    /// is the scene's (the section's own wins).
     pub(crate) fn append_keys(
         &self,
         spec: &ParticlesSpec,
         k: usize,
         kernel: Kernel,
-        keys: &mut Vec<Key>,
+        keys: &mut dyn KeySink,
     ) -> Result<(), String> {
         let k = k.min(self.names.len() - 1);
         let loaded;
