@@ -183,10 +183,10 @@ impl Centroid {
     /// Add key `k`.
     pub(crate) fn add(&mut self, k: &Key) {
         if k.strength > 0.0 {
-            self.weighted = self.weighted + k.position * k.strength;
+            self.weighted += k.position * k.strength;
             self.weight += k.strength;
         }
-        self.sum = self.sum + k.position;
+        self.sum += k.position;
         self.count += 1;
     }
 
