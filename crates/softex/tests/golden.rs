@@ -237,13 +237,12 @@ fn swatches_at_a_distance_match_their_golden_images() {
         assert!(count > 1000, "{name}: {count} pixels");
         let (filtered, unfiltered) = (filtered / count as f64, unfiltered / count as f64);
         eprintln!("{name}: mean |ΔsRGB| to the averages over {count} pixels: box {filtered:.2}, none {unfiltered:.2}");
-        // Noise is left out of the comparison: its octaves fade to their mean from a quarter of a
-        // lattice cell per pixel, while a pixel's true average of a smooth octave is still near
-        // its value there: box is the farther from the averages (5.15 against 0.72 when this
-        // test was written; reported on issue 22). The golden image pins it all the same.
-        if !name.ends_with("noise") {
-            assert!(filtered < 0.6 * unfiltered, "{name}: box {filtered:.2} against none {unfiltered:.2}");
-        }
+        // A single smooth octave of noise hardly aliases at this distance (the unfiltered render
+        // is already near the averages): the filtered one must only be nearer. Its octave fades
+        // at the measured rate a pixel's box removes its variation (issue 22: fading from a
+        // quarter of a cell per pixel, as cells still do, put it at 5.15 against 0.72).
+        let bound = if name.ends_with("noise") { 1.0 } else { 0.6 };
+        assert!(filtered < bound * unfiltered, "{name}: box {filtered:.2} against none {unfiltered:.2}");
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -8,8 +8,9 @@
 //! - a band or check edge (a periodic step) is averaged over a box of the footprint's width
 //!   along the coordinate it steps in, exactly: the difference of the step's integral (a
 //!   piecewise-linear function) at the two ends of the box, over the box's width;
-//! - a noise octave whose lattice is finer than the footprint's Nyquist limit fades to its mean
-//!   (weight 1 up to 1/4 lattice cell per pixel, 0 from 1/2 cell, smooth between);
+//! - a noise octave fades to its mean at the rate a box filter of the footprint removes its
+//!   variation ([`octave_weight`]: the measured regression of improved noise's box average on
+//!   its value at the box's centre, a fitted curve of the footprint's sides in lattice cells);
 //! - a threshold of a smooth scalar (ramps, granite, the mortar of cells) becomes a linear ramp
 //!   across the scalar's spread over the footprint;
 //! - composites pass the footprint down, transformed.
@@ -70,10 +71,23 @@ impl Footprint {
     }
 
     /// The larger side of the footprint in the lattice of a node that looks up `scale ⊙ p`: what
-    /// the noise octaves' Nyquist test reads.
+    /// cells' Nyquist test reads.
     #[must_use]
     pub fn size(&self, scale: DVec3) -> f64 {
         (scale * self.du).length().max((scale * self.dv).length())
+    }
+
+    /// The footprint's parallelogram in the lattice of a node that looks up `scale ⊙ p`, as the
+    /// rectangle of the same area on its longer side: `(longer side, area / longer side)`.
+    /// What [`octave_weight`] reads.
+    #[must_use]
+    pub fn sides(&self, scale: DVec3) -> (f64, f64) {
+        let (u, v) = (scale * self.du, scale * self.dv);
+        let a = u.length().max(v.length());
+        if a == 0.0 {
+            return (0.0, 0.0);
+        }
+        (a, u.cross(v).length() / a)
     }
 
     /// The footprint seen by a child looked up at `m · p + offset`.
@@ -91,11 +105,46 @@ impl Footprint {
 
 /// The weight of a detail of unit size seen through a footprint of `size` lattice units: 1 up to
 /// 1/4 (two pixels or more per half period), 0 from 1/2 (the Nyquist limit), smooth between.
+/// What cells fade by (their borders are steps and kinks, not a smooth octave).
 #[inline]
 #[must_use]
 pub fn detail_weight(size: f64) -> f64 {
     let x = ((size - 0.25) * 4.0).clamp(0.0, 1.0);
     1.0 - x * x * (3.0 - 2.0 * x)
+}
+
+/// The fitted regression of improved noise averaged over a segment of `w` lattice units on its
+/// value at the segment's centre: `(1 + 0.676 w² + 0.389 w⁴)^−0.365`, within 0.005 of the
+/// measurement (`measure_box_filtered_noise`) for `w` in 0..3, 1 at `w = 0` and about `0.8 / w`
+/// beyond (the integral of noise's autocorrelation along a line).
+#[inline]
+#[must_use]
+pub fn segment_weight(w: f64) -> f64 {
+    if w == 0.0 {
+        return 1.0;
+    }
+    let w2 = w * w;
+    (1.0 + w2 * (0.676 + 0.389 * w2)).powf(-0.365)
+}
+
+/// The weight below which a faded octave is dropped (its noise not evaluated): the weights are
+/// taken down by it and rescaled, so that 1 stays 1 and the fade stays continuous.
+const OCTAVE_CUTOFF: f64 = 1.0 / 64.0;
+
+/// The weight of a noise octave seen through a footprint whose [`Footprint::sides`] are `(a, b)`
+/// lattice cells: the box average of the octave over the footprint is best estimated (least
+/// squares, from its value at the centre) by `mean + weight · (value − mean)`, and the weight is
+/// that regression, measured: the product of [`segment_weight`] along the two sides (within 0.04
+/// of the measured regression for squares and 2 : 1 rectangles up to 3 cells), taken down to 0 at
+/// [`OCTAVE_CUTOFF`]. Exactly 1 at `(0, 0)`.
+#[inline]
+#[must_use]
+pub fn octave_weight((a, b): (f64, f64)) -> f64 {
+    let v = segment_weight(a) * segment_weight(b);
+    if v == 1.0 {
+        return 1.0;
+    }
+    ((v - OCTAVE_CUTOFF) / (1.0 - OCTAVE_CUTOFF)).max(0.0)
 }
 
 /// The mean of `|noise|` (improved noise) over space, what a faded turbulence octave becomes.
@@ -106,14 +155,14 @@ pub const NOISE_ABS_MEAN: f64 = 0.2205;
 pub const NOISE_SD: f64 = 0.2704;
 
 /// [`noise::fbm`] (`abs = false`) or [`noise::turbulence`] (`abs = true`) seen through a footprint
-/// of `size` lattice units (at the first octave): each octave weighted by
-/// [`detail_weight`] of its own footprint and faded to its mean, with the gradient (analytic,
+/// whose [`Footprint::sides`] are `sides` lattice units (at the first octave): each octave weighted
+/// by [`octave_weight`] of its own footprint and faded to its mean, with the gradient (analytic,
 /// of the filtered sum) and the standard deviation the faded octaves would have added. The same
 /// normalisation as the unfiltered sum, so that it is the unfiltered value (bit for bit) at
 /// `size = 0`.
 #[must_use]
-pub fn fractal(p: DVec3, o: Octaves, abs: bool, size: f64) -> (f64, DVec3, f64) {
-    if size == 0.0 {
+pub fn fractal(p: DVec3, o: Octaves, abs: bool, sides: (f64, f64)) -> (f64, DVec3, f64) {
+    if sides == (0.0, 0.0) {
         let (v, g) = noise::fractal_gradient(p, o, abs);
         return (v, g, 0.0);
     }
@@ -121,7 +170,7 @@ pub fn fractal(p: DVec3, o: Octaves, abs: bool, size: f64) -> (f64, DVec3, f64) 
     let (mut sum, mut norm, mut amp, mut freq) = (0.0, 0.0, 1.0, 1.0);
     let (mut g, mut lost) = (DVec3::ZERO, 0.0);
     for _ in 0..o.octaves {
-        let w = detail_weight(size * freq);
+        let w = octave_weight((sides.0 * freq, sides.1 * freq));
         if w > 0.0 {
             let (mut n, mut dn) = noise::noise_gradient(p * freq);
             if abs && n < 0.0 {
@@ -392,6 +441,115 @@ mod tests {
             }
             assert!((square_box(x, 0.3, w) - sq / m as f64).abs() < 1e-3, "{x} {w}");
             assert!((ramp_box(&stops, x, w) - rp / m as f64).length() < 1e-3, "{x} {w}");
+        }
+    }
+}
+
+/// Where [`segment_weight`]'s constants come from: the box filter's effect on improved noise,
+/// measured at random points and plane orientations.
+#[cfg(test)]
+mod measure {
+    use super::*;
+
+    /// `n` random points, each with an orthonormal pair of directions (a random plane).
+    fn frames(n: usize) -> Vec<(DVec3, DVec3, DVec3)> {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| {
+                let p = DVec3::new(rnd(), rnd(), rnd()) * 200.0;
+                let a = loop {
+                    let d = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
+                    if d.length() > 0.1 && d.length() < 0.5 {
+                        break d.normalize();
+                    }
+                };
+                let b = a.any_orthonormal_vector();
+                let th = rnd() * std::f64::consts::TAU;
+                let u = b * th.cos() + a.cross(b) * th.sin();
+                (p, u, a.cross(u))
+            })
+            .collect()
+    }
+
+    /// Of `f` averaged over the rectangle `wu × wv` (midpoint rule) about each frame's point:
+    /// the standard deviation of the average over that of `f`, and the regression of the
+    /// average on `f` at the centre (`cov / var`).
+    fn box_statistics(
+        f: impl Fn(DVec3) -> f64,
+        frames: &[(DVec3, DVec3, DVec3)],
+        wu: f64,
+        wv: f64,
+    ) -> (f64, f64) {
+        let m = |w: f64| if w == 0.0 { 1 } else { (12.0 * w).ceil().max(8.0) as usize };
+        let (mu, mv) = (m(wu), m(wv));
+        let (mut sa, mut saa, mut sn, mut snn, mut san) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for &(p, u, v) in frames {
+            let mut s = 0.0;
+            for i in 0..mu {
+                for j in 0..mv {
+                    let (x, y) = ((i as f64 + 0.5) / mu as f64 - 0.5, (j as f64 + 0.5) / mv as f64 - 0.5);
+                    s += f(p + u * (wu * x) + v * (wv * y));
+                }
+            }
+            let (a, n0) = (s / (mu * mv) as f64, f(p));
+            (sa, saa, sn, snn, san) = (sa + a, saa + a * a, sn + n0, snn + n0 * n0, san + a * n0);
+        }
+        let k = frames.len() as f64;
+        let (ma, mn) = (sa / k, sn / k);
+        let (va, vn) = (saa / k - ma * ma, snn / k - mn * mn);
+        ((va / vn).sqrt(), (san / k - ma * mn) / vn)
+    }
+
+    #[test]
+    fn the_octave_weight_matches_the_measured_regression() {
+        let frames = frames(600);
+        for &(wu, wv, tol) in &[
+            (0.25, 0.0, 0.02),
+            (0.5, 0.0, 0.02),
+            (1.0, 0.0, 0.03),
+            (2.0, 0.0, 0.04),
+            (1.0, 0.5, 0.04),
+            (1.0, 1.0, 0.05),
+            (2.0, 2.0, 0.06),
+        ] {
+            let (_, c) = box_statistics(noise::noise, &frames, wu, wv);
+            let w = octave_weight((wu, wv));
+            assert!((w - c).abs() < tol, "{wu}×{wv}: weight {w:.4}, measured {c:.4}");
+        }
+        assert_eq!(octave_weight((0.0, 0.0)), 1.0);
+        assert_eq!(octave_weight((1e3, 0.0)), 0.0);
+    }
+
+    /// Prints the statistics `segment_weight` was fitted to (`cargo test -p softex --release --lib
+    /// measure_box -- --ignored --nocapture`): noise along a segment, over a square and a 2 : 1
+    /// rectangle, and `|noise|` and cells' `F1` along a segment, beside the weights in use.
+    #[test]
+    #[ignore]
+    fn measure_box_filtered_noise() {
+        let frames = frames(3000);
+        let abs = |p: DVec3| noise::noise(p).abs();
+        let f1 = |p: DVec3| noise::worley(p, 1.0, 0).f1;
+        println!("w | noise segment: sd ratio, regression, segment_weight | square | 2:1 | |noise| | F1 | detail_weight");
+        for k in 0..=24 {
+            let w = k as f64 * 0.125;
+            let (r1, c1) = box_statistics(noise::noise, &frames, w, 0.0);
+            let (r2, c2) = box_statistics(noise::noise, &frames, w, w);
+            let (r3, c3) = box_statistics(noise::noise, &frames, w, 0.5 * w);
+            let (r4, c4) = box_statistics(abs, &frames, w, 0.0);
+            let (r5, c5) = box_statistics(f1, &frames, w, 0.0);
+            println!(
+                "{w:.3} | {r1:.4} {c1:.4} {:.4} | {r2:.4} {c2:.4} {:.4} | {r3:.4} {c3:.4} {:.4} | {r4:.4} {c4:.4} | {r5:.4} {c5:.4} | {:.4}",
+                segment_weight(w),
+                octave_weight((w, w)),
+                octave_weight((w, 0.5 * w)),
+                detail_weight(w)
+            );
         }
     }
 }

@@ -62,10 +62,10 @@ impl Eval for Noise {
     fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
         grey(self.scalar_filtered(lib, p, fp))
     }
-    /// Faded to its mean 0 past the Nyquist limit ([`filter::detail_weight`]).
+    /// Faded to its mean 0 as the footprint averages it out ([`filter::octave_weight`]).
     #[inline]
     fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
-        let w = filter::detail_weight(fp.size(self.scale));
+        let w = filter::octave_weight(fp.sides(self.scale));
         if w == 1.0 {
             self.scalar(lib, p)
         } else if w == 0.0 {
@@ -76,7 +76,7 @@ impl Eval for Noise {
     }
     #[inline]
     fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
-        let w = filter::detail_weight(fp.size(self.scale));
+        let w = filter::octave_weight(fp.sides(self.scale));
         if w == 1.0 {
             return self.gradient(lib, p);
         }
@@ -191,20 +191,20 @@ impl Eval for Fbm {
     fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
         grey(self.scalar_filtered(lib, p, fp))
     }
-    /// Octaves past the Nyquist limit faded to their mean ([`filter::fractal`]).
+    /// Octaves faded to their mean as the footprint averages them out ([`filter::fractal`]).
     #[inline]
     fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
         if fp.is_zero() {
             return self.scalar(lib, p);
         }
-        filter::fractal(self.scale * p, self.octaves, false, fp.size(self.scale)).0
+        filter::fractal(self.scale * p, self.octaves, false, fp.sides(self.scale)).0
     }
     #[inline]
     fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
         if fp.is_zero() {
             return self.gradient(lib, p);
         }
-        let (v, g, _) = filter::fractal(self.scale * p, self.octaves, false, fp.size(self.scale));
+        let (v, g, _) = filter::fractal(self.scale * p, self.octaves, false, fp.sides(self.scale));
         (v, self.scale * g)
     }
 }
@@ -237,20 +237,20 @@ impl Eval for Turbulence {
     fn color_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> DVec3 {
         grey(self.scalar_filtered(lib, p, fp))
     }
-    /// Octaves past the Nyquist limit faded to the mean of `|noise|` ([`filter::fractal`]).
+    /// Octaves faded to the mean of `|noise|` as the footprint averages them out ([`filter::fractal`]).
     #[inline]
     fn scalar_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> f64 {
         if fp.is_zero() {
             return self.scalar(lib, p);
         }
-        filter::fractal(self.0.scale * p, self.0.octaves, true, fp.size(self.0.scale)).0
+        filter::fractal(self.0.scale * p, self.0.octaves, true, fp.sides(self.0.scale)).0
     }
     #[inline]
     fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
         if fp.is_zero() {
             return self.gradient(lib, p);
         }
-        let (v, g, _) = filter::fractal(self.0.scale * p, self.0.octaves, true, fp.size(self.0.scale));
+        let (v, g, _) = filter::fractal(self.0.scale * p, self.0.octaves, true, fp.sides(self.0.scale));
         (v, self.0.scale * g)
     }
 }
@@ -289,14 +289,14 @@ impl Warp {
         }
     }
 
-    /// The displacement seen through the footprint `fp` (octaves faded past the Nyquist
-    /// limit) and its gradient.
+    /// The displacement seen through the footprint `fp` (octaves faded as the footprint
+    /// averages them out) and its gradient.
     #[inline]
     pub(super) fn filtered(&self, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
         if self.amount == 0.0 {
             return (0.0, DVec3::ZERO);
         }
-        let (v, g, _) = filter::fractal(self.scale * p, self.octaves, true, fp.size(self.scale));
+        let (v, g, _) = filter::fractal(self.scale * p, self.octaves, true, fp.sides(self.scale));
         (self.amount * v, self.amount * self.scale * g)
     }
 }
@@ -630,7 +630,7 @@ impl Eval for Granite {
         if fp.is_zero() {
             return self.color(lib, p);
         }
-        let (v, g, lost) = filter::fractal(self.scale * p, self.octaves, false, fp.size(self.scale));
+        let (v, g, lost) = filter::fractal(self.scale * p, self.octaves, false, fp.sides(self.scale));
         let spread = filter::hypot(fp.width_along(self.scale * g), lost * 12f64.sqrt());
         let w = filter::combined(self.width, spread);
         let mut c = self.colors[0];
