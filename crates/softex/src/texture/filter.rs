@@ -120,11 +120,27 @@ pub fn detail_weight(size: f64) -> f64 {
 #[inline]
 #[must_use]
 pub fn segment_weight(w: f64) -> f64 {
+    segment_fit(w, 0.676, 0.389)
+}
+
+/// [`segment_weight`] of noise's gradient (a component along a fixed axis, the segment in any
+/// direction): `(1 + 0.934 w² + 0.817 w⁴)^−0.365`, within 0.009 of the measurement. The
+/// gradient has more of its variation at high frequencies than the value: it averages out
+/// sooner, and a bump map that kept it at the value's weight sparkles.
+#[inline]
+#[must_use]
+pub fn segment_gradient_weight(w: f64) -> f64 {
+    segment_fit(w, 0.934, 0.817)
+}
+
+/// `(1 + a w² + b w⁴)^−0.365`, exactly 1 at 0.
+#[inline]
+fn segment_fit(w: f64, a: f64, b: f64) -> f64 {
     if w == 0.0 {
         return 1.0;
     }
     let w2 = w * w;
-    (1.0 + w2 * (0.676 + 0.389 * w2)).powf(-0.365)
+    (1.0 + w2 * (a + b * w2)).powf(-0.365)
 }
 
 /// The weight below which a faded octave is dropped (its noise not evaluated): the weights are
@@ -140,7 +156,22 @@ const OCTAVE_CUTOFF: f64 = 1.0 / 64.0;
 #[inline]
 #[must_use]
 pub fn octave_weight((a, b): (f64, f64)) -> f64 {
-    let v = segment_weight(a) * segment_weight(b);
+    cut(segment_weight(a) * segment_weight(b))
+}
+
+/// [`octave_weight`] of the octave's gradient: the box average of the gradient over the
+/// footprint regressed on the gradient at the centre ([`segment_gradient_weight`] along both
+/// sides, within 0.04 of the measurement for squares up to 3 cells). What bump maps and the
+/// footprint's extent along a warped coordinate read. It is 0 wherever [`octave_weight`] is.
+#[inline]
+#[must_use]
+pub fn octave_gradient_weight((a, b): (f64, f64)) -> f64 {
+    cut(segment_gradient_weight(a) * segment_gradient_weight(b))
+}
+
+/// A product of segment weights taken down to 0 at [`OCTAVE_CUTOFF`], 1 kept exactly.
+#[inline]
+fn cut(v: f64) -> f64 {
     if v == 1.0 {
         return 1.0;
     }
@@ -156,8 +187,9 @@ pub const NOISE_SD: f64 = 0.2704;
 
 /// [`noise::fbm`] (`abs = false`) or [`noise::turbulence`] (`abs = true`) seen through a footprint
 /// whose [`Footprint::sides`] are `sides` lattice units (at the first octave): each octave weighted
-/// by [`octave_weight`] of its own footprint and faded to its mean, with the gradient (analytic,
-/// of the filtered sum) and the standard deviation the faded octaves would have added. The same
+/// by [`octave_weight`] of its own footprint and faded to its mean, with the gradient (each
+/// octave's analytic gradient weighted by [`octave_gradient_weight`]: the footprint's average
+/// gradient, which fades sooner than the value) and the standard deviation the faded octaves would have added. The same
 /// normalisation as the unfiltered sum, so that it is the unfiltered value (bit for bit) at
 /// `size = 0`.
 #[must_use]
@@ -170,7 +202,8 @@ pub fn fractal(p: DVec3, o: Octaves, abs: bool, sides: (f64, f64)) -> (f64, DVec
     let (mut sum, mut norm, mut amp, mut freq) = (0.0, 0.0, 1.0, 1.0);
     let (mut g, mut lost) = (DVec3::ZERO, 0.0);
     for _ in 0..o.octaves {
-        let w = octave_weight((sides.0 * freq, sides.1 * freq));
+        let f = (sides.0 * freq, sides.1 * freq);
+        let w = octave_weight(f);
         if w > 0.0 {
             let (mut n, mut dn) = noise::noise_gradient(p * freq);
             if abs && n < 0.0 {
@@ -178,7 +211,7 @@ pub fn fractal(p: DVec3, o: Octaves, abs: bool, sides: (f64, f64)) -> (f64, DVec
                 dn = -dn;
             }
             sum += amp * (mean + w * (n - mean));
-            g += (w * amp * freq) * dn;
+            g += (octave_gradient_weight(f) * amp * freq) * dn;
         } else {
             sum += amp * mean;
         }
@@ -522,7 +555,14 @@ mod measure {
             let w = octave_weight((wu, wv));
             assert!((w - c).abs() < tol, "{wu}×{wv}: weight {w:.4}, measured {c:.4}");
         }
+        let gx = |p: DVec3| noise::noise_gradient(p).1.x;
+        for &(wu, wv, tol) in &[(0.5, 0.0, 0.02), (1.0, 0.0, 0.03), (2.0, 0.0, 0.04), (1.0, 1.0, 0.05)] {
+            let (_, c) = box_statistics(gx, &frames, wu, wv);
+            let w = octave_gradient_weight((wu, wv));
+            assert!((w - c).abs() < tol, "gradient {wu}×{wv}: weight {w:.4}, measured {c:.4}");
+        }
         assert_eq!(octave_weight((0.0, 0.0)), 1.0);
+        assert_eq!(octave_gradient_weight((0.0, 0.0)), 1.0);
         assert_eq!(octave_weight((1e3, 0.0)), 0.0);
     }
 
@@ -535,6 +575,7 @@ mod measure {
         let frames = frames(3000);
         let abs = |p: DVec3| noise::noise(p).abs();
         let f1 = |p: DVec3| noise::worley(p, 1.0, 0).f1;
+        let gx = |p: DVec3| noise::noise_gradient(p).1.x;
         println!("w | noise segment: sd ratio, regression, segment_weight | square | 2:1 | |noise| | F1 | detail_weight");
         for k in 0..=24 {
             let w = k as f64 * 0.125;
@@ -543,6 +584,13 @@ mod measure {
             let (r3, c3) = box_statistics(noise::noise, &frames, w, 0.5 * w);
             let (r4, c4) = box_statistics(abs, &frames, w, 0.0);
             let (r5, c5) = box_statistics(f1, &frames, w, 0.0);
+            let (_, g1) = box_statistics(gx, &frames, w, 0.0);
+            let (_, g2) = box_statistics(gx, &frames, w, w);
+            println!(
+                "gradient {w:.3} | {g1:.4} {:.4} | {g2:.4} {:.4}",
+                segment_gradient_weight(w),
+                octave_gradient_weight((w, w))
+            );
             println!(
                 "{w:.3} | {r1:.4} {c1:.4} {:.4} | {r2:.4} {c2:.4} {:.4} | {r3:.4} {c3:.4} {:.4} | {r4:.4} {c4:.4} | {r5:.4} {c5:.4} | {:.4}",
                 segment_weight(w),

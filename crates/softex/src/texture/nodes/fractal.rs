@@ -74,14 +74,19 @@ impl Eval for Noise {
             w * self.scalar(lib, p)
         }
     }
+    /// The gradient at its own, sooner fade ([`filter::octave_gradient_weight`]).
     #[inline]
     fn gradient_filtered(&self, lib: &TextureLibrary, p: DVec3, fp: &Footprint) -> (f64, DVec3) {
-        let w = filter::octave_weight(fp.sides(self.scale));
+        let sides = fp.sides(self.scale);
+        let w = filter::octave_weight(sides);
         if w == 1.0 {
             return self.gradient(lib, p);
         }
+        if w == 0.0 {
+            return (0.0, DVec3::ZERO);
+        }
         let (v, g) = self.gradient(lib, p);
-        (w * v, w * g)
+        (w * v, filter::octave_gradient_weight(sides) * g)
     }
 }
 
