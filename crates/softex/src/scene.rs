@@ -124,7 +124,7 @@ impl Default for RenderSettings {
 #[serde(rename_all = "lowercase")]
 pub enum TextureFilter {
     /// Antialiased: every node averaged over the pixel's footprint in `<f,h,c>` (box-filtered
-    /// bands and checks, noise octaves past the Nyquist limit faded to their mean; see
+    /// bands and checks, noise octaves faded to their mean as the footprint averages them out; see
     /// `docs/textures.md`), and bumps from the filtered heights.
     #[default]
     Box,

@@ -189,9 +189,10 @@ pub const NOISE_SD: f64 = 0.2704;
 /// whose [`Footprint::sides`] are `sides` lattice units (at the first octave): each octave weighted
 /// by [`octave_weight`] of its own footprint and faded to its mean, with the gradient (each
 /// octave's analytic gradient weighted by [`octave_gradient_weight`]: the footprint's average
-/// gradient, which fades sooner than the value) and the standard deviation the faded octaves would have added. The same
+/// gradient, which fades sooner than the value) and the standard deviation of what the faded
+/// octaves do not carry (`√Σ (1 − w²) ampᵢ²`, times [`NOISE_SD`], normalised). The same
 /// normalisation as the unfiltered sum, so that it is the unfiltered value (bit for bit) at
-/// `size = 0`.
+/// `sides = (0, 0)`.
 #[must_use]
 pub fn fractal(p: DVec3, o: Octaves, abs: bool, sides: (f64, f64)) -> (f64, DVec3, f64) {
     if sides == (0.0, 0.0) {
@@ -215,7 +216,10 @@ pub fn fractal(p: DVec3, o: Octaves, abs: bool, sides: (f64, f64)) -> (f64, DVec
         } else {
             sum += amp * mean;
         }
-        lost += ((1.0 - w) * amp).powi(2);
+        // The octave's variance the faded value does not carry (`1 − w²` of it): about the
+        // variance inside the footprint the measurement finds (`σ² (1 − r²)`, r the averages'
+        // standard deviation ratio), as the threshold nodes' spread wants.
+        lost += (1.0 - w * w) * amp * amp;
         norm += amp;
         amp *= o.gain;
         freq *= o.lacunarity;
