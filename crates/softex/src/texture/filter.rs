@@ -152,7 +152,7 @@ const OCTAVE_CUTOFF: f64 = 1.0 / 64.0;
 /// squares, from its value at the centre) by `mean + weight · (value − mean)`, and the weight is
 /// that regression, measured: the product of [`segment_weight`] along the two sides (within 0.04
 /// of the measured regression for squares and 2 : 1 rectangles up to 3 cells), taken down to 0 at
-/// [`OCTAVE_CUTOFF`]. Exactly 1 at `(0, 0)`.
+/// 1/64 (`OCTAVE_CUTOFF`). Exactly 1 at `(0, 0)`.
 #[inline]
 #[must_use]
 pub fn octave_weight((a, b): (f64, f64)) -> f64 {
