@@ -141,16 +141,7 @@ impl FieldBuilder {
 
     /// The field of the keys pushed.
     pub(crate) fn finish(self) -> Field {
-        let mut keys = self.keys;
-        keys.shrink_to_fit();
-        Field {
-            index: std::sync::OnceLock::new(),
-            bounds: (0..keys.len()).fold(Aabb::EMPTY, |b, i| b.union(&keys.bounds(i))),
-            keys,
-            magic: self.magic,
-            mode: self.mode,
-            centroid: self.centroid.get(),
-        }
+        Field::from_keys(self.keys, self.magic, self.mode, self.centroid.get())
     }
 }
 
@@ -180,14 +171,20 @@ impl Field {
         for k in &model.keys {
             keys.push(CompiledKey::new(k));
         }
+        Field::from_keys(keys, model.magic, model.texture_space, model.centroid())
+    }
+
+    /// The field of compiled `keys` (shrunk to fit; its bounds and an index not yet built):
+    /// the one place every way of compiling a field ends.
+    fn from_keys(mut keys: Keys, magic: f64, mode: TextureSpaceMode, centroid: DVec3) -> Field {
         keys.shrink_to_fit();
         Field {
             index: std::sync::OnceLock::new(),
             bounds: (0..keys.len()).fold(Aabb::EMPTY, |b, i| b.union(&keys.bounds(i))),
             keys,
-            magic: model.magic,
-            mode: model.texture_space,
-            centroid: model.centroid(),
+            magic,
+            mode,
+            centroid,
         }
     }
 
@@ -198,14 +195,7 @@ impl Field {
         for k in &model.keys {
             keys.push_general(CompiledKey::new(k));
         }
-        Field {
-            index: std::sync::OnceLock::new(),
-            bounds: (0..keys.len()).fold(Aabb::EMPTY, |b, i| b.union(&keys.bounds(i))),
-            keys,
-            magic: model.magic,
-            mode: model.texture_space,
-            centroid: model.centroid(),
-        }
+        Field::from_keys(keys, model.magic, model.texture_space, model.centroid())
     }
 
     /// [`Field::new`], consuming `model` (see [`Model::into_field`]).
@@ -223,15 +213,7 @@ impl Field {
             }
         }
         compiled.reverse();
-        compiled.shrink_to_fit();
-        Field {
-            index: std::sync::OnceLock::new(),
-            bounds: (0..compiled.len()).fold(Aabb::EMPTY, |b, i| b.union(&compiled.bounds(i))),
-            keys: compiled,
-            magic: model.magic,
-            mode: model.texture_space,
-            centroid,
-        }
+        Field::from_keys(compiled, model.magic, model.texture_space, centroid)
     }
 
     /// The iso-value.
